@@ -1,0 +1,1 @@
+"""Lateral controllers behind one interface (reset, compute)."""

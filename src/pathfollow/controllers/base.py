@@ -1,0 +1,107 @@
+"""The controller interface shared by every lateral controller.
+
+In the spirit of scikit-learn estimators: a controller is built from one frozen,
+typed parameter object (every tunable explicit, with units), holds its internal
+state privately, and has two methods:
+
+- ``reset(context)``: forget all internal state and take the run's context
+  (reference path, nominal vehicle parameters, steering limits, control period);
+- ``compute(measurement) -> float``: the front road-wheel steer command (rad).
+
+``diagnostic_names`` names what ``diagnostics()`` returns after each
+``compute`` (sliding variable, integral term, switching term, saturation...),
+recorded by the simulator as trace columns. Construction does no work beyond
+storing the parameters; expensive set-up (an MPC solver) happens in ``reset``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any, ClassVar, NamedTuple
+
+from pathfollow.params.base import Params
+from pathfollow.params.vehicle import VehicleParams
+
+
+class Measurement(NamedTuple):
+    """What a controller sees at one sample (SI, radians, ISO 8855 signs).
+
+    ``beta`` is the sideslip the controller should use: the observer's estimate
+    in the paper's set-up, or the true value when the run is configured so.
+    Errors are relative to the path point nearest the CG; ``*_front`` relative
+    to the point nearest the front axle. Lateral error is positive when the car
+    is left of the path; heading error is yaw minus path heading.
+    """
+
+    t: float
+    x: float
+    y: float
+    yaw: float
+    vx: float
+    vy: float
+    yaw_rate: float
+    ay: float
+    beta: float
+    steer: float  # applied road-wheel angle at the sample
+    s: float
+    lateral_error: float
+    heading_error: float
+    lateral_error_rate: float
+    curvature: float
+    speed_ref: float
+    lateral_error_front: float
+    heading_error_front: float
+    s_front: float
+
+
+@dataclasses.dataclass(frozen=True)
+class ControlContext:
+    """Run-wide information handed to ``reset``.
+
+    ``path`` is a :class:`pathfollow.paths.reference_path.ReferencePath`;
+    ``vehicle`` holds the nominal (design) parameters, whatever the plant is.
+    """
+
+    path: Any
+    vehicle: VehicleParams
+    control_dt: float
+
+
+class Controller:
+    """Base class; subclasses set ``name``, ``params_type`` and implement the laws."""
+
+    name: ClassVar[str] = "controller"
+    params_type: ClassVar[type[Params]] = Params
+    description: ClassVar[str] = ""
+    diagnostic_names: ClassVar[tuple[str, ...]] = ()
+    needs_beta: ClassVar[bool] = False
+
+    def __init__(self, params: Params | None = None) -> None:
+        if params is None:
+            params = self.params_type()
+        if not isinstance(params, self.params_type):
+            raise TypeError(f"{self.name} needs {self.params_type.__name__}, got {type(params).__name__}")
+        self.params = params
+        self._context: ControlContext | None = None
+
+    def reset(self, context: ControlContext) -> None:
+        self._context = context
+
+    def compute(self, m: Measurement) -> float:  # pragma: no cover - interface
+        raise NotImplementedError
+
+    def diagnostics(self) -> tuple[float, ...]:
+        return ()
+
+    def stats(self) -> dict[str, Any]:
+        """Run-level counters (solver failures...) reported in metrics.json."""
+        return {}
+
+    @property
+    def context(self) -> ControlContext:
+        if self._context is None:
+            raise RuntimeError(f"{self.name}: compute() called before reset()")
+        return self._context
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}({self.params!r})"

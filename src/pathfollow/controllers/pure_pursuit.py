@@ -1,0 +1,62 @@
+"""Pure pursuit (Coulter, "Implementation of the Pure Pursuit Path Tracking
+Algorithm", CMU-RI-TR-92-01, 1992), look-ahead growing with speed.
+
+The target point lies on the path a look-ahead distance ``L_d = max(L_min,
+k_v*vx)`` ahead of the rear axle's path position; the steer is the bicycle
+geometry of the arc through it: ``delta = atan(2*L*sin(alpha)/L_d)`` with
+``alpha`` the bearing of the target from the rear axle, relative to the yaw.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+from pathfollow.controllers.base import Controller, Measurement
+from pathfollow.params.base import Params, param, positive
+
+
+@dataclasses.dataclass(frozen=True)
+class PurePursuitParams(Params):
+    kind = "pure-pursuit"
+
+    lookahead_time: float = param(0.6, "s", "look-ahead distance per unit speed (L_d = k_v*vx)", positive)
+    min_lookahead: float = param(4.0, "m", "smallest look-ahead distance", positive)
+
+
+class PurePursuit(Controller):
+    name = "pure-pursuit"
+    params_type = PurePursuitParams
+    description = "geometric pure pursuit from the rear axle, look-ahead growing with speed"
+    diagnostic_names = ("lookahead",)
+
+    def reset(self, context) -> None:
+        super().reset(context)
+        self._lookahead = 0.0
+
+    def compute(self, m: Measurement) -> float:
+        ctx = self.context
+        vehicle = ctx.vehicle
+        path = ctx.path
+        lr = vehicle.cg_to_rear_axle
+        wheelbase = vehicle.wheelbase
+        cy = math.cos(m.yaw)
+        sy = math.sin(m.yaw)
+        rear_x = m.x - lr * cy
+        rear_y = m.y - lr * sy
+        lookahead = max(self.params.min_lookahead, self.params.lookahead_time * abs(m.vx))
+        self._lookahead = lookahead
+        tx, ty = path.position(m.s - lr + lookahead)
+        dx = tx - rear_x
+        dy = ty - rear_y
+        # bearing of the target in the vehicle frame
+        local_x = cy * dx + sy * dy
+        local_y = -sy * dx + cy * dy
+        distance = math.hypot(local_x, local_y)
+        if distance < 1e-6:
+            return 0.0
+        sin_alpha = local_y / distance
+        return math.atan2(2.0 * wheelbase * sin_alpha, distance)
+
+    def diagnostics(self) -> tuple[float, ...]:
+        return (self._lookahead,)

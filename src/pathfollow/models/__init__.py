@@ -1,0 +1,1 @@
+"""Vehicle models: pure right-hand sides f(t, x, u, p)."""

@@ -1,0 +1,119 @@
+"""Linear single-track (bicycle) model: eq. 1 of the paper plus pose kinematics.
+
+States: x, y, yaw, vx, beta, yaw_rate. The lateral dynamics are eq. 1 exactly,
+with mu multiplying the axle cornering stiffnesses Cf, Cr of Table I. The paper
+assumes dVx/dt = 0; here vx follows the speed target with a first-order lag so
+that speed profiles can be driven (the lag is the only addition).
+
+Below ``MIN_SPEED`` the 1/Vx terms use MIN_SPEED, keeping the model finite at
+standstill (the linear model is meaningless there anyway).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from pathfollow.models.base import SPEED_TARGET, STEER, VehicleModel
+
+MIN_SPEED = 0.5  # m/s
+
+# parameter vector layout
+P_MASS = 0
+P_YAW_INERTIA = 1
+P_LF = 2
+P_LR = 3
+P_CF = 4
+P_CR = 5
+P_MU = 6
+P_SPEED_TAU = 7
+N_PARAMS = 8
+
+SPEED_TIME_CONSTANT = 0.5  # s, longitudinal speed tracking lag
+
+STATE_NAMES = ("x", "y", "yaw", "vx", "beta", "yaw_rate")
+S_X, S_Y, S_YAW, S_VX, S_BETA, S_R = range(6)
+
+
+def pack(vehicle, tire=None, friction: float | None = None) -> np.ndarray:
+    p = np.zeros(N_PARAMS)
+    p[P_MASS] = vehicle.mass
+    p[P_YAW_INERTIA] = vehicle.yaw_inertia
+    p[P_LF] = vehicle.cg_to_front_axle
+    p[P_LR] = vehicle.cg_to_rear_axle
+    p[P_CF] = vehicle.cornering_stiffness_front
+    p[P_CR] = vehicle.cornering_stiffness_rear
+    p[P_MU] = vehicle.friction if friction is None else friction
+    p[P_SPEED_TAU] = SPEED_TIME_CONSTANT
+    return p
+
+
+@njit(cache=True)
+def _lateral(vx, beta, r, delta, p):
+    m = p[P_MASS]
+    iz = p[P_YAW_INERTIA]
+    lf = p[P_LF]
+    lr = p[P_LR]
+    cf = p[P_MU] * p[P_CF]
+    cr = p[P_MU] * p[P_CR]
+    v = max(vx, MIN_SPEED)
+    beta_dot = -(cf + cr) / (m * v) * beta - (1.0 + (lf * cf - lr * cr) / (m * v * v)) * r + cf / (m * v) * delta
+    r_dot = -(lf * cf - lr * cr) / iz * beta - (lf * lf * cf + lr * lr * cr) / (iz * v) * r + lf * cf / iz * delta
+    return beta_dot, r_dot
+
+
+@njit(cache=True)
+def derivative(t, x, u, p):
+    yaw = x[S_YAW]
+    vx = x[S_VX]
+    beta = x[S_BETA]
+    r = x[S_R]
+    beta_dot, r_dot = _lateral(vx, beta, r, u[STEER], p)
+    vy = vx * math.tan(beta)
+    dx = np.empty(6)
+    dx[S_X] = vx * math.cos(yaw) - vy * math.sin(yaw)
+    dx[S_Y] = vx * math.sin(yaw) + vy * math.cos(yaw)
+    dx[S_YAW] = r
+    dx[S_VX] = (u[SPEED_TARGET] - vx) / p[P_SPEED_TAU]
+    dx[S_BETA] = beta_dot
+    dx[S_R] = r_dot
+    return dx
+
+
+@njit(cache=True)
+def outputs(t, x, u, p):
+    vx = x[S_VX]
+    beta = x[S_BETA]
+    r = x[S_R]
+    beta_dot, r_dot = _lateral(vx, beta, r, u[STEER], p)
+    ax = (u[SPEED_TARGET] - vx) / p[P_SPEED_TAU]
+    tb = math.tan(beta)
+    vy = vx * tb
+    # ay = d(vy)/dt + vx*r, with vy = vx*tan(beta)
+    ay = ax * tb + vx * beta_dot / (math.cos(beta) ** 2) + vx * r
+    out = np.empty(6)
+    out[0] = vx
+    out[1] = vy
+    out[2] = r
+    out[3] = beta
+    out[4] = ay
+    out[5] = ax - vy * r
+    return out
+
+
+def initial_state(x: float, y: float, yaw: float, speed: float, p: np.ndarray) -> np.ndarray:
+    return np.array([x, y, yaw, speed, 0.0, 0.0])
+
+
+MODEL = VehicleModel(
+    name="linear-single-track",
+    description="eq. 1 (linear tyres, mu*C axle stiffnesses) with pose kinematics: the paper's design model",
+    state_names=STATE_NAMES,
+    derivative=derivative,
+    outputs=outputs,
+    pack=pack,
+    initial_state=initial_state,
+    uses_tire=False,
+)

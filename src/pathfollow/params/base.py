@@ -1,0 +1,107 @@
+"""Frozen, validated parameter objects.
+
+Every tunable in pathfollow is a field of a frozen dataclass declared with
+:func:`param`, which carries its unit, a one-line description and a check.
+The checks run at construction, so a bad value fails before any work starts,
+with an error naming the field. ``replace`` and ``to_dict`` make sweeps by
+name trivial, as scikit-learn's ``set_params`` does for estimators.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from typing import Any, Callable, ClassVar, TypeVar
+
+from pathfollow.errors import ValidationError
+
+T = TypeVar("T", bound="Params")
+
+Check = Callable[[str, Any], None]
+
+
+def positive(name: str, value: Any) -> None:
+    if not _is_real(value) or not value > 0.0:
+        raise ValidationError(name, value, "must be a finite number > 0")
+
+
+def non_negative(name: str, value: Any) -> None:
+    if not _is_real(value) or value < 0.0:
+        raise ValidationError(name, value, "must be a finite number >= 0")
+
+
+def finite(name: str, value: Any) -> None:
+    if not _is_real(value):
+        raise ValidationError(name, value, "must be a finite number")
+
+
+def in_range(low: float, high: float, *, low_open: bool = False, high_open: bool = False) -> Check:
+    def check(name: str, value: Any) -> None:
+        ok = _is_real(value)
+        if ok:
+            ok = (value > low if low_open else value >= low) and (value < high if high_open else value <= high)
+        if not ok:
+            lb = "(" if low_open else "["
+            hb = ")" if high_open else "]"
+            raise ValidationError(name, value, f"must be in {lb}{low}, {high}{hb}")
+
+    return check
+
+
+def _is_real(value: Any) -> bool:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        return False
+    return math.isfinite(value)
+
+
+def param(default: Any, unit: str, doc: str, check: Check | None = finite) -> Any:
+    """Declare a parameter field with its unit, description and validity check."""
+    return dataclasses.field(default=default, metadata={"unit": unit, "doc": doc, "check": check})
+
+
+@dataclasses.dataclass(frozen=True)
+class Params:
+    """Base of all parameter objects: frozen, validated, replaceable by name."""
+
+    kind: ClassVar[str] = "params"
+
+    def __post_init__(self) -> None:
+        for f in dataclasses.fields(self):
+            check = f.metadata.get("check")
+            value = getattr(self, f.name)
+            if check is not None:
+                # ints are accepted where floats are expected; store floats
+                if isinstance(value, int) and not isinstance(value, bool) and f.type in ("float", float):
+                    object.__setattr__(self, f.name, float(value))
+                    value = float(value)
+                check(f"{self.kind}.{f.name}", value)
+        self.validate()
+
+    def validate(self) -> None:
+        """Cross-field checks; override in subclasses."""
+
+    def replace(self: T, **changes: Any) -> T:
+        names = {f.name for f in dataclasses.fields(self)}
+        for key, value in changes.items():
+            if key not in names:
+                raise ValidationError(f"{self.kind}.{key}", value, f"unknown parameter; known: {', '.join(sorted(names))}")
+        return dataclasses.replace(self, **changes)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}
+
+    @classmethod
+    def describe(cls) -> list[dict[str, Any]]:
+        """Name, default, unit and description of every parameter."""
+        out = []
+        for f in dataclasses.fields(cls):
+            out.append({"name": f.name, "default": f.default, "unit": f.metadata.get("unit", ""), "doc": f.metadata.get("doc", "")})
+        return out
+
+    @classmethod
+    def from_dict(cls: type[T], data: dict[str, Any]) -> T:
+        names = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(data) - names)
+        if unknown:
+            raise ValidationError(f"{cls.kind}.{unknown[0]}", data[unknown[0]], f"unknown parameter; known: {', '.join(sorted(names))}")
+        return cls(**data)

@@ -1,0 +1,1 @@
+"""Reference paths: arc-length parametrisation, builders and projection."""

@@ -1,0 +1,206 @@
+"""Builders of :class:`ReferencePath`: curvature profiles, waypoint splines, CSV files.
+
+- ``integrate_curvature``: heading is the exact integral of a piecewise-linear
+  kappa(s) (clothoid segments); x, y by Simpson-accurate cumulative quadrature
+  on a grid four times finer than the output spacing.
+- ``spline_waypoints``: a C2 cubic spline through the waypoints parametrised by
+  chord length (periodic on closed paths), resampled at uniform arc length, so
+  curvature is continuous.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+
+from pathfollow.errors import ValidationError
+
+MAX_TURN_PER_WAYPOINT = math.radians(120.0)  # a sharper corner is a cusp or reversal
+
+
+def _speed_array(speed, n: int, field: str = "speed") -> np.ndarray:
+    if speed is None:
+        return np.zeros(n)
+    arr = np.asarray(speed, dtype=float)
+    if arr.ndim == 0:
+        arr = np.full(n, float(arr))
+    if not np.all(np.isfinite(arr)):
+        raise ValidationError(field, "non-finite", "speeds must be finite")
+    if np.any(arr < 0):
+        raise ValidationError(field, float(arr.min()), "speeds must be >= 0")
+    return arr
+
+
+def integrate_curvature(cls, s_knots, kappa_knots, speed, *, x0, y0, heading0, ds, closed, name, speed_s=None):
+    s_knots = np.asarray(s_knots, dtype=float)
+    kappa_knots = np.asarray(kappa_knots, dtype=float)
+    if s_knots.ndim != 1 or s_knots.shape != kappa_knots.shape or s_knots.size < 2:
+        raise ValidationError("curvature profile", s_knots.shape, "s and kappa must be 1-D arrays of the same length >= 2")
+    if not (np.all(np.isfinite(s_knots)) and np.all(np.isfinite(kappa_knots))):
+        raise ValidationError("curvature profile", "non-finite", "s and kappa must be finite")
+    if np.any(np.diff(s_knots) <= 0):
+        raise ValidationError("curvature profile s", "not increasing", "arc lengths must increase strictly")
+    length = float(s_knots[-1] - s_knots[0])
+    n_seg = max(1, int(round(length / ds)))
+    ds_out = length / n_seg
+    fine = 4
+    s_fine = s_knots[0] + np.arange(n_seg * fine + 1) * (ds_out / fine)
+    kappa_fine = np.interp(s_fine, s_knots, kappa_knots)
+    # heading: trapezoid is exact for piecewise-linear kappa between grid points
+    heading_fine = heading0 + np.concatenate(([0.0], np.cumsum(0.5 * (kappa_fine[1:] + kappa_fine[:-1]) * np.diff(s_fine))))
+    c = np.cos(heading_fine)
+    sn = np.sin(heading_fine)
+    # Simpson over pairs of fine intervals, accumulated at every second fine point
+    h = ds_out / fine
+    xs = _cumulative_simpson(c, h)
+    ys = _cumulative_simpson(sn, h)
+    step = fine // 2
+    x = x0 + xs[::step]
+    y = y0 + ys[::step]
+    heading = heading_fine[::fine]
+    kappa = kappa_fine[::fine]
+    s_out = s_knots[0] + np.arange(n_seg + 1) * ds_out
+    if speed is None:
+        sp = np.zeros(n_seg + 1)
+    else:
+        arr = np.asarray(speed, dtype=float)
+        if arr.ndim == 0:
+            sp = np.full(n_seg + 1, float(arr))
+        else:
+            grid = s_knots if speed_s is None else np.asarray(speed_s, dtype=float)
+            if grid.shape != arr.shape:
+                raise ValidationError("speed", arr.shape, f"needs one value per point of speed_s {grid.shape}")
+            sp = np.interp(s_out, grid, arr)
+        sp = _speed_array(sp, n_seg + 1)
+    if closed:
+        gap = math.hypot(x[-1] - x[0], y[-1] - y[0])
+        if gap > 0.05 * ds_out + 1e-3:
+            raise ValidationError("closed", True, f"curvature profile does not close: end is {gap:.3f} m from start")
+        x, y, heading, kappa, sp = x[:-1], y[:-1], heading[:-1], kappa[:-1], sp[:-1]
+    return cls(np.ascontiguousarray(x), np.ascontiguousarray(y), np.ascontiguousarray(heading), np.ascontiguousarray(kappa), np.ascontiguousarray(sp), ds_out, closed, name)
+
+
+def _cumulative_simpson(f: np.ndarray, h: float) -> np.ndarray:
+    """Integral of samples f (spacing h, odd count) at every second sample, by Simpson's rule."""
+    pairs = (f[0:-2:2] + 4.0 * f[1:-1:2] + f[2::2]) * (h / 3.0)
+    return np.concatenate(([0.0], np.cumsum(pairs)))
+
+
+def validate_waypoints(x: np.ndarray, y: np.ndarray, closed: bool = False) -> None:
+    if x.ndim != 1 or x.shape != y.shape:
+        raise ValidationError("waypoints", (x.shape, y.shape), "x and y must be 1-D arrays of the same length")
+    if x.size < 2:
+        raise ValidationError("waypoints", int(x.size), "need at least two points")
+    for name, arr in (("x", x), ("y", y)):
+        bad = np.flatnonzero(~np.isfinite(arr))
+        if bad.size:
+            raise ValidationError(f"waypoints.{name}[{bad[0]}]", float(arr[bad[0]]), "must be finite")
+    step = np.hypot(np.diff(x), np.diff(y))
+    rep = np.flatnonzero(step <= 1e-9)
+    if rep.size:
+        raise ValidationError(f"waypoints[{rep[0] + 1}]", (float(x[rep[0] + 1]), float(y[rep[0] + 1])), "repeats the previous point")
+    if step.sum() <= 0.0:
+        raise ValidationError("waypoints", "zero length", "path has zero length")
+    if x.size >= 3:
+        ang = np.arctan2(np.diff(y), np.diff(x))
+        turn = np.abs((np.diff(ang) + np.pi) % (2 * np.pi) - np.pi)
+        cusp = np.flatnonzero(turn > MAX_TURN_PER_WAYPOINT)
+        if cusp.size:
+            k = cusp[0] + 1
+            raise ValidationError(f"waypoints[{k}]", (float(x[k]), float(y[k])), f"path turns {math.degrees(turn[cusp[0]]):.0f} deg there: cusps and reversals are not allowed (max {math.degrees(MAX_TURN_PER_WAYPOINT):.0f} deg)")
+
+
+def spline_waypoints(cls, x, y, speed, *, closed: bool, ds: float, name: str):
+    from scipy.interpolate import CubicSpline
+
+    x = np.asarray(x, dtype=float)
+    y = np.asarray(y, dtype=float)
+    validate_waypoints(x, y, closed)
+    sp_way = _speed_array(speed, x.size)
+    if closed and math.hypot(x[-1] - x[0], y[-1] - y[0]) < 1e-6:
+        x, y, sp_way = x[:-1], y[:-1], sp_way[:-1]
+    if closed:
+        if x.size < 3:
+            raise ValidationError("waypoints", int(x.size), "a closed path needs at least three distinct points")
+        xc = np.append(x, x[0])
+        yc = np.append(y, y[0])
+        spc = np.append(sp_way, sp_way[0])
+    else:
+        xc, yc, spc = x, y, sp_way
+    chord = np.concatenate(([0.0], np.cumsum(np.hypot(np.diff(xc), np.diff(yc)))))
+    bc = "periodic" if closed else ("natural" if xc.size > 2 else "not-a-knot")
+    if xc.size == 2:
+        sx = CubicSpline(chord, xc)
+        sy = CubicSpline(chord, yc)
+    else:
+        sx = CubicSpline(chord, xc, bc_type=bc)
+        sy = CubicSpline(chord, yc, bc_type=bc)
+    # dense arc length of the spline
+    n_dense = max(2000, int(chord[-1] / ds) * 8)
+    u = np.linspace(0.0, chord[-1], n_dense + 1)
+    speed_u = np.hypot(sx(u, 1), sy(u, 1))
+    arc = np.concatenate(([0.0], np.cumsum(0.5 * (speed_u[1:] + speed_u[:-1]) * np.diff(u))))
+    length = float(arc[-1])
+    n_seg = max(1, int(round(length / ds)))
+    ds_out = length / n_seg
+    s_out = np.arange(n_seg + 1) * ds_out
+    u_out = np.interp(s_out, arc, u)
+    dx, dy = sx(u_out, 1), sy(u_out, 1)
+    ddx, ddy = sx(u_out, 2), sy(u_out, 2)
+    px, py = sx(u_out), sy(u_out)
+    heading = np.unwrap(np.arctan2(dy, dx))
+    kappa = (dx * ddy - dy * ddx) / np.power(dx * dx + dy * dy, 1.5)
+    arc_way = np.interp(chord, u, arc)
+    sp = np.interp(s_out, arc_way, spc)
+    if closed:
+        px, py, heading, kappa, sp = px[:-1], py[:-1], heading[:-1], kappa[:-1], sp[:-1]
+    return cls(np.ascontiguousarray(px), np.ascontiguousarray(py), np.ascontiguousarray(heading), np.ascontiguousarray(kappa), np.ascontiguousarray(sp), ds_out, closed, name)
+
+
+def load_waypoints_csv(cls, filename, speed_kmh=None, *, closed=None, ds: float):
+    """Read x, y and optional v (km/h) columns; ``speed_kmh`` overrides v."""
+    import csv
+
+    path = Path(filename)
+    if not path.is_file():
+        raise ValidationError("path", str(filename), "file does not exist")
+    try:
+        with path.open(newline="") as fh:
+            rows = list(csv.reader(fh))
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ValidationError("path", str(filename), f"cannot be read as CSV text ({exc})") from None
+    rows = [r for r in rows if r and any(c.strip() for c in r)]
+    if not rows:
+        raise ValidationError("path", str(filename), "file is empty")
+    header = [h.strip().lower() for h in rows[0]]
+    for col in ("x", "y"):
+        if col not in header:
+            raise ValidationError(f"{path.name}: column {col!r}", header, "missing; need columns x, y and optionally v (km/h)")
+    cols = {name: header.index(name) for name in ("x", "y", "v") if name in header}
+    data = {name: [] for name in cols}
+    for line_no, row in enumerate(rows[1:], start=2):
+        for name, idx in cols.items():
+            cell = row[idx].strip() if idx < len(row) else ""
+            try:
+                value = float(cell)
+            except ValueError:
+                raise ValidationError(f"{path.name}: line {line_no}, column {name!r}", cell, "must be a number") from None
+            if not math.isfinite(value):
+                raise ValidationError(f"{path.name}: line {line_no}, column {name!r}", cell, "must be finite")
+            data[name].append(value)
+    x = np.array(data["x"])
+    y = np.array(data["y"])
+    if speed_kmh is not None:
+        speed = float(speed_kmh) / 3.6
+    elif "v" in data:
+        v = np.array(data["v"])
+        if np.any(v < 0):
+            raise ValidationError(f"{path.name}: column 'v'", float(v.min()), "speeds must be >= 0 km/h")
+        speed = v / 3.6
+    else:
+        raise ValidationError("speed", None, f"{path.name} has no v column: give --speed-kmh")
+    if closed is None:
+        closed = x.size > 3 and math.hypot(x[-1] - x[0], y[-1] - y[0]) < 1e-6
+    return spline_waypoints(cls, x, y, speed, closed=closed, ds=ds, name=path.stem)

@@ -1,0 +1,43 @@
+"""Simulation settings: step sizes, end conditions, initial condition, seed."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+from pathfollow.errors import ValidationError
+from pathfollow.params.base import Params, finite, non_negative, param, positive
+
+
+@dataclasses.dataclass(frozen=True)
+class SimConfig(Params):
+    kind = "sim"
+
+    plant_dt: float = param(0.001, "s", "plant integration step (RK4)", positive)
+    control_dt: float = param(0.01, "s", "controller sample period (zero-order hold)", positive)
+    max_lateral_error: float = param(2.0, "m", "run ends 'off-path' when |e| exceeds this", positive)
+    max_sideslip: float = param(math.radians(20.0), "rad", "run ends 'spun' when |beta| exceeds this", positive)
+    max_time: float = param(0.0, "s", "run ends 'timeout' after this (0 = 2.5x the reference travel time + 20 s)", non_negative)
+    duration: float = param(0.0, "s", "if > 0 the run is 'completed' at this time instead of at the path's end", non_negative)
+    initial_offset: float = param(0.0, "m", "initial lateral offset from the path, positive left", finite)
+    initial_heading: float = param(0.0, "rad", "initial heading relative to the path, positive left", finite)
+    initial_speed: float = param(-1.0, "m/s", "initial speed (< 0: the speed profile's first value)", finite)
+    seed: int = param(0, "-", "seed of every random stream of the run", None)
+    use_true_beta: bool = param(False, "-", "controllers get the true sideslip instead of the observer's estimate", None)
+
+    def validate(self) -> None:
+        ratio = self.control_dt / self.plant_dt
+        if self.control_dt < self.plant_dt - 1e-12:
+            raise ValidationError("sim.control_dt", self.control_dt, f"must be >= plant_dt ({self.plant_dt})")
+        if abs(ratio - round(ratio)) > 1e-6:
+            raise ValidationError("sim.control_dt", self.control_dt, f"must be a whole multiple of plant_dt ({self.plant_dt})")
+        if not isinstance(self.seed, int) or isinstance(self.seed, bool) or self.seed < 0:
+            raise ValidationError("sim.seed", self.seed, "must be an integer >= 0")
+        if not isinstance(self.use_true_beta, bool):
+            raise ValidationError("sim.use_true_beta", self.use_true_beta, "must be true or false")
+        if abs(self.initial_heading) >= math.pi / 2:
+            raise ValidationError("sim.initial_heading", self.initial_heading, "must be within +-90 deg")
+
+    @property
+    def substeps(self) -> int:
+        return int(round(self.control_dt / self.plant_dt))

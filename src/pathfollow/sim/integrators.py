@@ -1,0 +1,83 @@
+"""Fixed-step integrators for the plant.
+
+``make_rk4(derivative)`` returns a compiled classical fourth-order Runge-Kutta
+step for one model; ``make_advance`` wraps it with the steering actuator
+(eq. 14) so that one compiled call advances every plant step of a control
+period. The controller's command is held (zero-order hold) over the period.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+
+def make_rk4(derivative):
+    """Compiled RK4 step ``step(t, x, u, p, dt) -> x_next`` for ``derivative``."""
+
+    @njit
+    def rk4_step(t, x, u, p, dt):
+        k1 = derivative(t, x, u, p)
+        k2 = derivative(t + 0.5 * dt, x + (0.5 * dt) * k1, u, p)
+        k3 = derivative(t + 0.5 * dt, x + (0.5 * dt) * k2, u, p)
+        k4 = derivative(t + dt, x + dt * k3, u, p)
+        return x + (dt / 6.0) * (k1 + 2.0 * k2 + 2.0 * k3 + k4)
+
+    return rk4_step
+
+
+def make_euler(derivative):
+    """Compiled explicit Euler step (for convergence-order comparisons only)."""
+
+    @njit
+    def euler_step(t, x, u, p, dt):
+        return x + dt * derivative(t, x, u, p)
+
+    return euler_step
+
+
+@njit(cache=True)
+def steering_actuator(steer, steer_cmd, dt, max_angle, max_rate, time_constant):
+    """One plant step of the steering actuator: angle and rate limits of eq. 14, optional lag.
+
+    The commanded angle is clipped to +-max_angle; the applied angle moves towards
+    it at the lag's rate (or reaches it in one step with no lag), never faster
+    than max_rate, and never leaves +-max_angle.
+    """
+    target = min(max(steer_cmd, -max_angle), max_angle)
+    if time_constant > 0.0:
+        rate = (target - steer) / max(time_constant, dt)
+    else:
+        rate = (target - steer) / dt
+    rate = min(max(rate, -max_rate), max_rate)
+    new = steer + rate * dt
+    return min(max(new, -max_angle), max_angle)
+
+
+def make_advance(derivative, integrator: str = "rk4"):
+    """Compiled ``advance(t, x, steer, steer_cmd, speed_target, n_steps, dt, p, max_angle, max_rate, tau)``.
+
+    Advances ``n_steps`` plant steps in place of ``x`` and returns
+    ``(t, steer, ok)``; ``ok`` is False as soon as the state is not finite.
+    """
+    step = make_rk4(derivative) if integrator == "rk4" else make_euler(derivative)
+
+    @njit
+    def advance(t, x, steer, steer_cmd, speed_target, n_steps, dt, p, max_angle, max_rate, tau):
+        u = np.empty(2)
+        u[1] = speed_target
+        for _ in range(n_steps):
+            steer = steering_actuator(steer, steer_cmd, dt, max_angle, max_rate, tau)
+            u[0] = steer
+            x_next = step(t, x, u, p, dt)
+            t += dt
+            for i in range(x.shape[0]):
+                x[i] = x_next[i]
+            for i in range(x.shape[0]):
+                if not math.isfinite(x[i]):
+                    return t, steer, False
+        return t, steer, True
+
+    return advance

@@ -1,0 +1,156 @@
+"""Compiled per-sample kernel: advance the plant over one control period, then observe.
+
+One compiled call per controller sample does everything between two samples:
+the steering actuator and RK4 over every plant step, the model's outputs, and
+the projection of the CG and of the front axle onto the path. This keeps the
+Python-level work per sample to the controller itself.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from pathfollow.models.base import OUT_AX, OUT_AY, OUT_BETA, OUT_VX, OUT_VY, OUT_YAW_RATE, STATE_X, STATE_Y, STATE_YAW
+from pathfollow.paths.reference_path import interp_heading, interp_uniform, project_point  # noqa: F401
+from pathfollow.sim.integrators import make_advance
+
+# layout of the observation vector the kernel fills
+O_T = 0
+O_X = 1
+O_Y = 2
+O_YAW = 3
+O_VX = 4
+O_VY = 5
+O_YAW_RATE = 6
+O_AY = 7
+O_BETA = 8
+O_STEER = 9
+O_S = 10
+O_E = 11
+O_HEADING_ERROR = 12
+O_E_RATE = 13
+O_KAPPA = 14
+O_SPEED_REF = 15
+O_E_FRONT = 16
+O_HEADING_ERROR_FRONT = 17
+O_S_FRONT = 18
+O_AX = 19
+O_INDEX = 20
+O_INDEX_FRONT = 21
+N_OBS = 22
+
+_KERNELS: dict[tuple[str, str], tuple] = {}
+
+
+@njit(cache=True)
+def wrap(a):
+    return (a + math.pi) % (2.0 * math.pi) - math.pi
+
+
+# layout of the run-constant configuration vector
+C_N_SUB = 0
+C_DT = 1
+C_MAX_ANGLE = 2
+C_MAX_RATE = 3
+C_TAU = 4
+C_DS = 5
+C_LENGTH = 6
+C_CLOSED = 7
+C_TURN = 8
+C_WINDOW = 9
+C_LF = 10
+C_STEER_CMD = 11
+C_SPEED_TARGET = 12
+N_CFG = 13
+
+
+def pack_path(path) -> np.ndarray:
+    """Path samples as one C-contiguous (5, N) array: x, y, heading, curvature, speed."""
+    return np.ascontiguousarray(np.vstack([path.x, path.y, path.heading, path.curvature, path.speed]))
+
+
+def make_kernel(model, integrator: str = "rk4"):
+    """(observe, step) compiled for ``model``; cached per process.
+
+    ``observe(x, p, path2d, cfg, obs)`` fills ``obs`` from the state;
+    ``step(x, p, path2d, cfg, obs) -> ok`` advances one control period with the
+    command and speed target in ``cfg`` and then observes. Few, array-only
+    arguments keep numba's per-call dispatch cost near one microsecond.
+    """
+    key = (model.name, integrator)
+    if key in _KERNELS:
+        return _KERNELS[key]
+    advance = make_advance(model.derivative, integrator)
+    outputs = model.outputs
+
+    @njit
+    def observe(x, p, path2d, cfg, obs):
+        px = path2d[0]
+        py = path2d[1]
+        ph = path2d[2]
+        pk = path2d[3]
+        pv = path2d[4]
+        ds = cfg[C_DS]
+        length = cfg[C_LENGTH]
+        closed = cfg[C_CLOSED] > 0.5
+        turn = cfg[C_TURN]
+        window = int(cfg[C_WINDOW])
+        lf = cfg[C_LF]
+        idx = int(obs[O_INDEX])
+        idx_f = int(obs[O_INDEX_FRONT])
+        t = obs[O_T]
+        u = np.empty(2)
+        u[0] = obs[O_STEER]
+        u[1] = cfg[C_SPEED_TARGET]
+        out = outputs(t, x, u, p)
+        xx = x[STATE_X]
+        yy = x[STATE_Y]
+        yaw = x[STATE_YAW]
+        s, e, i, _ = project_point(px, py, ds, length, closed, xx, yy, idx, window)
+        path_heading = interp_heading(ph, ds, closed, turn, s)
+        he = wrap(yaw - path_heading)
+        fx = xx + lf * math.cos(yaw)
+        fy = yy + lf * math.sin(yaw)
+        s_f, e_f, i_f, _ = project_point(px, py, ds, length, closed, fx, fy, idx_f, window)
+        he_f = wrap(yaw - interp_heading(ph, ds, closed, turn, s_f))
+        vx = out[OUT_VX]
+        vy = out[OUT_VY]
+        obs[O_X] = xx
+        obs[O_Y] = yy
+        obs[O_YAW] = yaw
+        obs[O_VX] = vx
+        obs[O_VY] = vy
+        obs[O_YAW_RATE] = out[OUT_YAW_RATE]
+        obs[O_AY] = out[OUT_AY]
+        obs[O_BETA] = out[OUT_BETA]
+        obs[O_S] = s
+        obs[O_E] = e
+        obs[O_HEADING_ERROR] = he
+        # Frenet: de/dt = vx*sin(e_psi) + vy*cos(e_psi)
+        obs[O_E_RATE] = vx * math.sin(he) + vy * math.cos(he)
+        obs[O_KAPPA] = interp_uniform(pk, ds, closed, s)
+        obs[O_SPEED_REF] = interp_uniform(pv, ds, closed, s)
+        obs[O_E_FRONT] = e_f
+        obs[O_HEADING_ERROR_FRONT] = he_f
+        obs[O_S_FRONT] = s_f
+        obs[O_AX] = out[OUT_AX]
+        obs[O_INDEX] = i
+        obs[O_INDEX_FRONT] = i_f
+
+    @njit
+    def step(x, p, path2d, cfg, obs):
+        t, steer, ok = advance(obs[O_T], x, obs[O_STEER], cfg[C_STEER_CMD], cfg[C_SPEED_TARGET], int(cfg[C_N_SUB]), cfg[C_DT], p, cfg[C_MAX_ANGLE], cfg[C_MAX_RATE], cfg[C_TAU])
+        obs[O_T] = t
+        obs[O_STEER] = steer
+        if ok:
+            observe(x, p, path2d, cfg, obs)
+            for k in range(N_OBS):
+                if not math.isfinite(obs[k]):
+                    ok = False
+        return ok
+
+    _KERNELS[key] = (observe, step)
+    return observe, step
