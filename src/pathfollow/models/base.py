@@ -56,7 +56,14 @@ class VehicleModel:
     pack: Callable[..., np.ndarray]
     initial_state: Callable[..., np.ndarray]
     uses_tire: bool = False
+    # optional: the same right-hand side written into a preallocated buffer,
+    # derivative_into(t, x, u, p, dx); the integrator uses it to avoid allocations
+    derivative_into: Callable[..., None] | None = None
     input_names: tuple[str, ...] = INPUT_NAMES
+    # named slots of the parameter vector that faults and sweeps may change during a run,
+    # e.g. "external_lateral_force" (N, at the CG), "external_yaw_moment" (N m),
+    # "friction_scale_left"/"friction_scale_right" (multipliers of mu per side)
+    param_index: dict = dataclasses.field(default_factory=dict)
 
     @property
     def n_states(self) -> int:

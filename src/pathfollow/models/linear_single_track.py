@@ -29,7 +29,9 @@ P_CF = 4
 P_CR = 5
 P_MU = 6
 P_SPEED_TAU = 7
-N_PARAMS = 8
+P_EXT_FY = 8  # external lateral force at the CG (N): crosswind, faults
+P_EXT_MZ = 9  # external yaw moment (N m)
+N_PARAMS = 10
 
 SPEED_TIME_CONSTANT = 0.5  # s, longitudinal speed tracking lag
 
@@ -59,8 +61,8 @@ def _lateral(vx, beta, r, delta, p):
     cf = p[P_MU] * p[P_CF]
     cr = p[P_MU] * p[P_CR]
     v = max(vx, MIN_SPEED)
-    beta_dot = -(cf + cr) / (m * v) * beta - (1.0 + (lf * cf - lr * cr) / (m * v * v)) * r + cf / (m * v) * delta
-    r_dot = -(lf * cf - lr * cr) / iz * beta - (lf * lf * cf + lr * lr * cr) / (iz * v) * r + lf * cf / iz * delta
+    beta_dot = -(cf + cr) / (m * v) * beta - (1.0 + (lf * cf - lr * cr) / (m * v * v)) * r + cf / (m * v) * delta + p[P_EXT_FY] / (m * v)
+    r_dot = -(lf * cf - lr * cr) / iz * beta - (lf * lf * cf + lr * lr * cr) / (iz * v) * r + lf * cf / iz * delta + p[P_EXT_MZ] / iz
     return beta_dot, r_dot
 
 
@@ -116,4 +118,5 @@ MODEL = VehicleModel(
     pack=pack,
     initial_state=initial_state,
     uses_tire=False,
+    param_index={"external_lateral_force": P_EXT_FY, "external_yaw_moment": P_EXT_MZ},
 )

@@ -56,6 +56,61 @@ def steering_actuator(steer, steer_cmd, dt, max_angle, max_rate, time_constant):
     return min(max(new, -max_angle), max_angle)
 
 
+def make_rk4_into(derivative_into):
+    """RK4 step on preallocated buffers: ``step(t, x, u, p, dt, k1, k2, k3, k4, tmp)`` updates x in place."""
+
+    @njit
+    def rk4_step_into(t, x, u, p, dt, k1, k2, k3, k4, tmp):
+        n = x.shape[0]
+        derivative_into(t, x, u, p, k1)
+        for i in range(n):
+            tmp[i] = x[i] + 0.5 * dt * k1[i]
+        derivative_into(t + 0.5 * dt, tmp, u, p, k2)
+        for i in range(n):
+            tmp[i] = x[i] + 0.5 * dt * k2[i]
+        derivative_into(t + 0.5 * dt, tmp, u, p, k3)
+        for i in range(n):
+            tmp[i] = x[i] + dt * k3[i]
+        derivative_into(t + dt, tmp, u, p, k4)
+        for i in range(n):
+            x[i] = x[i] + (dt / 6.0) * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i])
+
+    return rk4_step_into
+
+
+def make_advance_model(model, integrator: str = "rk4"):
+    """``make_advance`` for a model, on preallocated buffers when the model offers them."""
+    if integrator == "rk4" and model.derivative_into is not None:
+        return _make_advance_into(model.derivative_into)
+    return make_advance(model.derivative, integrator)
+
+
+def _make_advance_into(derivative_into):
+    step = make_rk4_into(derivative_into)
+
+    @njit
+    def advance(t, x, steer, steer_cmd, speed_target, n_steps, dt, p, max_angle, max_rate, tau):
+        u = np.empty(2)
+        u[1] = speed_target
+        n = x.shape[0]
+        k1 = np.empty(n)
+        k2 = np.empty(n)
+        k3 = np.empty(n)
+        k4 = np.empty(n)
+        tmp = np.empty(n)
+        for _ in range(n_steps):
+            steer = steering_actuator(steer, steer_cmd, dt, max_angle, max_rate, tau)
+            u[0] = steer
+            step(t, x, u, p, dt, k1, k2, k3, k4, tmp)
+            t += dt
+            for i in range(n):
+                if not math.isfinite(x[i]):
+                    return t, steer, False
+        return t, steer, True
+
+    return advance
+
+
 def make_advance(derivative, integrator: str = "rk4"):
     """Compiled ``advance(t, x, steer, steer_cmd, speed_target, n_steps, dt, p, max_angle, max_rate, tau)``.
 

@@ -15,7 +15,7 @@ from numba import njit
 
 from pathfollow.models.base import OUT_AX, OUT_AY, OUT_BETA, OUT_VX, OUT_VY, OUT_YAW_RATE, STATE_X, STATE_Y, STATE_YAW
 from pathfollow.paths.reference_path import interp_heading, interp_uniform, project_point  # noqa: F401
-from pathfollow.sim.integrators import make_advance
+from pathfollow.sim.integrators import make_advance_model
 
 # layout of the observation vector the kernel fills
 O_T = 0
@@ -83,7 +83,7 @@ def make_kernel(model, integrator: str = "rk4"):
     key = (model.name, integrator)
     if key in _KERNELS:
         return _KERNELS[key]
-    advance = make_advance(model.derivative, integrator)
+    advance = make_advance_model(model, integrator)
     outputs = model.outputs
 
     @njit

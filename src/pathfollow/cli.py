@@ -1,0 +1,300 @@
+"""Command-line interface: argument parsing only; the work lives in the layers below.
+
+Exit status: 0 whenever a command produced its result (whatever a run's status),
+2 for bad input (one line naming the field, the value and what is allowed),
+1 only for an internal error.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from pathlib import Path
+from typing import Any, Sequence
+
+from pathfollow import __version__
+from pathfollow.errors import ValidationError
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message: str) -> None:  # one line, exit 2
+        self.exit(2, f"pathfollow: error: {message}\n")
+
+
+def _parse_assignment(text: str, option: str) -> tuple[str, str]:
+    if "=" not in text:
+        raise ValidationError(option, text, "must be NAME=VALUE")
+    name, value = text.split("=", 1)
+    name = name.strip()
+    if not name or not name.replace("_", "a").replace("-", "a").isalnum():
+        raise ValidationError(option, text, "NAME must be a parameter name (letters, digits, _)")
+    return name, value.strip()
+
+
+def _finite(option: str, value: float | None, *, positive: bool = False, non_negative: bool = False) -> None:
+    if value is None:
+        return
+    if not math.isfinite(value):
+        raise ValidationError(option, value, "must be finite")
+    if positive and value <= 0:
+        raise ValidationError(option, value, "must be > 0")
+    if non_negative and value < 0:
+        raise ValidationError(option, value, "must be >= 0")
+
+
+def _add_case_options(p: argparse.ArgumentParser, *, controller: bool = True) -> None:
+    src = p.add_mutually_exclusive_group(required=True)
+    src.add_argument("--scenario", help="built-in scenario name (see `pathfollow scenario list`)")
+    src.add_argument("--path", dest="path_file", help="reference path CSV with columns x, y and optional v (km/h)")
+    p.add_argument("--speed-kmh", type=float, help="constant speed (km/h): overrides the scenario's or the CSV's")
+    if controller:
+        p.add_argument("--controller", required=True, help="controller name (see `pathfollow controllers`)")
+        p.add_argument("--gain", action="append", default=[], metavar="NAME=VALUE", help="change a controller parameter (repeatable)")
+    p.add_argument("--plant", default="dual-track", help="plant model: dual-track (default), nonlinear-single-track, linear-single-track")
+    p.add_argument("--mass", type=float, help="true vehicle mass (kg); the controller keeps the nominal 1270 kg")
+    p.add_argument("--tire", default="A", help="plant tyre: A (215/55 R17, default) or B (185/65 R15)")
+    p.add_argument("--mu", type=float, help="road friction coefficient (default 0.85)")
+    p.add_argument("--initial-offset-m", type=float, default=0.0, help="initial lateral offset (m, positive left)")
+    p.add_argument("--initial-heading-deg", type=float, default=0.0, help="initial heading relative to the path (deg, positive left)")
+    p.add_argument("--plant-dt", type=float, default=0.001, help="plant RK4 step (s)")
+    p.add_argument("--control-dt", type=float, default=0.01, help="controller sample period (s)")
+    p.add_argument("--seed", type=int, default=0, help="seed of every random stream")
+    p.add_argument("--true-beta", action="store_true", help="controllers get the true sideslip instead of the observer's estimate")
+    p.add_argument("--observer", default="sto", help="sideslip observer for controllers that need beta (default sto)")
+    p.add_argument("--fault", action="append", default=[], metavar="NAME[:PARAM=VALUE,...]", help="inject a fault (repeatable; see `pathfollow faults`)")
+    p.add_argument("--steer-lag", type=float, help="steering actuator time constant (s)")
+
+
+def _case_from_args(args: argparse.Namespace, controller: str | None = None):
+    from pathfollow.experiments.case import Case
+    from pathfollow.params.vehicle import C_CLASS
+    from pathfollow.sim.config import SimConfig
+
+    _finite("--speed-kmh", args.speed_kmh, positive=True)
+    _finite("--mass", args.mass, positive=True)
+    _finite("--mu", args.mu, positive=True)
+    _finite("--initial-offset-m", args.initial_offset_m)
+    _finite("--initial-heading-deg", args.initial_heading_deg)
+    _finite("--plant-dt", args.plant_dt, positive=True)
+    _finite("--control-dt", args.control_dt, positive=True)
+    _finite("--steer-lag", args.steer_lag, non_negative=True)
+    if args.seed < 0:
+        raise ValidationError("--seed", args.seed, "must be >= 0")
+    vehicle_changes: dict[str, Any] = {}
+    if args.mass is not None:
+        vehicle_changes["mass"] = args.mass
+    if args.mu is not None:
+        vehicle_changes["friction"] = args.mu
+    if args.steer_lag is not None:
+        vehicle_changes["steering_time_constant"] = args.steer_lag
+    vehicle = C_CLASS.replace(**vehicle_changes)
+    sim = SimConfig(
+        plant_dt=args.plant_dt,
+        control_dt=args.control_dt,
+        initial_offset=args.initial_offset_m,
+        initial_heading=math.radians(args.initial_heading_deg),
+        seed=args.seed,
+        use_true_beta=bool(args.true_beta),
+    )
+    gains = dict(_parse_assignment(g, "--gain") for g in getattr(args, "gain", []))
+    path_file = args.path_file
+    if path_file is not None and not Path(path_file).is_file():
+        raise ValidationError("--path", path_file, "file does not exist")
+    case = Case(
+        scenario=args.scenario,
+        path_file=path_file,
+        speed_kmh=args.speed_kmh,
+        controller=controller or args.controller,
+        gains=gains,
+        plant=args.plant,
+        vehicle=vehicle,
+        tire=str(args.tire).upper() if str(args.tire).upper() in ("A", "B") else args.tire,
+        observer=None if str(args.observer).lower() == "none" else args.observer,
+        sim=sim,
+        faults=tuple(args.fault),
+    )
+    return case
+
+
+def _fmt(value: Any, digits: int = 4) -> str:
+    if value is None:
+        return "-"
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, float):
+        return f"{value:.{digits}g}"
+    return str(value)
+
+
+def _print_table(rows: list[dict[str, Any]], columns: Sequence[str]) -> None:
+    cells = [[_fmt(r.get(c)) for c in columns] for r in rows]
+    widths = [max(len(c), *(len(row[i]) for row in cells)) for i, c in enumerate(columns)]
+    print("  ".join(c.ljust(w) for c, w in zip(columns, widths)))
+    print("  ".join("-" * w for w in widths))
+    for row in cells:
+        print("  ".join(v.ljust(w) for v, w in zip(row, widths)))
+
+
+# ---------------------------------------------------------------------- commands
+def cmd_run(args: argparse.Namespace) -> int:
+    from pathfollow.experiments.case import build_path_and_cones, run_case, validate_case, write_run
+
+    case = _case_from_args(args)
+    validate_case(case)
+    build_path_and_cones(case)  # a bad scenario or path file fails before any simulation
+    output = run_case(case)
+    write_run(Path(args.out), output)
+    m = output.metrics
+    summary = {k: m.get(k) for k in ("status", "sim_time_s", "wall_time_s", "max_abs_lateral_error_m", "rms_lateral_error_m", "iwpei", "steer_tv_per_s", "cone_hits", "step_time_median_us")}
+    summary["controller"] = case.controller
+    _print_table([summary], ["controller", "status", "sim_time_s", "wall_time_s", "max_abs_lateral_error_m", "rms_lateral_error_m", "iwpei", "steer_tv_per_s", "cone_hits", "step_time_median_us"])
+    if m.get("message"):
+        print(m["message"])
+    print(f"wrote {Path(args.out) / 'trace.csv'} and {Path(args.out) / 'metrics.json'}")
+    return 0
+
+
+def cmd_controllers(args: argparse.Namespace) -> int:
+    from pathfollow.controllers.registry import controller_class, controller_names
+
+    out = []
+    for name in controller_names(available_only=False):
+        try:
+            cls = controller_class(name)
+        except ImportError as exc:
+            out.append({"name": name, "available": False, "reason": str(exc)})
+            continue
+        out.append({"name": name, "available": True, "description": cls.description, "needs_beta": bool(getattr(cls, "needs_beta", False)), "parameters": cls.params_type.describe()})
+    if args.json:
+        from pathfollow.io import clean_json
+
+        print(json.dumps(clean_json(out), indent=2))
+        return 0
+    for entry in out:
+        if not entry["available"]:
+            print(f"{entry['name']}  (not available: {entry['reason']})\n")
+            continue
+        print(f"{entry['name']}: {entry['description']}")
+        for prm in entry["parameters"]:
+            print(f"    {prm['name']:<24} {_fmt(prm['default']):>12} {prm['unit']:<10} {prm['doc']}")
+        print()
+    return 0
+
+
+def cmd_gains(args: argparse.Namespace) -> int:
+    from pathfollow.analysis.gains import format_gains_report, gains_report
+
+    kw = {k: getattr(args, k) for k in ("k1", "k2", "lambda1", "lambda2", "xi_plus") if getattr(args, k) is not None}
+    for k, v in kw.items():
+        _finite(f"--{k.replace('_', '-')}", v)
+    report = gains_report(**kw)
+    if args.json:
+        from pathfollow.io import clean_json
+
+        print(json.dumps(clean_json(report), indent=2))
+    else:
+        print(format_gains_report(report))
+    return 0
+
+
+def cmd_scenario(args: argparse.Namespace) -> int:
+    from pathfollow.scenarios.registry import describe_scenarios, get_scenario
+
+    if args.scenario_command == "list":
+        entries = describe_scenarios()
+        if args.json:
+            from pathfollow.io import clean_json
+
+            print(json.dumps(clean_json(entries), indent=2))
+            return 0
+        for e in entries:
+            print(f"{e['name']:<12} v{e.get('version', '')}  {e.get('description', '')}")
+        return 0
+    params = dict(_parse_assignment(p, "--param") for p in args.param)
+    scenario = get_scenario(args.name, **{k: _num(v) for k, v in params.items()})
+    from pathfollow.io import write_frame_csv
+
+    out = Path(args.out)
+    write_frame_csv(out / "path.csv", scenario.path.to_frame())
+    written = [out / "path.csv"]
+    if scenario.cones is not None:
+        write_frame_csv(out / "cones.csv", scenario.cones_frame())
+        written.append(out / "cones.csv")
+    print("wrote " + ", ".join(str(w) for w in written))
+    return 0
+
+
+def _num(text: str) -> Any:
+    try:
+        v = float(text)
+    except ValueError:
+        return text
+    return int(v) if v.is_integer() and "." not in text and "e" not in text.lower() else v
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = _Parser(prog="pathfollow", description="Path-following control toolkit: run, compare and reproduce.")
+    parser.add_argument("--version", action="version", version=f"pathfollow {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
+
+    p = sub.add_parser("run", help="simulate one controller on one scenario or path")
+    _add_case_options(p)
+    p.add_argument("--out", required=True, help="output directory (trace.csv, metrics.json)")
+    p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("controllers", help="list controllers with their parameters, defaults and units")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_controllers)
+
+    p = sub.add_parser("gains", help="check the STA gains against the stability conditions")
+    for name, doc in (("k1", "STA gain k1"), ("k2", "STA gain k2"), ("lambda1", "Lyapunov P parameter lambda1"), ("lambda2", "Lyapunov P parameter lambda2"), ("xi-plus", "perturbation bound xi+")):
+        p.add_argument(f"--{name}", type=float, dest=name.replace("-", "_"), help=doc)
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_gains)
+
+    p = sub.add_parser("scenario", help="list or export scenarios")
+    ssub = p.add_subparsers(dest="scenario_command", required=True, parser_class=_Parser)
+    q = ssub.add_parser("list", help="list scenarios")
+    q.add_argument("--json", action="store_true")
+    q = ssub.add_parser("export", help="write DIR/path.csv (and DIR/cones.csv)")
+    q.add_argument("name")
+    q.add_argument("--param", action="append", default=[], metavar="NAME=VALUE", help="scenario parameter (repeatable)")
+    q.add_argument("--out", required=True)
+    p.set_defaults(func=cmd_scenario)
+
+    _add_experiment_commands(sub)
+    return parser
+
+
+def _add_experiment_commands(sub) -> None:
+    """compare, robustness, reproduce, sweep, faults: defined in cli_experiments."""
+    try:
+        from pathfollow.cli_experiments import add_commands
+    except ImportError:
+        return
+    add_commands(sub, _add_case_options, _case_from_args, _print_table)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.func(args) or 0)
+    except ValidationError as exc:
+        print(f"pathfollow: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("pathfollow: interrupted", file=sys.stderr)
+        return 130
+    except Exception as exc:  # internal error: exit 1 with a one-line message and the traceback
+        import traceback
+
+        traceback.print_exc()
+        print(f"pathfollow: internal error: {type(exc).__name__}: {exc}", file=sys.stderr)
+        return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,137 @@
+"""CLI commands for experiments: compare, robustness, reproduce (argument parsing only)."""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+from typing import Callable
+
+from pathfollow.errors import ValidationError
+
+
+class Progress:
+    """A progress display on stderr (rich when it is a terminal, plain lines otherwise)."""
+
+    def __init__(self, total: int | None = None, label: str = "runs") -> None:
+        self.total = total
+        self.done = 0
+        self.label = label
+        self.t0 = time.perf_counter()
+
+    def stage(self, text: str) -> None:
+        import sys
+
+        print(f"[{time.perf_counter() - self.t0:6.1f} s] {text}", file=sys.stderr, flush=True)
+
+    def __call__(self, i, case, result) -> None:
+        import sys
+
+        self.done += 1
+        status = getattr(result, "metrics", {}).get("status", "error") if not isinstance(result, BaseException) else f"error: {result}"
+        total = f"/{self.total}" if self.total else ""
+        name = case.label or case.controller
+        print(f"[{time.perf_counter() - self.t0:6.1f} s] {self.done}{total} {name} on {case.scenario or case.path_file}: {status}", file=sys.stderr, flush=True)
+
+
+def _controllers(text: str) -> list[str]:
+    from pathfollow.controllers.registry import controller_class
+
+    names = [n.strip() for n in text.split(",") if n.strip()]
+    if not names:
+        raise ValidationError("--controllers", text, "give a comma-separated list of controller names")
+    for n in names:
+        controller_class(n)
+    return names
+
+
+def _workers(n: int | None) -> int:
+    from pathfollow.experiments.executor import default_workers
+
+    if n is None:
+        return default_workers()
+    if n < 1:
+        raise ValidationError("--workers", n, "must be >= 1")
+    return n
+
+
+def add_commands(sub, add_case_options: Callable, case_from_args: Callable, print_table: Callable) -> None:
+    def cmd_compare(args: argparse.Namespace) -> int:
+        from pathfollow.experiments.case import build_path_and_cones, validate_case
+        from pathfollow.experiments.compare import TABLE_COLUMNS, compare
+        from pathfollow.reports.reproduce_report import write_comparison_with_figures
+
+        names = _controllers(args.controllers)
+        base = case_from_args(args, controller=names[0])
+        for n in names:
+            import dataclasses
+
+            validate_case(dataclasses.replace(base, controller=n))
+        build_path_and_cones(base)
+        prog = Progress(len(names))
+        comp = compare(base, names, workers=_workers(args.workers), on_done=prog)
+        write_comparison_with_figures(Path(args.out), comp, base.scenario or Path(base.path_file).stem)
+        print_table(comp.rows, list(TABLE_COLUMNS))
+        print(f"wrote {Path(args.out) / 'table.csv'}, runs/ and figures/")
+        return 0
+
+    def cmd_robustness(args: argparse.Namespace) -> int:
+        import pandas as pd
+
+        from pathfollow.experiments.case import build_path_and_cones
+        from pathfollow.experiments.compare import write_comparison
+        from pathfollow.experiments.robustness import MASSES_KG, TIRES, robustness
+        from pathfollow.io import write_frame_csv
+        from pathfollow.reports.figures import iwpei_bars
+
+        names = _controllers(args.controllers)
+        base = case_from_args(args, controller=names[0])
+        build_path_and_cones(base)
+        prog = Progress(len(names) * len(MASSES_KG) * len(TIRES))
+        comp, per_rows = robustness(base, names, workers=_workers(args.workers), on_done=prog)
+        out = Path(args.out)
+        write_comparison(out, comp, label=lambda o: o.case.label.replace("/", "_"))
+        # Table V: one row per controller
+        write_frame_csv(out / "table.csv", pd.DataFrame(per_rows))
+        write_frame_csv(out / "variants.csv", pd.DataFrame(comp.rows))
+        iwpei_bars(comp.rows, out / "figures" / "iwpei_bars.png")
+        print_table(per_rows, ["controller", "per", "iwpei_min", "iwpei_max", "n_completed", "n_variants"])
+        print(f"wrote {out / 'table.csv'} (Per per controller), variants.csv and figures/iwpei_bars.png")
+        return 0
+
+    def cmd_reproduce(args: argparse.Namespace) -> int:
+        from pathfollow.experiments.reproduce import reproduce
+        from pathfollow.reports.reproduce_report import write_reproduce
+
+        prog = Progress()
+        prog.stage(f"reproduce ({'quick' if args.quick else 'full'}) -> {args.out}")
+        res = reproduce(quick=args.quick, workers=_workers(args.workers), on_done=prog, on_stage=prog.stage)
+        report = write_reproduce(Path(args.out), res)
+        print("Table III (handling): IWPEI % ours vs paper")
+        print_table(res.table3, ["controller", "status", "iwpei_pct", "iwpei_pct_paper", "compute_time_median_us", "compute_time_paper_ms"])
+        print("\nTable IV (dlc-120): IWPEI % ours vs paper")
+        print_table(res.table4, ["controller", "status", "iwpei_pct", "iwpei_pct_paper", "cone_hits", "compute_time_median_us", "compute_time_paper_ms"])
+        print("\nTable V: Per % ours vs paper")
+        print_table(res.table5, ["scenario", "controller", "per_pct", "per_pct_paper"])
+        print(f"\nwrote {Path(args.out)}/table3.csv, table4.csv, table5.csv, report.md and {report} in {res.wall_time_s:.1f} s")
+        return 0
+
+    p = sub.add_parser("compare", help="compare controllers on one scenario (table, runs, figures)")
+    add_case_options(p, controller=False)
+    p.add_argument("--controllers", default="stanley,smc,mpc,sta", help="comma-separated controller names")
+    p.add_argument("--out", required=True)
+    p.add_argument("--workers", type=int, help="worker processes (default: up to 2)")
+    p.set_defaults(func=cmd_compare)
+
+    p = sub.add_parser("robustness", help="each controller on six plants (mass x tyre): Per (Table V), Fig. 15")
+    add_case_options(p, controller=False)
+    p.add_argument("--controllers", default="stanley,smc,mpc,sta")
+    p.add_argument("--out", required=True)
+    p.add_argument("--workers", type=int)
+    p.set_defaults(func=cmd_robustness)
+
+    p = sub.add_parser("reproduce", help="regenerate Tables III-V and Figures 7-15 beside the paper's numbers")
+    p.add_argument("--out", default="results/reproduce", help="output directory (default results/reproduce)")
+    p.add_argument("--quick", action="store_true", help="shorter runs and fewer variants (under 2 minutes)")
+    p.add_argument("--workers", type=int)
+    p.set_defaults(func=cmd_reproduce)

@@ -1,0 +1,105 @@
+"""Compare controllers on one scenario with shared IWPEI normalisers.
+
+Within one comparison every run is scored with the same normalisers: the
+largest max(|e_trc|, |e_yawrate|) and the largest |delta_f| over all runs
+compared (docs/paper-notes.md, "IWPEI normalisation").
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+from typing import Any, Callable, Sequence
+
+from pathfollow.experiments.case import Case, RunOutput, run_record, score
+from pathfollow.experiments.executor import run_cases
+
+TABLE_COLUMNS = (
+    "controller", "status", "iwpei", "iate", "iape", "iasa", "max_abs_lateral_error_m", "rms_lateral_error_m",
+    "steer_tv_per_s", "cone_hits", "step_time_median_us",
+)
+
+
+@dataclasses.dataclass
+class Comparison:
+    outputs: list[RunOutput]
+    rows: list[dict[str, Any]]
+    norm_error: float | None
+    norm_steer: float | None
+    errors: dict[str, str]
+
+    def table(self):
+        import pandas as pd
+
+        return pd.DataFrame(self.rows)
+
+
+def rescore(outputs: Sequence[RunOutput], norm_error: float | None = None, norm_steer: float | None = None) -> tuple[float | None, float | None]:
+    """Score every output again with normalisers shared by all of them."""
+    from pathfollow.metrics.iwpei import comparison_normalisers
+
+    if norm_error is None or norm_steer is None:
+        ne, ns = comparison_normalisers([o.result.columns for o in outputs])
+        norm_error = ne if norm_error is None else norm_error
+        norm_steer = ns if norm_steer is None else norm_steer
+    for o in outputs:
+        o.metrics = score(o.case, o.result, o.cones, norm_error=norm_error, norm_steer=norm_steer)
+    return norm_error, norm_steer
+
+
+def table_row(o: RunOutput, extra: dict[str, Any] | None = None) -> dict[str, Any]:
+    m = o.metrics
+    row = {c: m.get(c) for c in TABLE_COLUMNS}
+    row["controller"] = o.case.controller
+    for c in ("iwpei_norm_error", "iwpei_norm_steer", "rms_heading_error_rad", "max_abs_beta_rad", "max_abs_ay_mps2",
+              "step_time_p99_us", "step_time_max_us", "step_time_total_ms", "solver_failures", "share_at_rate_limit", "sim_time_s", "wall_time_s"):
+        row[c] = m.get(c)
+    if extra:
+        row.update(extra)
+    return row
+
+
+def compare(base: Case, controllers: Sequence[str], *, workers: int = 1, on_done: Callable | None = None,
+            norm_error: float | None = None, norm_steer: float | None = None) -> Comparison:
+    cases = [dataclasses.replace(base, controller=name, label=name) for name in controllers]
+    results = run_cases(cases, workers=workers, on_done=on_done)
+    outputs = [r for r in results if isinstance(r, RunOutput)]
+    errors = {c.controller: f"{type(r).__name__}: {r}" for c, r in zip(cases, results) if not isinstance(r, RunOutput)}
+    ne, ns = rescore(outputs, norm_error, norm_steer) if outputs else (None, None)
+    rows = [table_row(o) for o in outputs]
+    for name, err in errors.items():
+        rows.append({"controller": name, "status": "error", "message": err})
+    return Comparison(outputs, rows, ne, ns, errors)
+
+
+def write_comparison(out_dir: Path, comp: Comparison, *, subdir: str = "runs", label: Callable[[RunOutput], str] | None = None) -> None:
+    """``table.csv``/``.json``/``.md`` and each run's trace and metrics in ``runs/<label>/``."""
+    import pandas as pd
+
+    from pathfollow.experiments.case import write_run
+    from pathfollow.io import write_frame_csv, write_json, write_text
+
+    out_dir = Path(out_dir)
+    for o in comp.outputs:
+        write_run(out_dir / subdir / (label(o) if label else o.case.controller), o)
+    frame = pd.DataFrame(comp.rows)
+    write_frame_csv(out_dir / "table.csv", frame)
+    write_json(out_dir / "table.json", {"rows": comp.rows, "iwpei_norm_error": comp.norm_error, "iwpei_norm_steer": comp.norm_steer,
+                                        "errors": comp.errors, **(run_record(comp.outputs[0].case) if comp.outputs else {})})
+    write_text(out_dir / "table.md", markdown_table(frame))
+
+
+def markdown_table(frame, digits: int = 4) -> str:
+    cols = list(frame.columns)
+
+    def fmt(v):
+        if v is None or (isinstance(v, float) and v != v):
+            return "-"
+        if isinstance(v, float):
+            return f"{v:.{digits}g}"
+        return str(v)
+
+    lines = ["| " + " | ".join(cols) + " |", "|" + "|".join("---" for _ in cols) + "|"]
+    for _, r in frame.iterrows():
+        lines.append("| " + " | ".join(fmt(r[c]) for c in cols) + " |")
+    return "\n".join(lines) + "\n"

@@ -1,0 +1,150 @@
+"""Regenerate the paper's evaluation (section IV) beside its published numbers.
+
+Tables III and IV: IWPEI and computation time of Stanley, SMC, MPC and STA on
+the handling course (normal driving) and the 120 km/h double lane change
+(fierce driving); Table V: Per over the six robustness plants. The abstract's
+"reductions" are percentage-point differences of IWPEI (87.1 - 46.6 = 40.5);
+both the points and the relative reductions are reported. Nothing here is
+tuned to agree with the paper.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from typing import Any, Callable
+
+from pathfollow.experiments.case import Case
+from pathfollow.experiments.compare import Comparison, compare
+from pathfollow.experiments.robustness import MASSES_KG, TIRES, robustness
+from pathfollow.sim.config import SimConfig
+
+PAPER_CONTROLLERS = ("stanley", "smc", "mpc", "sta")
+
+# published values, percent and milliseconds
+PAPER_TABLE3 = {"stanley": (87.1, 70.2), "smc": (72.4, 93.6), "mpc": (57.5, 337.0), "sta": (46.6, 95.0)}
+PAPER_TABLE4 = {"stanley": (80.8, 76.0), "smc": (42.3, 94.0), "mpc": (25.1, 314.0), "sta": (18.3, 96.0)}
+PAPER_TABLE5 = {"stanley": 29.4, "smc": 29.1, "mpc": 12.7, "sta": 6.8}
+PAPER_REDUCTIONS = {
+    "handling": {"stanley": 40.5, "smc": 25.8, "mpc": 10.9},
+    "dlc-120": {"stanley": 62.5, "smc": 24.0, "mpc": 6.8},
+    "per": {"stanley": 22.6, "smc": 22.3, "mpc": 5.9},
+}
+
+OPEN_CHOICES = [
+    "CarSim's handling course geometry is not public: a synthesized course meeting every figure the paper gives is used (scenario `handling`).",
+    "The exact ISO 3888-1 course cannot be driven at 120 km/h with mu = 0.85: `dlc-120` keeps the ISO widths and offset and lengthens the transitions until the reference's peak lateral acceleration is 0.7*mu*g.",
+    "IWPEI normalisers (max(|e_trc|, |e_yawrate|) and |delta_f|max) are not given: within each comparison the largest values over all runs compared are used.",
+    "max(|e_trc|, |e_yawrate|) mixes metres and rad/s; it is taken numerically in SI units.",
+    "'Computation time' in Tables III-IV is not defined (total or per step, and on which hardware): we report the total controller compute time of each run and the per-step median and p99.",
+    "The abstract's 'reductions' are percentage-point differences of IWPEI and Per, not relative reductions: both are reported.",
+    "The STA super-twisting terms are scaled by m/(mu*Cf) like the equivalent control (the reading consistent with eq. 29); `sta-literal` is the formula as printed.",
+    "The paper's gains break its own condition k2 = 0.5*lambda2*k1 (2.7 vs 5): the paper's gains are used as published (see `pathfollow gains`).",
+    "The sideslip observer (the paper's ref. 44) is not given: a super-twisting observer on the single-track model is used.",
+    "The MPC of ref. 37 is not specified in the paper: a nonlinear MPC over previewed path points with a lateral-acceleration penalty, tuned on a separate training path.",
+    "The plant is our dual-track model with Table II's tyres, not CarSim: the model mismatch against the design model (Table I) is ours, not the paper's.",
+    "Robustness variants change the mass only (yaw inertia and CG position kept nominal); the scenario the paper used for Figure 15 is not stated, so both scenarios are run.",
+]
+
+
+@dataclasses.dataclass
+class ReproduceResult:
+    scenarios: dict[str, Comparison]
+    robustness: dict[str, tuple[Comparison, list[dict[str, Any]]]]
+    table3: list[dict[str, Any]]
+    table4: list[dict[str, Any]]
+    table5: list[dict[str, Any]]
+    reductions: list[dict[str, Any]]
+    timing: list[dict[str, Any]]
+    quick: bool
+    wall_time_s: float
+    open_choices: list[str]
+
+
+def _pct(v):
+    return None if v is None else 100.0 * v
+
+
+def scenario_table(comp: Comparison, paper: dict[str, tuple[float, float]]) -> list[dict[str, Any]]:
+    rows = []
+    by_name = {o.case.controller: o for o in comp.outputs}
+    for name in PAPER_CONTROLLERS:
+        o = by_name.get(name)
+        m = o.metrics if o else {}
+        rows.append({
+            "controller": name,
+            "status": m.get("status", "error" if name in comp.errors else "missing"),
+            "iwpei_pct": _pct(m.get("iwpei")),
+            "iwpei_pct_paper": paper[name][0],
+            "compute_time_total_ms": m.get("step_time_total_ms"),
+            "compute_time_median_us": m.get("step_time_median_us"),
+            "compute_time_p99_us": m.get("step_time_p99_us"),
+            "compute_time_paper_ms": paper[name][1],
+            "iate": m.get("iate"),
+            "iape": m.get("iape"),
+            "iasa": m.get("iasa"),
+            "max_abs_lateral_error_m": m.get("max_abs_lateral_error_m"),
+            "rms_lateral_error_m": m.get("rms_lateral_error_m"),
+            "steer_tv_per_s": m.get("steer_tv_per_s"),
+            "cone_hits": m.get("cone_hits"),
+            "iwpei_norm_error": comp.norm_error,
+            "iwpei_norm_steer": comp.norm_steer,
+        })
+    return rows
+
+
+def reductions_rows(key: str, ours: dict[str, float | None], paper: dict[str, float]) -> list[dict[str, Any]]:
+    rows = []
+    sta = ours.get("sta")
+    for name, paper_points in paper.items():
+        other = ours.get(name)
+        points = None if (sta is None or other is None) else other - sta
+        rel = None if (sta is None or not other) else 100.0 * (other - sta) / other
+        rows.append({"comparison": key, "sta_vs": name, "paper_points": paper_points, "ours_points": points, "ours_relative_pct": rel})
+    return rows
+
+
+def reproduce(*, quick: bool = False, workers: int = 1, controllers=PAPER_CONTROLLERS, on_done: Callable | None = None,
+              on_stage: Callable[[str], None] | None = None) -> ReproduceResult:
+    t0 = time.perf_counter()
+    sims = {
+        "handling": SimConfig(duration=30.0) if quick else SimConfig(),
+        "dlc-120": SimConfig(),
+    }
+    scenarios: dict[str, Comparison] = {}
+    for name, sim in sims.items():
+        if on_stage:
+            on_stage(f"{name}: {', '.join(controllers)}")
+        scenarios[name] = compare(Case(scenario=name, sim=sim), controllers, workers=workers, on_done=on_done)
+    masses = (MASSES_KG[0], MASSES_KG[-1]) if quick else MASSES_KG
+    robust_scenarios = ("dlc-120",) if quick else ("dlc-120", "handling")
+    robust: dict[str, tuple[Comparison, list[dict[str, Any]]]] = {}
+    for name in robust_scenarios:
+        if on_stage:
+            on_stage(f"robustness on {name}: {len(controllers)} controllers x {len(masses) * len(TIRES)} plants")
+        robust[name] = robustness(Case(scenario=name, sim=sims[name]), controllers, masses=masses, workers=workers, on_done=on_done)
+
+    table3 = scenario_table(scenarios["handling"], PAPER_TABLE3)
+    table4 = scenario_table(scenarios["dlc-120"], PAPER_TABLE4)
+    table5 = []
+    for scen, (_, per_rows) in robust.items():
+        for r in per_rows:
+            if r["controller"] in PAPER_TABLE5:
+                table5.append({"scenario": scen, **r, "per_pct": _pct(r["per"]), "per_pct_paper": PAPER_TABLE5[r["controller"]]})
+    reductions = []
+    reductions += reductions_rows("handling", {r["controller"]: r["iwpei_pct"] for r in table3}, PAPER_REDUCTIONS["handling"])
+    reductions += reductions_rows("dlc-120", {r["controller"]: r["iwpei_pct"] for r in table4}, PAPER_REDUCTIONS["dlc-120"])
+    for scen in robust:
+        reductions += reductions_rows(f"per ({scen})", {r["controller"]: r["per_pct"] for r in table5 if r["scenario"] == scen}, PAPER_REDUCTIONS["per"])
+    timing = []
+    for scen, comp in scenarios.items():
+        sta_med = next((o.metrics.get("step_time_median_us") for o in comp.outputs if o.case.controller == "sta"), None)
+        for o in comp.outputs:
+            med = o.metrics.get("step_time_median_us")
+            timing.append({
+                "scenario": scen, "controller": o.case.controller, "median_us": med, "p99_us": o.metrics.get("step_time_p99_us"),
+                "max_us": o.metrics.get("step_time_max_us"), "total_ms": o.metrics.get("step_time_total_ms"),
+                "ratio_to_sta": (med / sta_med) if (med and sta_med) else None,
+                "paper_ms": (PAPER_TABLE3 if scen == "handling" else PAPER_TABLE4).get(o.case.controller, (None, None))[1],
+            })
+    return ReproduceResult(scenarios, robust, table3, table4, table5, reductions, timing, quick, time.perf_counter() - t0, list(OPEN_CHOICES))

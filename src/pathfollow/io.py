@@ -1,0 +1,81 @@
+"""Atomic result files: write to a temporary file beside the target, then rename.
+
+A crash or an interrupt never leaves a truncated file that looks complete.
+Non-finite numbers never reach a results file: JSON gets null, CSV an empty cell.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+
+def _atomic_write(path: Path, write) -> None:
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            write(fh)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        try:
+            os.unlink(tmp)
+        except FileNotFoundError:
+            pass
+        raise
+
+
+def write_bytes(path: Path, data: bytes) -> None:
+    _atomic_write(path, lambda fh: fh.write(data))
+
+
+def write_text(path: Path, text: str) -> None:
+    write_bytes(path, text.encode("utf-8"))
+
+
+def clean_json(value: Any) -> Any:
+    """JSON-safe copy: numpy scalars to Python, NaN/inf to None, tuples to lists."""
+    if isinstance(value, dict):
+        return {str(k): clean_json(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [clean_json(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return [clean_json(v) for v in value.tolist()]
+    if isinstance(value, (bool, np.bool_)):
+        return bool(value)
+    if isinstance(value, (int, np.integer)):
+        return int(value)
+    if isinstance(value, (float, np.floating)):
+        v = float(value)
+        return v if math.isfinite(v) else None
+    if value is None or isinstance(value, str):
+        return value
+    return str(value)
+
+
+def write_json(path: Path, data: Any) -> None:
+    write_text(path, json.dumps(clean_json(data), indent=2, allow_nan=False) + "\n")
+
+
+def write_frame_csv(path: Path, frame) -> None:
+    """Write a pandas DataFrame as CSV with non-finite numbers as empty cells."""
+    frame = frame.replace([np.inf, -np.inf], np.nan)
+    text = frame.to_csv(index=False, float_format="%.10g", na_rep="")
+    write_text(path, text)
+
+
+def write_frame_parquet(path: Path, frame) -> None:
+    import io as _io
+
+    buf = _io.BytesIO()
+    frame.to_parquet(buf, index=False)
+    write_bytes(path, buf.getvalue())

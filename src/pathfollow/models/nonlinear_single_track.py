@@ -1,0 +1,167 @@
+"""Nonlinear single-track model: eq. 1's bicycle with Magic-Formula axle forces.
+
+States: x, y, yaw, vx, beta, yaw_rate, as in :mod:`linear_single_track`. Each
+axle carries two tyres at its static load share (no load transfer) on a road of
+friction mu, with pure lateral slip (Pacejka MF, :mod:`pathfollow.models.tyres`):
+
+    alpha_f = delta - atan((vy + lf*r)/vx),   alpha_r = -atan((vy - lr*r)/vx)
+    Fyf = 2*Fy(alpha_f, Fzf/2, mu),           Fyr = 2*Fy(alpha_r, Fzr/2, mu)
+    m*(dvy/dt + vx*r) = Fyf*cos(delta) + Fyr,  Iz*dr/dt = lf*Fyf*cos(delta) - lr*Fyr
+    vy = vx*tan(beta)
+
+With small angles and linear tyres (Fy = K*alpha) this is eq. 1 with mu*C = K.
+mu scales the tyres' peak only (Pacejka's lambda_mu), so matching eq. 1 needs
+tyres whose axle stiffness at static load is mu*C: ``design_matched_tires``.
+vx follows the speed target with the same first-order lag as the linear model.
+Below ``MIN_SPEED`` the 1/vx terms use MIN_SPEED.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from pathfollow.models.base import SPEED_TARGET, STEER, VehicleModel
+from pathfollow.models.tyres import N_TIRE, lateral_force, pack_tire
+from pathfollow.params.tyres import TIRE_A, TireParams, matched_tire
+
+MIN_SPEED = 0.5  # m/s
+GRAVITY = 9.80665  # m/s^2
+SPEED_TIME_CONSTANT = 0.5  # s, as linear_single_track
+
+# parameter vector layout
+P_MASS = 0
+P_YAW_INERTIA = 1
+P_LF = 2
+P_LR = 3
+P_MU = 4
+P_SPEED_TAU = 5
+P_FZ_FRONT = 6  # static load of one front tyre, N
+P_FZ_REAR = 7  # static load of one rear tyre, N
+P_TIRE_FRONT = 8
+P_TIRE_REAR = P_TIRE_FRONT + N_TIRE
+P_EXT_FY = P_TIRE_REAR + N_TIRE  # external lateral force at the CG (N): crosswind, faults
+P_EXT_MZ = P_EXT_FY + 1  # external yaw moment (N m)
+N_PARAMS = P_EXT_FY + 2
+
+STATE_NAMES = ("x", "y", "yaw", "vx", "beta", "yaw_rate")
+S_X, S_Y, S_YAW, S_VX, S_BETA, S_R = range(6)
+
+
+def pack(vehicle, tire: TireParams | None = None, friction: float | None = None, tire_rear: TireParams | None = None) -> np.ndarray:
+    """Parameter vector; ``tire`` (default Tire A) on both axles unless ``tire_rear`` is given."""
+    front = TIRE_A if tire is None else tire
+    rear = front if tire_rear is None else tire_rear
+    axle_front, axle_rear = vehicle.static_axle_loads(GRAVITY)
+    p = np.zeros(N_PARAMS)
+    p[P_MASS] = vehicle.mass
+    p[P_YAW_INERTIA] = vehicle.yaw_inertia
+    p[P_LF] = vehicle.cg_to_front_axle
+    p[P_LR] = vehicle.cg_to_rear_axle
+    p[P_MU] = vehicle.friction if friction is None else friction
+    p[P_SPEED_TAU] = SPEED_TIME_CONSTANT
+    p[P_FZ_FRONT] = 0.5 * axle_front
+    p[P_FZ_REAR] = 0.5 * axle_rear
+    p[P_TIRE_FRONT:P_TIRE_FRONT + N_TIRE] = pack_tire(front)
+    p[P_TIRE_REAR:P_TIRE_REAR + N_TIRE] = pack_tire(rear)
+    return p
+
+
+def design_matched_tires(vehicle, tire: TireParams | None = None, friction: float | None = None) -> tuple[TireParams, TireParams]:
+    """Front and rear tyres shaped like ``tire`` whose axle stiffnesses at static load
+    are the design model's mu*Cf and mu*Cr (eq. 1, Table I)."""
+    base = TIRE_A if tire is None else tire
+    mu = vehicle.friction if friction is None else friction
+    axle_front, axle_rear = vehicle.static_axle_loads(GRAVITY)
+    front = matched_tire(base, mu * vehicle.cornering_stiffness_front, axle_front)
+    rear = matched_tire(base, mu * vehicle.cornering_stiffness_rear, axle_rear)
+    return front, rear
+
+
+def pack_design_matched(vehicle, tire: TireParams | None = None, friction: float | None = None) -> np.ndarray:
+    """Parameter vector whose small-slip behaviour is eq. 1 with the vehicle's mu, Cf, Cr."""
+    front, rear = design_matched_tires(vehicle, tire, friction)
+    return pack(vehicle, front, friction, tire_rear=rear)
+
+
+@njit(cache=True)
+def _axle_forces(vx, beta, r, delta, p):
+    """(Fyf, Fyr) in N, the two axles' lateral forces in their wheel frames."""
+    v = max(vx, MIN_SPEED)
+    vy_over_v = math.tan(beta)
+    alpha_f = delta - math.atan(vy_over_v + p[P_LF] * r / v)
+    alpha_r = -math.atan(vy_over_v - p[P_LR] * r / v)
+    mu = p[P_MU]
+    fy_front = 2.0 * lateral_force(alpha_f, p[P_FZ_FRONT], mu, p[P_TIRE_FRONT:P_TIRE_FRONT + N_TIRE])
+    fy_rear = 2.0 * lateral_force(alpha_r, p[P_FZ_REAR], mu, p[P_TIRE_REAR:P_TIRE_REAR + N_TIRE])
+    return fy_front, fy_rear
+
+
+@njit(cache=True)
+def _lateral(vx, beta, r, delta, speed_target, p):
+    """(beta_dot, r_dot, ay, vx_dot): ay is the body-frame lateral acceleration of the CG."""
+    fy_front, fy_rear = _axle_forces(vx, beta, r, delta, p)
+    lateral_front = fy_front * math.cos(delta)
+    ay = (lateral_front + fy_rear + p[P_EXT_FY]) / p[P_MASS]
+    r_dot = (p[P_LF] * lateral_front - p[P_LR] * fy_rear + p[P_EXT_MZ]) / p[P_YAW_INERTIA]
+    vx_dot = (speed_target - vx) / p[P_SPEED_TAU]
+    v = max(vx, MIN_SPEED)
+    vy_dot = ay - v * r
+    # d(beta)/dt from vy = vx*tan(beta)
+    cb = math.cos(beta)
+    beta_dot = (vy_dot - vx_dot * math.tan(beta)) * cb * cb / v
+    return beta_dot, r_dot, ay, vx_dot
+
+
+@njit(cache=True)
+def derivative(t, x, u, p):
+    yaw = x[S_YAW]
+    vx = x[S_VX]
+    beta = x[S_BETA]
+    r = x[S_R]
+    beta_dot, r_dot, ay, vx_dot = _lateral(vx, beta, r, u[STEER], u[SPEED_TARGET], p)
+    vy = vx * math.tan(beta)
+    dx = np.empty(6)
+    dx[S_X] = vx * math.cos(yaw) - vy * math.sin(yaw)
+    dx[S_Y] = vx * math.sin(yaw) + vy * math.cos(yaw)
+    dx[S_YAW] = r
+    dx[S_VX] = vx_dot
+    dx[S_BETA] = beta_dot
+    dx[S_R] = r_dot
+    return dx
+
+
+@njit(cache=True)
+def outputs(t, x, u, p):
+    vx = x[S_VX]
+    beta = x[S_BETA]
+    r = x[S_R]
+    beta_dot, r_dot, ay, vx_dot = _lateral(vx, beta, r, u[STEER], u[SPEED_TARGET], p)
+    vy = vx * math.tan(beta)
+    out = np.empty(6)
+    out[0] = vx
+    out[1] = vy
+    out[2] = r
+    out[3] = beta
+    out[4] = ay
+    out[5] = vx_dot - vy * r
+    return out
+
+
+def initial_state(x: float, y: float, yaw: float, speed: float, p: np.ndarray) -> np.ndarray:
+    return np.array([x, y, yaw, speed, 0.0, 0.0])
+
+
+MODEL = VehicleModel(
+    name="nonlinear-single-track",
+    description="single-track model with Magic-Formula axle forces at static loads (pure lateral slip, mu on the peak)",
+    state_names=STATE_NAMES,
+    derivative=derivative,
+    outputs=outputs,
+    pack=pack,
+    initial_state=initial_state,
+    uses_tire=True,
+    param_index={"external_lateral_force": P_EXT_FY, "external_yaw_moment": P_EXT_MZ},
+)

@@ -1,0 +1,90 @@
+"""Write everything ``pathfollow reproduce`` produces: tables, figures, report.md/.html."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from pathfollow.experiments.case import run_record
+from pathfollow.experiments.compare import write_comparison
+from pathfollow.experiments.reproduce import ReproduceResult
+from pathfollow.io import write_frame_csv, write_json, write_text
+from pathfollow.reports.figures import comparison_figures, iwpei_bars
+from pathfollow.reports.html import Report
+
+FIGS = {
+    "handling": {"trajectory": "Fig. 7", "lateral": "Fig. 8", "steer": "Fig. 9", "yaw": "Fig. 10", "ay": "beyond the paper"},
+    "dlc-120": {"trajectory": "Fig. 11", "lateral": "beyond the paper", "steer": "Fig. 12", "yaw": "Fig. 13", "ay": "Fig. 14"},
+}
+
+
+def write_comparison_with_figures(out_dir: Path, comp, scenario: str, figure_numbers: dict[str, str] | None = None) -> list[Path]:
+    write_comparison(out_dir, comp)
+    if not comp.outputs:
+        return []
+    from pathfollow.experiments.case import build_path_and_cones
+
+    path, _ = build_path_and_cones(comp.outputs[0].case)
+    cones = comp.outputs[0].cones
+    cones_frame = None
+    if cones is not None:
+        from pathfollow.scenarios.registry import get_scenario
+
+        o = comp.outputs[0].case
+        cones_frame = get_scenario(o.scenario, **dict(o.scenario_params)).cones_frame()
+    return comparison_figures(comp.outputs, path, cones_frame, Path(out_dir) / "figures", scenario, figure_numbers or {})
+
+
+def write_reproduce(out_dir: Path, res: ReproduceResult) -> Path:
+    import pandas as pd
+
+    out_dir = Path(out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    figures: dict[str, list[Path]] = {}
+    for scen, comp in res.scenarios.items():
+        figures[scen] = write_comparison_with_figures(out_dir / scen, comp, scen, FIGS.get(scen))
+    robust_figs = {}
+    for scen, (comp, per_rows) in res.robustness.items():
+        write_comparison(out_dir / f"robustness-{scen}", comp, label=lambda o: o.case.label.replace("/", "_"))
+        write_frame_csv(out_dir / f"robustness-{scen}" / "per.csv", pd.DataFrame(per_rows))
+        robust_figs[scen] = iwpei_bars(comp.rows, out_dir / f"robustness-{scen}" / "figures" / "iwpei_bars.png", f"IWPEI in the robustness test, {scen} (Fig. 15)")
+    write_frame_csv(out_dir / "table3.csv", pd.DataFrame(res.table3))
+    write_frame_csv(out_dir / "table4.csv", pd.DataFrame(res.table4))
+    write_frame_csv(out_dir / "table5.csv", pd.DataFrame(res.table5))
+    write_frame_csv(out_dir / "reductions.csv", pd.DataFrame(res.reductions))
+    write_frame_csv(out_dir / "computation_time.csv", pd.DataFrame(res.timing))
+    first_case = next(iter(res.scenarios.values())).outputs[0].case if next(iter(res.scenarios.values())).outputs else None
+    write_json(out_dir / "reproduce.json", {
+        "quick": res.quick, "wall_time_s": res.wall_time_s, "table3": res.table3, "table4": res.table4, "table5": res.table5,
+        "reductions": res.reductions, "computation_time": res.timing, "open_choices": res.open_choices,
+        **(run_record(first_case) if first_case else {}),
+    })
+
+    rep = Report("pathfollow: reproduction of 'Robust Backstepping Super-Twisting Sliding Mode Control for Autonomous Vehicle Path Following'")
+    rep.para(f"Mode: {'quick (handling course truncated to 30 s, robustness on dlc-120 with 2 masses x 2 tyres)' if res.quick else 'full'}. "
+             f"Wall time {res.wall_time_s:.1f} s. Plant: dual-track model with Table II tyres (our stand-in for CarSim); controllers use the nominal Table I parameters.")
+    rep.heading("Table III: normal driving (handling course)")
+    cols = ["controller", "status", "iwpei_pct", "iwpei_pct_paper", "compute_time_total_ms", "compute_time_median_us", "compute_time_paper_ms",
+            "max_abs_lateral_error_m", "rms_lateral_error_m", "steer_tv_per_s"]
+    rep.table(res.table3, cols)
+    rep.heading("Table IV: fierce driving (double lane change at 120 km/h)")
+    rep.table(res.table4, cols + ["cone_hits"])
+    rep.heading("Table V: fluctuation of IWPEI (Per) over six plants")
+    rep.table(res.table5, ["scenario", "controller", "per_pct", "per_pct_paper", "iwpei_min", "iwpei_max", "n_completed", "n_variants"])
+    rep.heading("The abstract's reductions (STA against each benchmark)")
+    rep.para("The paper's figures are percentage-point differences (e.g. 87.1 - 46.6 = 40.5); ours are given as points and as relative reductions.")
+    rep.table(res.reductions, ["comparison", "sta_vs", "paper_points", "ours_points", "ours_relative_pct"])
+    rep.heading("Computation time")
+    rep.para("Per-step controller compute time on this machine (the paper's 'computation time' is not defined; its values are listed beside ours).")
+    rep.table(res.timing, ["scenario", "controller", "median_us", "p99_us", "max_us", "total_ms", "ratio_to_sta", "paper_ms"])
+    for scen, files in figures.items():
+        rep.heading(f"Figures: {scen}")
+        for f in files:
+            rep.figure(f, f"{scen}: {f.stem.replace('_', ' ')}", out_dir)
+    for scen, f in robust_figs.items():
+        rep.heading(f"Figure 15: robustness on {scen}")
+        rep.figure(f, f"IWPEI per controller and plant ({scen})", out_dir)
+    rep.heading("What the paper left open that shaped these numbers")
+    rep.bullets(res.open_choices)
+    write_text(out_dir / "report.md", rep.markdown())
+    write_text(out_dir / "report.html", rep.html())
+    return out_dir / "report.html"
