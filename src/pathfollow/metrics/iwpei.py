@@ -1,0 +1,116 @@
+"""Paper eqs. 47-51: IATE, IAPE, IASA, the weighted index IWPEI and Per.
+
+IATE  = int_0^T (|e_trc| + |e_yawrate|) dt                 (47)
+IAPE  = int_0^T t (|e_trc| + |e_yawrate|) dt               (48)
+IASA  = int_0^T |delta_f| dt                                (49)
+IWPEI = w1 IATE/(E T) + w2 IAPE/(E T^2) + w3 IASA/(D T)     (50)
+Per   = |max - min| / max                                   (51)
+
+e_trc is the signed cross-track error at the CG (trace ``lateral_error``, m),
+e_yawrate = yaw_rate - vx*kappa(s) (trace ``yaw_rate - yaw_rate_ref``, rad/s),
+delta_f the applied road-wheel steer (``steer``, rad); t runs from the first
+sample (t - t0) and T is the manoeuvre's duration. Integrals use the
+trapezoidal rule on the trace samples.
+
+The paper leaves the normalisers open: E = max(|e_trc|, |e_yawrate|) "set
+according to the experimental results" and D = |delta_f|max. Both are
+explicit arguments here; :func:`comparison_normalisers` gives the largest
+values over all runs compared (a single run uses its own). Note E mixes m and
+rad/s: the index is dimensionless only if both are read as plain numbers.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Iterable, Mapping, Sequence
+
+import numpy as np
+
+from pathfollow.errors import ValidationError
+
+DEFAULT_WEIGHTS = (1.0 / 3.0, 1.0 / 3.0, 1.0 / 3.0)
+
+
+def _trapz(y: np.ndarray, t: np.ndarray) -> float:
+    if y.size < 2:
+        return 0.0
+    return float(np.sum(0.5 * (y[1:] + y[:-1]) * np.diff(t)))
+
+
+def _time(t) -> np.ndarray:
+    t = np.asarray(t, dtype=float)
+    if t.ndim != 1 or t.size < 1:
+        raise ValidationError("t", t.shape, "must be a 1-D array with at least one sample")
+    if np.any(np.diff(t) < 0):
+        raise ValidationError("t", "decreasing", "time must not decrease")
+    return t - t[0]
+
+
+def combined_error(e_trc, e_yawrate) -> np.ndarray:
+    return np.abs(np.asarray(e_trc, dtype=float)) + np.abs(np.asarray(e_yawrate, dtype=float))
+
+
+def iate(t, e_trc, e_yawrate) -> float:
+    """Eq. 47 (m*s + rad, the units as the paper adds them)."""
+    return _trapz(combined_error(e_trc, e_yawrate), _time(t))
+
+
+def iape(t, e_trc, e_yawrate) -> float:
+    """Eq. 48, time measured from the first sample."""
+    tr = _time(t)
+    return _trapz(tr * combined_error(e_trc, e_yawrate), tr)
+
+
+def iasa(t, steer) -> float:
+    """Eq. 49 (rad*s)."""
+    return _trapz(np.abs(np.asarray(steer, dtype=float)), _time(t))
+
+
+def check_weights(weights: Sequence[float]) -> tuple[float, float, float]:
+    w = tuple(float(x) for x in weights)
+    if len(w) != 3 or not all(math.isfinite(x) and x >= 0.0 for x in w):
+        raise ValidationError("weights", weights, "need three finite weights >= 0")
+    if abs(sum(w) - 1.0) > 1e-9:
+        raise ValidationError("weights", weights, f"must sum to 1 (sum = {sum(w)})")
+    return w
+
+
+def iwpei(iate_value: float, iape_value: float, iasa_value: float, duration: float, norm_error: float, norm_steer: float, weights: Sequence[float] = DEFAULT_WEIGHTS) -> float:
+    """Eq. 50 from the three integrals, the duration T and the normalisers E and D."""
+    w1, w2, w3 = check_weights(weights)
+    for name, value in (("duration", duration), ("norm_error", norm_error), ("norm_steer", norm_steer)):
+        if not (math.isfinite(value) and value > 0.0):
+            raise ValidationError(name, value, "must be a finite number > 0")
+    return w1 * iate_value / (norm_error * duration) + w2 * iape_value / (norm_error * duration**2) + w3 * iasa_value / (norm_steer * duration)
+
+
+def own_normalisers(e_trc, e_yawrate, steer) -> tuple[float, float]:
+    """E = max(max|e_trc|, max|e_yawrate|) and D = max|delta_f| of one run."""
+    e = max(float(np.max(np.abs(e_trc), initial=0.0)), float(np.max(np.abs(e_yawrate), initial=0.0)))
+    return e, float(np.max(np.abs(steer), initial=0.0))
+
+
+def _trace_signals(columns: Mapping[str, np.ndarray]):
+    e_yaw = np.asarray(columns["yaw_rate"], dtype=float) - np.asarray(columns["yaw_rate_ref"], dtype=float)
+    return np.asarray(columns["lateral_error"], dtype=float), e_yaw, np.asarray(columns["steer"], dtype=float)
+
+
+def comparison_normalisers(traces: Iterable[Mapping[str, np.ndarray]]) -> tuple[float, float]:
+    """Largest E and largest D over all traces compared (dicts of trace columns or SimResults)."""
+    e_max, d_max = 0.0, 0.0
+    for tr in traces:
+        cols = getattr(tr, "columns", tr)
+        e, d = own_normalisers(*_trace_signals(cols))
+        e_max, d_max = max(e_max, e), max(d_max, d)
+    return e_max, d_max
+
+
+def per(values: Sequence[float]) -> float:
+    """Eq. 51: spread |max - min| / max of an index over the compared cases."""
+    v = np.asarray(values, dtype=float)
+    if v.size == 0 or not np.all(np.isfinite(v)):
+        raise ValidationError("values", values, "need at least one finite value")
+    vmax = float(np.max(v))
+    if vmax == 0.0:
+        raise ValidationError("values", values, "max is 0: Per undefined")
+    return abs(vmax - float(np.min(v))) / vmax

@@ -1,0 +1,73 @@
+"""Tracking, stability, steering-effort and timing figures of one run.
+
+RMS values are time-weighted (trapezoidal mean over the trace samples), so
+uneven sampling does not bias them. Steering total variation per second is
+sum |delta_{k+1} - delta_k| / T. A sample is "at the angle limit" when
+|delta| >= (1 - tol)*delta_max, an interval "at the rate limit" when
+|delta_{k+1} - delta_k|/dt >= (1 - tol)*rate_max; shares are fractions of
+samples and of intervals respectively. Step-time statistics are over the
+controller's measured step times (``step_time_us``), non-finite ones skipped.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+LIMIT_TOL = 1e-3  # relative: numerical clipping lands a hair below the limit
+
+
+def time_rms(t, values) -> float:
+    t = np.asarray(t, dtype=float)
+    v2 = np.asarray(values, dtype=float) ** 2
+    if t.size < 2 or t[-1] <= t[0]:
+        return float(np.sqrt(np.mean(v2))) if v2.size else 0.0
+    return float(np.sqrt(np.sum(0.5 * (v2[1:] + v2[:-1]) * np.diff(t)) / (t[-1] - t[0])))
+
+
+def max_abs(values) -> float:
+    v = np.asarray(values, dtype=float)
+    return float(np.max(np.abs(v))) if v.size else 0.0
+
+
+def steer_tv_per_s(t, steer) -> float:
+    """Total variation of the applied steer divided by the duration (rad/s)."""
+    t = np.asarray(t, dtype=float)
+    d = np.asarray(steer, dtype=float)
+    duration = t[-1] - t[0] if t.size else 0.0
+    if duration <= 0.0:
+        return 0.0
+    return float(np.sum(np.abs(np.diff(d))) / duration)
+
+
+def share_at_angle_limit(steer, max_angle: float, tol: float = LIMIT_TOL) -> float:
+    d = np.abs(np.asarray(steer, dtype=float))
+    return float(np.mean(d >= (1.0 - tol) * max_angle)) if d.size else 0.0
+
+
+def share_at_rate_limit(t, steer, max_rate: float, tol: float = LIMIT_TOL) -> float:
+    t = np.asarray(t, dtype=float)
+    d = np.asarray(steer, dtype=float)
+    if d.size < 2:
+        return 0.0
+    dt = np.diff(t)
+    ok = dt > 0
+    if not np.any(ok):
+        return 0.0
+    rate = np.abs(np.diff(d)[ok]) / dt[ok]
+    return float(np.mean(rate >= (1.0 - tol) * max_rate))
+
+
+def step_time_stats(step_time_us, control_dt: float) -> dict[str, float | int | None]:
+    """Median, p99, max (us), total (ms), count, and samples slower than the control period."""
+    st = np.asarray(step_time_us, dtype=float)
+    st = st[np.isfinite(st)]
+    if st.size == 0:
+        return {"step_time_median_us": None, "step_time_p99_us": None, "step_time_max_us": None, "step_time_total_ms": 0.0, "step_count": 0, "samples_over_control_period": 0}
+    return {
+        "step_time_median_us": float(np.median(st)),
+        "step_time_p99_us": float(np.percentile(st, 99)),
+        "step_time_max_us": float(np.max(st)),
+        "step_time_total_ms": float(np.sum(st) / 1000.0),
+        "step_count": int(st.size),
+        "samples_over_control_period": int(np.sum(st > control_dt * 1e6)),
+    }

@@ -1,0 +1,132 @@
+"""Scenario: a named, versioned reference path with optional cones.
+
+A scenario is what a test engineer sets up on the proving ground: the line to
+drive (a :class:`~pathfollow.paths.reference_path.ReferencePath` with its speed
+profile) and, for lane changes, the cones that mark the lanes. It records the
+parameters that built it, so a result can always be traced back to the exact
+geometry. Builders live in the other modules of this package and are looked up
+by name in :mod:`pathfollow.scenarios.registry`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any, Callable
+
+import numpy as np
+
+from pathfollow.errors import ValidationError
+from pathfollow.paths.reference_path import ReferencePath
+
+CONE_SIDES = ("left", "right")
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class Cones:
+    """Cone positions (m, world frame) with the side of the lane they mark.
+
+    ``side`` is 'left' or 'right' seen in the direction of travel; ``gate`` is
+    the index of the cone gate (lane section) a cone belongs to and
+    ``section`` the ISO section number (1-based) of that lane.
+    """
+
+    x: np.ndarray
+    y: np.ndarray
+    side: np.ndarray
+    gate: np.ndarray
+    section: np.ndarray
+
+    def __post_init__(self) -> None:
+        n = np.shape(self.x)[0]
+        for name in ("x", "y", "side", "gate", "section"):
+            arr = getattr(self, name)
+            if np.shape(arr) != (n,):
+                raise ValidationError(f"cones.{name}", np.shape(arr), f"must have shape ({n},)")
+        if not (np.all(np.isfinite(self.x)) and np.all(np.isfinite(self.y))):
+            raise ValidationError("cones", "non-finite", "cone positions must be finite")
+        bad = set(np.unique(self.side)) - set(CONE_SIDES)
+        if bad:
+            raise ValidationError("cones.side", sorted(bad), "must be 'left' or 'right'")
+        for name in ("x", "y", "side", "gate", "section"):
+            getattr(self, name).setflags(write=False)
+
+    def __len__(self) -> int:
+        return int(self.x.shape[0])
+
+    @classmethod
+    def from_lists(cls, x, y, side, gate, section) -> "Cones":
+        return cls(np.asarray(x, dtype=float), np.asarray(y, dtype=float), np.asarray(side, dtype="<U5"), np.asarray(gate, dtype=int), np.asarray(section, dtype=int))
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class Scenario:
+    """A reference path (with speed profile), optional cones and the parameters that built it."""
+
+    name: str
+    version: str
+    description: str
+    path: ReferencePath
+    default_speed_kmh: float
+    params: dict[str, Any]
+    closed: bool
+    cones: Cones | None = None
+
+    def __post_init__(self) -> None:
+        if self.closed != self.path.closed:
+            raise ValidationError("scenario.closed", self.closed, f"must match the path (path.closed={self.path.closed})")
+
+    def cones_frame(self):
+        """Cones as a DataFrame with columns x, y, side, gate, section (empty if none)."""
+        import pandas as pd
+
+        if self.cones is None:
+            return pd.DataFrame({"x": np.zeros(0), "y": np.zeros(0), "side": np.zeros(0, dtype="<U5"), "gate": np.zeros(0, dtype=int), "section": np.zeros(0, dtype=int)})
+        c = self.cones
+        return pd.DataFrame({"x": np.array(c.x), "y": np.array(c.y), "side": np.array(c.side), "gate": np.array(c.gate), "section": np.array(c.section)})
+
+
+@dataclasses.dataclass(frozen=True)
+class ScenarioParam:
+    """One parameter of a scenario builder: default, unit and meaning."""
+
+    name: str
+    default: Any
+    unit: str
+    doc: str
+    low: float | None = None  # inclusive bounds checked before building; None = unbounded
+    high: float | None = None
+    integer: bool = False
+
+    def check(self, scenario: str, value: Any) -> Any:
+        field = f"{scenario}.{self.name}"
+        if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+            raise ValidationError(field, value, "must be a number")
+        if self.integer:
+            if float(value) != int(value):
+                raise ValidationError(field, value, "must be a whole number")
+            value = int(value)
+        else:
+            value = float(value)
+        if not np.isfinite(value):
+            raise ValidationError(field, value, "must be finite")
+        if (self.low is not None and value < self.low) or (self.high is not None and value > self.high):
+            raise ValidationError(field, value, f"must be in [{self.low}, {self.high}] {self.unit}")
+        return value
+
+
+@dataclasses.dataclass(frozen=True)
+class ScenarioBuilder:
+    """How to build one named scenario; ``build(**params)`` gets every parameter, checked."""
+
+    name: str
+    version: str
+    description: str
+    parameters: tuple[ScenarioParam, ...]
+    build: Callable[..., Scenario]
+
+    def resolve(self, params: dict[str, Any]) -> dict[str, Any]:
+        known = {p.name: p for p in self.parameters}
+        for key, value in params.items():
+            if key not in known:
+                raise ValidationError(f"{self.name}.{key}", value, f"unknown parameter; known: {', '.join(sorted(known)) or '(none)'}")
+        return {p.name: p.check(self.name, params.get(p.name, p.default)) for p in self.parameters}

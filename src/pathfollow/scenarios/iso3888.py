@@ -1,0 +1,229 @@
+"""ISO 3888 lane changes: ``iso3888-1``, ``iso3888-2`` and the paper's ``dlc-120``.
+
+Track geometry (b = vehicle width, x along the track, y to the left, lane 1
+centred on y = 0; the lane change goes to the left):
+
+- ISO 3888-1:2018 (severe double lane change). Sections 1-6: 15, 30, 25, 25,
+  15, 15 m. Lanes: section 1 width 1.1b+0.25, section 3 width 1.2b+0.25,
+  sections 5 and 6 width 1.3b+0.25; sections 2 and 4 are the free
+  transitions. Our reading of the 3.5 m "lane offset" of section 3: it is the
+  lateral distance between the right-hand cone line of lane 1 and the
+  right-hand cone line of lane 3 (same-side lines, as the standard's figure
+  dimensions it); the right-hand line of the exit lane (sections 5-6) is the
+  continuation of lane 1's right-hand line, the exit lane widening to the left.
+  Centre shift 1 -> 3: 3.5 + (w3 - w1)/2 = 3.59 m for b = 1.80 m.
+- ISO 3888-2:2011 (obstacle avoidance). Sections 1-5: 12, 13.5, 11, 12.5,
+  12 m. Widths 1.1b+0.25, b+1 (section 3), 1.3b+0.25 but at least 3 m
+  (section 5). The 1 m offset is the gap between lane 1's left-hand cone line
+  and lane 3's right-hand cone line; lane 5's right-hand line continues lane
+  1's. Centre shift 1 -> 3: w1/2 + 1 + w3/2 = 3.515 m for b = 1.80 m.
+- ``dlc-120``: the paper's DLC at 120 km/h (Sec. IV-C). The ISO 3888-1 course
+  cannot be driven at 120 km/h with mu = 0.85, so widths, offset and lane
+  lengths stay ISO while both transitions are lengthened by one factor,
+  solved so the reference line's peak lateral acceleration v^2*max|kappa| is
+  0.7*mu*g. The lengths used are recorded in the scenario params.
+
+Cones stand on the lane lines at both ends of every lane section and evenly
+in between (at most 5 m apart for 3888-1, 3 m for 3888-2: our choice; the
+standards fix the lines, not the number of cones). The reference line is the
+lane centres joined by curvature-continuous S-curves: in each transition
+kappa ramps 0 -> k, holds, ramps k -> -k, holds, ramps -k -> 0 (equal thirds:
+ramp, hold, ramp per half), k and the arc length solved so the curve spans the
+section's exact x-length and lateral shift. A straight lead-in (default 60 m)
+before section 1 and a run-out (default 60 m) after the last section let the
+car settle at entry and finish the manoeuvre.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+from scipy.optimize import brentq, fsolve
+
+from pathfollow.errors import ValidationError
+from pathfollow.paths.reference_path import ReferencePath
+from pathfollow.scenarios.base import Cones, Scenario, ScenarioBuilder, ScenarioParam
+from pathfollow.units import GRAVITY
+
+VERSION = "1.0"
+ISO1_SECTIONS = (15.0, 30.0, 25.0, 25.0, 15.0, 15.0)  # m, ISO 3888-1:2018 sections 1-6
+ISO1_OFFSET = 3.5  # m, right cone line of lane 1 to right cone line of lane 3
+ISO2_SECTIONS = (12.0, 13.5, 11.0, 12.5, 12.0)  # m, ISO 3888-2:2011 sections 1-5
+ISO2_OFFSET = 1.0  # m, left cone line of lane 1 to right cone line of lane 3
+ISO2_MIN_EXIT_WIDTH = 3.0  # m
+DLC_PEAK_SHARE = 0.7  # of mu*g, peak lateral acceleration of the dlc-120 reference line
+
+
+@dataclasses.dataclass(frozen=True)
+class Lane:
+    """One coned lane: ISO section numbers it spans, x range and lateral lines (m)."""
+
+    sections: tuple[int, ...]
+    x_start: float
+    x_end: float
+    right: float
+    width: float
+
+    @property
+    def left(self) -> float:
+        return self.right + self.width
+
+    @property
+    def centre(self) -> float:
+        return self.right + 0.5 * self.width
+
+
+def iso3888_1_lanes(b: float, transitions: tuple[float, float] = (30.0, 25.0)) -> list[Lane]:
+    """Lanes of ISO 3888-1 for vehicle width b; ``transitions`` = lengths of sections 2 and 4."""
+    l1, _, l3, _, l5, l6 = ISO1_SECTIONS
+    w1, w3, w5 = 1.1 * b + 0.25, 1.2 * b + 0.25, 1.3 * b + 0.25
+    x3 = l1 + transitions[0]
+    x5 = x3 + l3 + transitions[1]
+    return [Lane((1,), 0.0, l1, -0.5 * w1, w1), Lane((3,), x3, x3 + l3, -0.5 * w1 + ISO1_OFFSET, w3), Lane((5, 6), x5, x5 + l5 + l6, -0.5 * w1, w5)]
+
+
+def iso3888_2_lanes(b: float) -> list[Lane]:
+    l1, l2, l3, l4, l5 = ISO2_SECTIONS
+    w1, w3, w5 = 1.1 * b + 0.25, b + 1.0, max(1.3 * b + 0.25, ISO2_MIN_EXIT_WIDTH)
+    x3 = l1 + l2
+    x5 = x3 + l3 + l4
+    return [Lane((1,), 0.0, l1, -0.5 * w1, w1), Lane((3,), x3, x3 + l3, 0.5 * w1 + ISO2_OFFSET, w3), Lane((5,), x5, x5 + l5, -0.5 * w1, w5)]
+
+
+def _s_curve_knots(k: float, arc: float) -> tuple[np.ndarray, np.ndarray]:
+    r = arc / 6.0  # ramp = hold = r; the reversal ramp k -> -k takes 2r
+    return np.array([0.0, r, 2 * r, 4 * r, 5 * r, 6 * r]), np.array([0.0, k, k, -k, -k, 0.0])
+
+
+def _s_curve_end(k: float, arc: float, n: int = 3000) -> tuple[float, float]:
+    s_k, k_k = _s_curve_knots(k, arc)
+    s = np.linspace(0.0, arc, n + 1)
+    kappa = np.interp(s, s_k, k_k)
+    heading = np.concatenate(([0.0], np.cumsum(0.5 * (kappa[1:] + kappa[:-1]) * np.diff(s))))
+    return float(np.trapezoid(np.cos(heading), s)), float(np.trapezoid(np.sin(heading), s))
+
+
+def s_curve(shift: float, x_length: float) -> tuple[float, float]:
+    """Peak curvature k (1/m) and arc length (m) of the S-curve shifting ``shift`` m over ``x_length`` m."""
+    if shift == 0.0:
+        return 0.0, x_length
+
+    def residual(z):
+        x, y = _s_curve_end(z[0], z[1])
+        return [x - x_length, y - shift]
+
+    # small-angle guess: y = k*arc^2*(5/36) for this profile
+    z, _info, ok, msg = fsolve(residual, [shift * 36.0 / (5.0 * x_length**2), x_length], full_output=True, xtol=1e-13)
+    if ok != 1:
+        raise ValidationError("lane change", (shift, x_length), f"no S-curve found ({msg})")
+    return float(z[0]), float(z[1])
+
+
+def reference_knots(lanes: list[Lane], lead_in: float, run_out: float) -> tuple[np.ndarray, np.ndarray, list[float]]:
+    """Curvature knots of the lane-centre line and the peak |kappa| of each transition."""
+    s, k, peaks = [0.0, lead_in + (lanes[0].x_end - lanes[0].x_start)], [0.0, 0.0], []
+    for prev, nxt in zip(lanes[:-1], lanes[1:]):
+        kk, arc = s_curve(nxt.centre - prev.centre, nxt.x_start - prev.x_end)
+        peaks.append(abs(kk))
+        s_k, k_k = _s_curve_knots(kk, arc)
+        s.extend(s[-1] + s_k[1:])
+        k.extend(k_k[1:])
+        s.append(s[-1] + (nxt.x_end - nxt.x_start))
+        k.append(0.0)
+    s.append(s[-1] + run_out)
+    k.append(0.0)
+    return np.array(s), np.array(k), peaks
+
+
+def lane_cones(lanes: list[Lane], max_spacing: float, section_bounds: dict[int, float] | None = None) -> Cones:
+    """Cones on both lines of every lane, at both ends and evenly in between."""
+    xs, ys, sides, gates, sections = [], [], [], [], []
+    for gate, lane in enumerate(lanes):
+        n = int(math.ceil((lane.x_end - lane.x_start) / max_spacing - 1e-9)) + 1
+        for x in np.linspace(lane.x_start, lane.x_end, n):
+            # a lane spanning two sections (3888-1 sections 5-6): label by x
+            sec = lane.sections[-1] if (len(lane.sections) > 1 and section_bounds and x > section_bounds[lane.sections[0]] + 1e-9) else lane.sections[0]
+            for side, y in (("left", lane.left), ("right", lane.right)):
+                xs.append(float(x))
+                ys.append(y)
+                sides.append(side)
+                gates.append(gate)
+                sections.append(sec)
+    return Cones.from_lists(xs, ys, sides, gates, sections)
+
+
+def _build(name, description, lanes, section_lengths, speed_kmh, vehicle_width, lead_in, run_out, spacing, extra):
+    s_k, k_k, peaks = reference_knots(lanes, lead_in, run_out)
+    v = speed_kmh / 3.6
+    path = ReferencePath.from_curvature(s_k, k_k, v, x0=-lead_in, y0=0.0, heading0=0.0, name=name)
+    bounds = {}
+    x = 0.0
+    for i, length in enumerate(section_lengths, start=1):
+        x += length
+        bounds[i] = x
+    cones = lane_cones(lanes, spacing, bounds)
+    params = {
+        "speed_kmh": speed_kmh, "vehicle_width": vehicle_width, "lead_in_m": lead_in, "run_out_m": run_out,
+        "section_lengths_m": tuple(float(v_) for v_ in section_lengths),
+        "lanes": [{"sections": ln.sections, "x_start_m": ln.x_start, "x_end_m": ln.x_end, "width_m": ln.width, "right_m": ln.right, "left_m": ln.left, "centre_m": ln.centre} for ln in lanes],
+        "transition_peak_curvature": peaks,
+        "peak_lat_accel_mps2": v * v * max(peaks),
+        **extra,
+    }
+    return Scenario(name=name, version=VERSION, description=description, path=path, default_speed_kmh=speed_kmh, params=params, closed=False, cones=cones)
+
+
+def build_iso3888_1(speed_kmh: float, vehicle_width: float, lead_in_m: float, run_out_m: float) -> Scenario:
+    return _build("iso3888-1", "ISO 3888-1:2018 severe double lane change", iso3888_1_lanes(vehicle_width), ISO1_SECTIONS, speed_kmh, vehicle_width, lead_in_m, run_out_m, 5.0, {"offset_m": ISO1_OFFSET, "offset_between": "right cone lines of lanes 1 and 3"})
+
+
+def build_iso3888_2(speed_kmh: float, vehicle_width: float, lead_in_m: float, run_out_m: float) -> Scenario:
+    return _build("iso3888-2", "ISO 3888-2:2011 obstacle avoidance lane change", iso3888_2_lanes(vehicle_width), ISO2_SECTIONS, speed_kmh, vehicle_width, lead_in_m, run_out_m, 3.0, {"offset_m": ISO2_OFFSET, "offset_between": "left cone line of lane 1 and right cone line of lane 3"})
+
+
+def dlc_transition_scale(speed_kmh: float, vehicle_width: float, friction: float, peak_share: float = DLC_PEAK_SHARE) -> float:
+    """Factor on ISO 3888-1 sections 2 and 4 that makes v^2*max|kappa| = peak_share*mu*g (>= 1)."""
+    v2 = (speed_kmh / 3.6) ** 2
+    target = peak_share * friction * GRAVITY
+
+    def excess(scale):
+        lanes = iso3888_1_lanes(vehicle_width, (ISO1_SECTIONS[1] * scale, ISO1_SECTIONS[3] * scale))
+        return v2 * max(reference_knots(lanes, 1.0, 1.0)[2]) - target
+
+    if excess(1.0) <= 0.0:
+        return 1.0  # the ISO course is already gentle enough
+    hi = 2.0
+    while excess(hi) > 0.0:
+        hi *= 2.0
+    return float(brentq(excess, 1.0, hi, xtol=1e-10))
+
+
+def build_dlc_120(speed_kmh: float, vehicle_width: float, lead_in_m: float, run_out_m: float, friction: float) -> Scenario:
+    scale = dlc_transition_scale(speed_kmh, vehicle_width, friction)
+    t2, t4 = ISO1_SECTIONS[1] * scale, ISO1_SECTIONS[3] * scale
+    sections = (ISO1_SECTIONS[0], t2, ISO1_SECTIONS[2], t4, ISO1_SECTIONS[4], ISO1_SECTIONS[5])
+    extra = {
+        "offset_m": ISO1_OFFSET, "offset_between": "right cone lines of lanes 1 and 3", "friction": friction,
+        "transition_scale": scale, "iso_transition_lengths_m": (ISO1_SECTIONS[1], ISO1_SECTIONS[3]),
+        "transition_lengths_m": (t2, t4), "target_peak_lat_accel_mps2": DLC_PEAK_SHARE * friction * GRAVITY,
+        "deviation": f"ISO 3888-1 sections 2 and 4 lengthened x{scale:.4f} to {t2:.2f} m and {t4:.2f} m so v^2*max|kappa| = {DLC_PEAK_SHARE}*mu*g",
+    }
+    return _build("dlc-120", "paper's 120 km/h double lane change: ISO 3888-1 widths and offset, transitions lengthened for 0.7*mu*g", iso3888_1_lanes(vehicle_width, (t2, t4)), sections, speed_kmh, vehicle_width, lead_in_m, run_out_m, 5.0, extra)
+
+
+def _common(speed: float) -> tuple[ScenarioParam, ...]:
+    return (
+        ScenarioParam("speed_kmh", speed, "km/h", "constant speed of the run", 1.0, 250.0),
+        ScenarioParam("vehicle_width", 1.80, "m", "vehicle width b that sets the lane widths", 0.5, 3.0),
+        ScenarioParam("lead_in_m", 60.0, "m", "straight before section 1", 1.0, 1000.0),
+        ScenarioParam("run_out_m", 60.0, "m", "straight after the last section", 1.0, 1000.0),
+    )
+
+
+BUILDERS = {
+    "iso3888-1": ScenarioBuilder("iso3888-1", VERSION, "ISO 3888-1:2018 severe double lane change, cones and lane-centre line", _common(80.0), build_iso3888_1),
+    "iso3888-2": ScenarioBuilder("iso3888-2", VERSION, "ISO 3888-2:2011 obstacle avoidance, cones and lane-centre line", _common(80.0), build_iso3888_2),
+    "dlc-120": ScenarioBuilder("dlc-120", VERSION, "paper Sec. IV-C DLC at 120 km/h: ISO 3888-1 with transitions lengthened to 0.7*mu*g peak", _common(120.0) + (ScenarioParam("friction", 0.85, "-", "road friction mu that sets the peak lateral acceleration", 0.05, 1.5),), build_dlc_120),
+}

@@ -1,0 +1,53 @@
+"""Cone hits from the car footprint on crafted trajectories."""
+
+import numpy as np
+
+from pathfollow.metrics.cones import cones_hit, count_cone_hits, resample_poses
+from pathfollow.params.vehicle import C_CLASS
+
+
+def _straight(y=0.0, v=33.0, dt=0.01, x0=-20.0, x1=40.0):
+    x = np.arange(x0, x1, v * dt)
+    return x, np.full_like(x, y), np.zeros_like(x)
+
+
+def _gate(width, x=10.0):
+    return np.array([x, x]), np.array([0.5 * width, -0.5 * width])
+
+
+def test_gate_wider_than_car_no_hits():
+    x, y, yaw = _straight()
+    assert count_cone_hits(x, y, yaw, *_gate(C_CLASS.width + 0.1), C_CLASS) == 0
+
+
+def test_gate_narrower_than_car_both_hit_once():
+    x, y, yaw = _straight()
+    assert count_cone_hits(x, y, yaw, *_gate(C_CLASS.width - 0.1), C_CLASS) == 2
+
+
+def test_fast_car_cannot_jump_a_cone():
+    # 33 m/s with 0.5 s samples: 16.5 m between poses, still caught
+    x = np.array([0.0, 16.5, 33.0])
+    cx, cy = np.array([8.0]), np.array([0.0])
+    assert count_cone_hits(x, np.zeros(3), np.zeros(3), cx, cy, C_CLASS) == 1
+    px, _, _ = resample_poses(x, np.zeros(3), np.zeros(3))
+    assert np.max(np.diff(px)) <= 0.1 + 1e-12
+
+
+def test_clip_one_cone_counts_once():
+    x, y, yaw = _straight(y=0.0)
+    # one cone just inside the left flank, one just outside the right
+    cx = np.array([5.0, 15.0])
+    cy = np.array([0.5 * C_CLASS.width - 0.02, -0.5 * C_CLASS.width - 0.02])
+    hit = cones_hit(x, y, yaw, cx, cy, length=C_CLASS.length, width=C_CLASS.width, front_from_cg=C_CLASS.cg_to_front_axle + C_CLASS.front_overhang)
+    assert hit.tolist() == [True, False]
+    assert count_cone_hits(x, y, yaw, cx, cy, C_CLASS) == 1
+
+
+def test_far_cones_and_yaw():
+    x, y, yaw = _straight()
+    assert count_cone_hits(x, y, yaw, np.array([10.0, 10.0]), np.array([5.0, -5.0]), C_CLASS) == 0
+    # a car parked at 90 deg yaw covers a cone 2 m ahead of it along +y
+    front = C_CLASS.cg_to_front_axle + C_CLASS.front_overhang
+    assert count_cone_hits(np.zeros(1), np.zeros(1), np.array([np.pi / 2]), np.array([0.0]), np.array([front - 0.05]), C_CLASS) == 1
+    assert count_cone_hits(np.zeros(1), np.zeros(1), np.array([np.pi / 2]), np.array([0.0]), np.array([front + 0.05]), C_CLASS) == 0

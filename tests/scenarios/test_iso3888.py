@@ -1,0 +1,83 @@
+"""ISO 3888-1/-2 geometry, the reference line inside the gates, and dlc-120's peak."""
+
+import numpy as np
+import pytest
+
+from pathfollow.errors import ValidationError
+from pathfollow.scenarios.registry import get_scenario
+from pathfollow.units import GRAVITY
+
+
+def _lanes(sc):
+    return sc.params["lanes"]
+
+
+@pytest.mark.parametrize("b", [1.80, 1.60])
+def test_iso3888_1_numbers(b):
+    sc = get_scenario("iso3888-1", vehicle_width=b)
+    assert sc.params["section_lengths_m"] == (15.0, 30.0, 25.0, 25.0, 15.0, 15.0)
+    l1, l3, l5 = _lanes(sc)
+    assert l1["width_m"] == pytest.approx(1.1 * b + 0.25)
+    assert l3["width_m"] == pytest.approx(1.2 * b + 0.25)
+    assert l5["width_m"] == pytest.approx(1.3 * b + 0.25)
+    assert l3["right_m"] - l1["right_m"] == pytest.approx(3.5)  # right cone line to right cone line
+    assert l5["right_m"] == pytest.approx(l1["right_m"])
+    assert (l1["x_start_m"], l1["x_end_m"], l3["x_start_m"], l3["x_end_m"], l5["x_start_m"], l5["x_end_m"]) == pytest.approx((0, 15, 45, 70, 95, 125))
+    assert sc.default_speed_kmh == 80.0 and np.allclose(sc.path.speed, 80 / 3.6)
+
+
+def test_iso3888_2_numbers():
+    b = 1.80
+    sc = get_scenario("iso3888-2")
+    assert sc.params["section_lengths_m"] == (12.0, 13.5, 11.0, 12.5, 12.0)
+    l1, l3, l5 = _lanes(sc)
+    assert l1["width_m"] == pytest.approx(1.1 * b + 0.25)
+    assert l3["width_m"] == pytest.approx(b + 1.0)
+    assert l5["width_m"] == pytest.approx(max(1.3 * b + 0.25, 3.0))
+    assert l3["right_m"] - l1["left_m"] == pytest.approx(1.0)
+    assert (l3["x_start_m"], l3["x_end_m"], l5["x_start_m"], l5["x_end_m"]) == pytest.approx((25.5, 36.5, 49, 61))
+    assert get_scenario("iso3888-2", vehicle_width=2.2).params["lanes"][2]["width_m"] == pytest.approx(1.3 * 2.2 + 0.25)
+
+
+@pytest.mark.parametrize("name", ["iso3888-1", "iso3888-2", "dlc-120"])
+def test_reference_inside_every_gate_and_smooth(name):
+    sc = get_scenario(name)
+    p = sc.path
+    for lane in _lanes(sc):
+        inside = (p.x >= lane["x_start_m"]) & (p.x <= lane["x_end_m"])
+        assert inside.sum() > 10
+        assert np.all(p.y[inside] > lane["right_m"]) and np.all(p.y[inside] < lane["left_m"])
+        assert np.allclose(p.y[inside], lane["centre_m"], atol=1e-3)
+    # continuous: the steepest ramp (1/6 of a 13.5 m S-curve) moves kappa < 5 % of its peak per sample
+    assert np.abs(np.diff(p.curvature)).max() < 0.05 * np.abs(p.curvature).max()
+    assert p.x[0] == pytest.approx(-60.0) and p.x[-1] > _lanes(sc)[-1]["x_end_m"] + 59
+
+
+@pytest.mark.parametrize("name", ["iso3888-1", "iso3888-2"])
+def test_cones_on_lane_lines(name):
+    sc = get_scenario(name)
+    df = sc.cones_frame()
+    for gate, lane in enumerate(_lanes(sc)):
+        g = df[df.gate == gate]
+        assert np.allclose(g[g.side == "left"].y, lane["left_m"]) and np.allclose(g[g.side == "right"].y, lane["right_m"])
+        assert g.x.min() == pytest.approx(lane["x_start_m"]) and g.x.max() == pytest.approx(lane["x_end_m"])
+
+
+def test_dlc_120_peak_lateral_acceleration():
+    sc = get_scenario("dlc-120")
+    v = 120 / 3.6
+    peak = v**2 * np.abs(sc.path.curvature).max()
+    assert peak == pytest.approx(0.7 * 0.85 * GRAVITY, rel=0.01)
+    t2, t4 = sc.params["transition_lengths_m"]
+    assert t2 > 30 and t4 > 25 and t2 / 30 == pytest.approx(t4 / 25)
+    l1, l3, l5 = _lanes(sc)
+    assert l3["width_m"] == pytest.approx(1.2 * 1.8 + 0.25) and l3["right_m"] - l1["right_m"] == pytest.approx(3.5)
+    assert sc.default_speed_kmh == 120.0
+
+
+def test_speed_parameter_and_validation():
+    assert np.allclose(get_scenario("iso3888-1", speed_kmh=60).path.speed, 60 / 3.6)
+    with pytest.raises(ValidationError):
+        get_scenario("iso3888-1", speed_kmh=-1)
+    with pytest.raises(ValidationError):
+        get_scenario("iso3888-1", nonsense=1)
