@@ -177,6 +177,12 @@ def simulate(
     ds = path.ds
     interp = K.interp_uniform
 
+    # compile the step kernel now (no plant step taken) so wall time is the loop alone
+    warm_cfg = cfg.copy()
+    warm_cfg[K.C_N_SUB] = 0
+    step(x.copy(), p.copy(), path2d, warm_cfg, obs.copy())
+    interp(pv, ds, closed, 0.0)
+
     wall0 = time.perf_counter()
     k = 0
     while True:

@@ -1,0 +1,105 @@
+"""The CLI contracts: commands, options, files, JSON keys and exit codes."""
+
+import json
+import subprocess
+import sys
+
+import pandas as pd
+import pytest
+
+from pathfollow.cli import main
+
+TRACE_COLUMNS = ["t", "s", "x", "y", "yaw", "vx", "vy", "yaw_rate", "beta", "steer_cmd", "steer", "lateral_error", "heading_error",
+                 "lateral_error_rate", "curvature", "yaw_rate_ref", "ay", "step_time_us"]
+METRIC_KEYS = ["completed", "status", "sim_time_s", "wall_time_s", "max_abs_lateral_error_m", "rms_lateral_error_m", "config", "version",
+               "iate", "iape", "iasa", "iwpei", "iwpei_norm_error", "iwpei_norm_steer", "steer_tv_per_s", "cone_hits",
+               "step_time_median_us", "step_time_p99_us", "step_time_max_us", "solver_failures", "seed"]
+
+
+def test_run_writes_trace_and_metrics(tmp_path, capsys):
+    out = tmp_path / "run"
+    rc = main(["run", "--scenario", "dlc-120", "--controller", "pure-pursuit", "--plant", "linear-single-track", "--speed-kmh", "60",
+               "--initial-offset-m", "0.3", "--seed", "3", "--out", str(out)])
+    assert rc == 0
+    trace = pd.read_csv(out / "trace.csv")
+    assert set(TRACE_COLUMNS) <= set(trace.columns)
+    metrics = json.loads((out / "metrics.json").read_text())
+    for key in METRIC_KEYS:
+        assert key in metrics, key
+    assert metrics["config"]["controller"] == "pure-pursuit"
+    assert metrics["config"]["sim"]["seed"] == 3
+    assert metrics["seed"] == 3
+    assert trace["lateral_error"].iloc[0] == pytest.approx(0.3)
+    assert "pure-pursuit" in capsys.readouterr().out
+
+
+def test_run_from_csv_path(tmp_path):
+    csv = tmp_path / "p.csv"
+    csv.write_text("x,y\n0,0\n40,0\n80,2\n120,4\n160,4\n")
+    out = tmp_path / "run"
+    assert main(["run", "--path", str(csv), "--speed-kmh", "50", "--controller", "pure-pursuit", "--plant", "linear-single-track", "--out", str(out)]) == 0
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["status"] == "completed"
+
+
+def test_failed_run_is_a_result_exit_0(tmp_path):
+    out = tmp_path / "run"
+    rc = main(["run", "--scenario", "straight", "--controller", "pure-pursuit", "--plant", "linear-single-track", "--gain", "min_lookahead=0.1",
+               "--gain", "lookahead_time=0.01", "--initial-offset-m", "1.9", "--initial-heading-deg", "30", "--out", str(out)])
+    assert rc == 0
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["status"] in ("off-path", "spun", "completed", "diverged")
+
+
+@pytest.mark.parametrize(
+    "args,needle",
+    [
+        (["--scenario", "nope"], "scenario"),
+        (["--scenario", "dlc-120", "--mass", "-1"], "--mass"),
+        (["--scenario", "dlc-120", "--mu", "nan"], "--mu"),
+        (["--scenario", "dlc-120", "--tire", "C"], "tire"),
+        (["--scenario", "dlc-120", "--plant", "quad-track"], "plant"),
+        (["--scenario", "dlc-120", "--control-dt", "0.0015"], "control_dt"),
+        (["--scenario", "dlc-120", "--gain", "nonsense=1"], "nonsense"),
+        (["--scenario", "dlc-120", "--gain", "lookahead_time"], "--gain"),
+        (["--path", "/no/such/file.csv"], "--path"),
+    ],
+)
+def test_bad_input_exit_2_names_field(tmp_path, capsys, args, needle):
+    rc = main(["run", *args, "--controller", "pure-pursuit", "--out", str(tmp_path / "x")])
+    assert rc == 2
+    err = capsys.readouterr().err
+    assert needle in err
+    assert "Traceback" not in err
+    assert len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "x" / "metrics.json").exists()
+
+
+def test_argparse_errors_exit_2():
+    proc = subprocess.run([sys.executable, "-m", "pathfollow.cli", "run", "--controller", "sta"], capture_output=True, text=True)
+    assert proc.returncode == 2
+    assert "Traceback" not in proc.stderr
+
+
+def test_scenario_list_and_export(tmp_path, capsys):
+    assert main(["scenario", "list"]) == 0
+    listing = capsys.readouterr().out
+    for name in ("handling", "iso3888-1", "dlc-120", "iso3888-2", "circle", "slalom"):
+        assert name in listing
+    assert main(["scenario", "export", "iso3888-1", "--out", str(tmp_path)]) == 0
+    path = pd.read_csv(tmp_path / "path.csv")
+    assert list(path.columns) == ["s", "x", "y", "heading", "kappa", "v"]
+    cones = pd.read_csv(tmp_path / "cones.csv")
+    assert list(cones.columns)[:3] == ["x", "y", "side"]
+    assert main(["scenario", "export", "circle", "--param", "radius_m=50", "--out", str(tmp_path / "c")]) == 0
+    circ = pd.read_csv(tmp_path / "c" / "path.csv")
+    assert circ["kappa"].mean() == pytest.approx(0.02, rel=1e-3)
+
+
+def test_controllers_listing(capsys):
+    assert main(["controllers", "--json"]) == 0
+    entries = json.loads(capsys.readouterr().out)
+    names = {e["name"] for e in entries}
+    assert {"pure-pursuit", "stanley", "smc", "sta", "sta-literal", "lqr"} <= names
+    pp = next(e for e in entries if e["name"] == "pure-pursuit")
+    assert all(p["unit"] for p in pp["parameters"])
