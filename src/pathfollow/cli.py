@@ -48,9 +48,11 @@ def _add_case_options(p: argparse.ArgumentParser, *, controller: bool = True) ->
     src = p.add_mutually_exclusive_group(required=True)
     src.add_argument("--scenario", help="built-in scenario name (see `pathfollow scenario list`)")
     src.add_argument("--path", dest="path_file", help="reference path CSV with columns x, y and optional v (km/h)")
+    if controller:
+        src.add_argument("--spec", help="TOML case spec (SI units; unknown keys are errors); other options may not be given with it")
     p.add_argument("--speed-kmh", type=float, help="constant speed (km/h): overrides the scenario's or the CSV's")
     if controller:
-        p.add_argument("--controller", required=True, help="controller name (see `pathfollow controllers`)")
+        p.add_argument("--controller", help="controller name (see `pathfollow controllers`); required unless --spec")
         p.add_argument("--gain", action="append", default=[], metavar="NAME=VALUE", help="change a controller parameter (repeatable)")
     p.add_argument("--plant", default="dual-track", help="plant model: dual-track (default), nonlinear-single-track, linear-single-track")
     p.add_argument("--mass", type=float, help="true vehicle mass (kg); the controller keeps the nominal 1270 kg")
@@ -71,6 +73,13 @@ def _case_from_args(args: argparse.Namespace, controller: str | None = None):
     from pathfollow.experiments.case import Case
     from pathfollow.params.vehicle import C_CLASS
     from pathfollow.sim.config import SimConfig
+
+    if getattr(args, "spec", None):
+        from pathfollow.experiments.spec import load_spec
+
+        return load_spec(args.spec)
+    if controller is None and not getattr(args, "controller", None):
+        raise ValidationError("--controller", None, "required (or give --spec)")
 
     _finite("--speed-kmh", args.speed_kmh, positive=True)
     _finite("--mass", args.mass, positive=True)

@@ -56,7 +56,8 @@ class PurePursuit(Controller):
         if distance < 1e-6:
             return 0.0
         sin_alpha = local_y / distance
-        return math.atan2(2.0 * wheelbase * sin_alpha, distance)
+        limit = vehicle.max_steer_angle
+        return min(max(math.atan2(2.0 * wheelbase * sin_alpha, distance), -limit), limit)
 
     def diagnostics(self) -> tuple[float, ...]:
         return (self._lookahead,)

@@ -47,7 +47,7 @@ class VehicleParams(Params):
     # --- steering (eq. 14) ---
     max_steer_angle: float = param(20.0 * _DEG, "rad", "road-wheel steer angle limit (eq. 14)", positive)
     max_steer_rate: float = param(25.0 * _DEG, "rad/s", "road-wheel steer rate limit (eq. 14)", positive)
-    steering_time_constant: float = param(0.0, "s", "first-order steering actuator lag (0 = ideal actuator)", non_negative)
+    steering_time_constant: float = param(0.0, "s", "first-order steering actuator lag (0 = none, as eq. 14 alone; 0.03 s is typical of an electric power-steering position loop)", non_negative)
 
     def validate(self) -> None:
         if self.max_steer_angle >= math.pi / 2:

@@ -18,6 +18,8 @@ import numpy as np
 from pathfollow.errors import ValidationError
 
 MAX_TURN_PER_WAYPOINT = math.radians(120.0)  # a sharper corner is a cusp or reversal
+MAX_PATH_LENGTH = 200_000.0  # m: 200 km of samples at 0.1 m is 2e6 points
+MAX_COORDINATE = 1e7  # m
 
 
 def _speed_array(speed, n: int, field: str = "speed") -> np.ndarray:
@@ -43,6 +45,8 @@ def integrate_curvature(cls, s_knots, kappa_knots, speed, *, x0, y0, heading0, d
     if np.any(np.diff(s_knots) <= 0):
         raise ValidationError("curvature profile s", "not increasing", "arc lengths must increase strictly")
     length = float(s_knots[-1] - s_knots[0])
+    if length > MAX_PATH_LENGTH:
+        raise ValidationError("curvature profile s", length, f"path is longer than {MAX_PATH_LENGTH:g} m")
     n_seg = max(1, int(round(length / ds)))
     ds_out = length / n_seg
     fine = 4
@@ -97,7 +101,13 @@ def validate_waypoints(x: np.ndarray, y: np.ndarray, closed: bool = False) -> No
         bad = np.flatnonzero(~np.isfinite(arr))
         if bad.size:
             raise ValidationError(f"waypoints.{name}[{bad[0]}]", float(arr[bad[0]]), "must be finite")
+    for name, arr in (("x", x), ("y", y)):
+        big = np.flatnonzero(np.abs(arr) > MAX_COORDINATE)
+        if big.size:
+            raise ValidationError(f"waypoints.{name}[{big[0]}]", float(arr[big[0]]), f"must be within +-{MAX_COORDINATE:g} m (use local coordinates)")
     step = np.hypot(np.diff(x), np.diff(y))
+    if step.sum() > MAX_PATH_LENGTH:
+        raise ValidationError("waypoints", f"{step.sum():.0f} m", f"path is longer than {MAX_PATH_LENGTH:g} m")
     rep = np.flatnonzero(step <= 1e-9)
     if rep.size:
         raise ValidationError(f"waypoints[{rep[0] + 1}]", (float(x[rep[0] + 1]), float(y[rep[0] + 1])), "repeats the previous point")

@@ -23,6 +23,11 @@ from pathfollow.params.vehicle import C_CLASS, VehicleParams
 from pathfollow.sim import kernel as K
 from pathfollow.sim.config import SimConfig
 
+SPEED_PREVIEW_M = 2.0
+SPEED_PREVIEW_S = 0.5
+STOP_SPEED = 0.05  # m/s: a car this slow within STOP_ZONE of the end of a profile ending at 0 has arrived
+STOP_ZONE = 5.0  # m
+
 STATUSES = ("completed", "off-path", "spun", "diverged", "timeout")
 
 TRACE_COLUMNS = (
@@ -155,7 +160,8 @@ def simulate(
     pf = path.project(float(x0) + lf * math.cos(yaw0), float(y0) + lf * math.sin(yaw0))
     obs[K.O_INDEX] = pr.index
     obs[K.O_INDEX_FRONT] = pf.index
-    cfg[K.C_SPEED_TARGET] = path.speed_at(pr.s)
+    cfg[K.C_SPEED_TARGET] = path.speed_at(pr.s + SPEED_PREVIEW_M + SPEED_PREVIEW_S * speed0)
+    stops_at_end = (not closed) and float(path.speed[-1]) <= STOP_SPEED
     observe(x, p, path2d, cfg, obs)
 
     max_time = config.max_time if config.max_time > 0 else default_max_time(path, speed0)
@@ -232,6 +238,9 @@ def simulate(
         elif progress >= length - 1e-6 or (not closed and o[10] >= length - 1e-6):
             status = "completed"
             break
+        elif stops_at_end and o[10] >= length - STOP_ZONE and abs(o[4]) < STOP_SPEED:
+            status, message = "completed", "stopped at the end of the path"
+            break
         if o[0] >= max_time - 1e-9 or k >= n_max:
             status, message = "timeout", f"path not finished after {o[0]:.1f} s (progress {progress:.1f} of {length:.1f} m)"
             break
@@ -240,7 +249,8 @@ def simulate(
                 f.plant(o[0], o[10], p, actuator)
             cfg[K.C_MAX_ANGLE], cfg[K.C_MAX_RATE], cfg[K.C_TAU] = actuator
         cfg[K.C_STEER_CMD] = cmd
-        cfg[K.C_SPEED_TARGET] = interp(pv, ds, closed, o[10])
+        # the speed controller previews the profile (2 m + 0.5 s ahead), as a driver reads the road
+        cfg[K.C_SPEED_TARGET] = interp(pv, ds, closed, o[10] + SPEED_PREVIEW_M + SPEED_PREVIEW_S * max(o[4], 0.0))
         if not step(x, p, path2d, cfg, obs):
             status, message = "diverged", f"non-finite plant state at t={obs[K.O_T]:.3f} s"
             break

@@ -1,0 +1,57 @@
+"""Per-call compute time of every registered controller (median, p99, microseconds).
+
+Run: python benchmarks/bench_controllers.py [n_calls]
+Controllers whose module does not import yet are skipped (and listed).
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+
+import numpy as np
+
+from pathfollow.controllers.base import ControlContext, Measurement
+from pathfollow.controllers.registry import controller_class, controller_names
+from pathfollow.params.vehicle import C_CLASS
+from pathfollow.paths.reference_path import ReferencePath
+
+
+def measurements(n: int) -> list[Measurement]:
+    out = []
+    for k in range(n):
+        t = 0.01 * k
+        e = 0.3 * math.cos(1.5 * t)
+        out.append(Measurement(t, 15.0 * t, e, 0.01 * math.sin(t), 15.0, 0.05, 0.1, 1.5, -0.01, 0.02, 15.0 * t, e, 0.01 * math.sin(t),
+                               -0.45 * math.sin(1.5 * t), 1 / 150.0, 15.0, e + 0.01, 0.01 * math.sin(t), 15.0 * t + 1.015))
+    return out
+
+
+def main(n: int = 5000) -> None:
+    path = ReferencePath.from_curvature(np.array([0.0, 2000.0]), np.array([1 / 150.0, 1 / 150.0]), 15.0)
+    ctx = ControlContext(path=path, vehicle=C_CLASS, control_dt=0.01)
+    ms = measurements(n)
+    perf = time.perf_counter_ns
+    print(f"{'controller':14s} {'median_us':>10s} {'p99_us':>10s}  calls")
+    for name in controller_names(available_only=False):
+        try:
+            cls = controller_class(name)
+        except ImportError as exc:
+            print(f"{name:14s} skipped: {exc}")
+            continue
+        ctl = cls()
+        ctl.reset(ctx)
+        calls = ms if not name.startswith(("mpc", "ltv")) else ms[: min(n, 300)]
+        for m in calls[:50]:
+            ctl.compute(m)
+        times = np.empty(len(calls))
+        for i, m in enumerate(calls):
+            t0 = perf()
+            ctl.compute(m)
+            times[i] = (perf() - t0) * 1e-3
+        print(f"{name:14s} {np.median(times):10.2f} {np.percentile(times, 99):10.2f}  {len(calls)}")
+
+
+if __name__ == "__main__":
+    main(int(sys.argv[1]) if len(sys.argv) > 1 else 5000)

@@ -1,0 +1,193 @@
+"""Speed-scheduled LQR on the path-error model with curvature feed-forward
+(Rajamani, "Vehicle Dynamics and Control", 2nd ed., sec. 3.2-3.3).
+
+Error states (ISO 8855 signs): ``x = (e, e_dot, e_psi, e_psi_dot)`` with
+``e`` the lateral error at the CG (positive left), ``e_psi`` = yaw - path
+heading and ``e_psi_dot = r - Vx*kappa``. With e_dot = vy + Vx*e_psi (small
+angles) eq. 1 with axle stiffnesses mu*Cf, mu*Cr gives::
+
+    d/dt x = A(Vx) x + B delta + E (Vx*kappa)
+    A = [[0, 1, 0, 0],
+         [0, -(cf+cr)/(m Vx), (cf+cr)/m, (lr cr - lf cf)/(m Vx)],
+         [0, 0, 0, 1],
+         [0, (lr cr - lf cf)/(Iz Vx), (lf cf - lr cr)/Iz, -(lf^2 cf + lr^2 cr)/(Iz Vx)]]
+    B = [0, cf/m, 0, lf cf/Iz],   cf = mu*Cf, cr = mu*Cr
+
+This is eq. 6 / eq. 10 of the paper in other coordinates: the paper's
+x = (beta, r, e_dot, e) maps to it by e_psi = e_dot/Vx - beta and
+e_psi_dot = r - Vx*kappa; eq. 10's error form corresponds to the feed-forward
+below. At ``reset`` the model is discretised with zero-order hold at the
+control period and the discrete Riccati equation is solved (scipy) on a grid
+of speeds; ``compute`` interpolates the gain row linearly in |vx| (clamped to
+the grid) - no Riccati solve at run time.
+
+Control: ``delta = -K(Vx) x + delta_ff`` with the feed-forward that zeroes the
+steady-state lateral error on a circle of curvature kappa (Rajamani eq. 3.12,
+consistent with eqs. 7-8): at steady state e = e_dot = e_psi_dot = 0 and
+e_psi = -beta_ref (eq. 7), so
+
+    delta_ff = delta_ref(eq. 8) - k3*beta_ref,
+    delta_ref = L*kappa + m Vx^2 (lr Cr - lf Cf)/(mu Cf Cr L) * kappa,
+    beta_ref  = (lr - lf m Vx^2/(mu Cr L)) * kappa,
+
+k3 being the gain on e_psi. Nominal parameters come from context.vehicle. The
+command is clipped to +-max_steer_angle.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+from pathfollow.controllers.base import Controller, Measurement
+from pathfollow.params.base import Params, non_negative, param, positive
+
+_TABLE_CACHE: dict = {}
+
+
+@dataclasses.dataclass(frozen=True)
+class LQRParams(Params):
+    kind = "lqr"
+
+    q_lateral: float = param(1.0, "1/m^2", "state weight on the lateral error e", non_negative)
+    q_lateral_rate: float = param(0.0, "s^2/m^2", "state weight on the lateral error rate e_dot", non_negative)
+    q_heading: float = param(1.0, "1/rad^2", "state weight on the heading error e_psi", non_negative)
+    q_heading_rate: float = param(0.0, "s^2/rad^2", "state weight on the heading-error rate", non_negative)
+    r_steer: float = param(10.0, "1/rad^2", "input weight on the steer angle", positive)
+    min_speed: float = param(1.0, "m/s", "lowest speed of the gain-scheduling grid (gains held below)", positive)
+    max_speed: float = param(50.0, "m/s", "highest speed of the gain-scheduling grid (gains held above)", positive)
+    n_speeds: int = param(50, "-", "number of grid speeds (uniform in speed)", None)
+    feedforward: bool = param(True, "-", "add the curvature feed-forward delta_ff", None)
+
+    def validate(self) -> None:
+        from pathfollow.errors import ValidationError
+
+        if not isinstance(self.n_speeds, int) or isinstance(self.n_speeds, bool) or self.n_speeds < 2:
+            raise ValidationError("lqr.n_speeds", self.n_speeds, "must be an integer >= 2")
+        if self.max_speed <= self.min_speed:
+            raise ValidationError("lqr.max_speed", self.max_speed, "must exceed min_speed")
+        if not isinstance(self.feedforward, bool):
+            raise ValidationError("lqr.feedforward", self.feedforward, "must be true or false")
+
+
+def error_model(vehicle, vx: float):
+    """(A, B) of the continuous error model at speed vx (numpy arrays)."""
+    import numpy as np
+
+    m = vehicle.mass
+    iz = vehicle.yaw_inertia
+    lf = vehicle.cg_to_front_axle
+    lr = vehicle.cg_to_rear_axle
+    cf = vehicle.friction * vehicle.cornering_stiffness_front
+    cr = vehicle.friction * vehicle.cornering_stiffness_rear
+    a = np.array(
+        [
+            [0.0, 1.0, 0.0, 0.0],
+            [0.0, -(cf + cr) / (m * vx), (cf + cr) / m, (lr * cr - lf * cf) / (m * vx)],
+            [0.0, 0.0, 0.0, 1.0],
+            [0.0, (lr * cr - lf * cf) / (iz * vx), (lf * cf - lr * cr) / iz, -(lf * lf * cf + lr * lr * cr) / (iz * vx)],
+        ]
+    )
+    b = np.array([[0.0], [cf / m], [0.0], [lf * cf / iz]])
+    return a, b
+
+
+def gain_table(params: LQRParams, vehicle, dt: float) -> tuple[tuple[float, ...], tuple[tuple[float, float, float, float], ...]]:
+    """Speeds and discrete LQR gain rows K (delta = -K x), cached per (params, vehicle, dt)."""
+    key = (params, vehicle, float(dt))
+    hit = _TABLE_CACHE.get(key)
+    if hit is not None:
+        return hit
+    import numpy as np
+    from scipy.linalg import expm, solve_discrete_are
+
+    q = np.diag([params.q_lateral, params.q_lateral_rate, params.q_heading, params.q_heading_rate])
+    r = np.array([[params.r_steer]])
+    speeds = np.linspace(params.min_speed, params.max_speed, params.n_speeds)
+    rows = []
+    for v in speeds:
+        a, b = error_model(vehicle, float(v))
+        big = np.zeros((5, 5))
+        big[:4, :4] = a
+        big[:4, 4:] = b
+        phi = expm(big * dt)
+        ad = phi[:4, :4]
+        bd = phi[:4, 4:]
+        p = solve_discrete_are(ad, bd, q, r)
+        k = np.linalg.solve(r + bd.T @ p @ bd, bd.T @ p @ ad)
+        rows.append(tuple(float(x) for x in k[0]))
+    table = (tuple(float(v) for v in speeds), tuple(rows))
+    _TABLE_CACHE[key] = table
+    return table
+
+
+class LQRController(Controller):
+    name = "lqr"
+    params_type = LQRParams
+    description = "speed-scheduled discrete LQR on (e, e_dot, e_psi, e_psi_dot) with curvature feed-forward"
+    diagnostic_names = ("feedback_term", "feedforward_term", "saturated")
+
+    def reset(self, context) -> None:
+        super().reset(context)
+        v = context.vehicle
+        speeds, rows = gain_table(self.params, v, context.control_dt)
+        self._v0 = speeds[0]
+        self._dv = speeds[1] - speeds[0]
+        self._n = len(speeds)
+        self._rows = rows
+        mu = v.friction
+        cf = v.cornering_stiffness_front
+        cr = v.cornering_stiffness_rear
+        lf = v.cg_to_front_axle
+        lr = v.cg_to_rear_axle
+        wb = lf + lr
+        self._wheelbase = wb
+        self._understeer = v.mass * (lr * cr - lf * cf) / (mu * cf * cr * wb)  # eq. 8 coefficient of Vx^2*kappa
+        self._beta_lr = lr
+        self._beta_v2 = lf * v.mass / (mu * cr * wb)
+        self._limit = v.max_steer_angle
+        self._fb = 0.0
+        self._ff = 0.0
+        self._sat = 0.0
+
+    def compute(self, m: Measurement) -> float:
+        if self._context is None:
+            raise RuntimeError(f"{self.name}: compute() called before reset()")
+        vx = m.vx
+        f = (abs(vx) - self._v0) / self._dv
+        n = self._n
+        if not f > 0.0:  # also catches NaN
+            i, w = 0, 0.0
+        elif f >= n - 1:
+            i, w = n - 2, 1.0
+        else:
+            i = int(f)
+            w = f - i
+        k_lo = self._rows[i]
+        k_hi = self._rows[i + 1]
+        u = 1.0 - w
+        k1 = u * k_lo[0] + w * k_hi[0]
+        k2 = u * k_lo[1] + w * k_hi[1]
+        k3 = u * k_lo[2] + w * k_hi[2]
+        k4 = u * k_lo[3] + w * k_hi[3]
+        kappa = m.curvature
+        fb = -(k1 * m.lateral_error + k2 * m.lateral_error_rate + k3 * m.heading_error + k4 * (m.yaw_rate - vx * kappa))
+        if self.params.feedforward:
+            v2 = vx * vx
+            ff = (self._wheelbase + self._understeer * v2) * kappa - k3 * (self._beta_lr - self._beta_v2 * v2) * kappa
+        else:
+            ff = 0.0
+        delta = fb + ff
+        limit = self._limit
+        sat = 0.0
+        if delta > limit:
+            delta, sat = limit, 1.0
+        elif delta < -limit:
+            delta, sat = -limit, 1.0
+        elif delta != delta:
+            delta = 0.0
+        self._fb, self._ff, self._sat = fb, ff, sat
+        return delta
+
+    def diagnostics(self) -> tuple[float, ...]:
+        return (self._fb, self._ff, self._sat)

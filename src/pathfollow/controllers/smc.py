@@ -1,0 +1,95 @@
+"""Conventional first-order sliding-mode controller, the paper's benchmark II
+(eqs. 16, 19, 20; references [33, 34] of the paper).
+
+Sliding variable (eq. 16): ``s = e_dot + lambda*e`` with ``e`` the lateral
+error at the CG (positive left, ISO 8855) and ``e_dot`` its measured rate.
+The error dynamics (eq. 5) give ``s_dot = -mu(Cf+Cr)/m*beta -
+mu(lf*Cf-lr*Cr)/(m*Vx)*r - rho*Vx^2 + mu*Cf/m*delta + lambda*e_dot``
+(eq. 18); ``s_dot = 0`` yields the equivalent command and the switching
+command is eq. 19's second line::
+
+    delta_EQ = (Cf+Cr)/Cf*beta + (lf*Cf-lr*Cr)/(Cf*Vx)*r + m*Vx^2/(mu*Cf)*rho
+               - m*lambda/(mu*Cf)*e_dot
+    delta_SW = -m*alpha1/(mu*Cf) * sign(s)        (eq. 19)
+    delta    = delta_EQ + delta_SW                (eq. 20)
+
+so that ``s*s_dot = -alpha1*|s|`` (eq. 23). ``boundary_layer`` = phi > 0
+replaces sign(s) by sat(s/phi) (0, the default, is the paper's pure sign).
+Nominal parameters (Table I) come from ``context.vehicle``; ``Vx`` in the
+1/Vx term is floored at ``min_speed`` so 0 km/h stays finite. The command is
+clipped to +-max_steer_angle. ``beta`` is ``m.beta`` (observer or truth).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+from pathfollow.controllers.base import Controller, Measurement
+from pathfollow.params.base import Params, non_negative, param, positive
+
+
+@dataclasses.dataclass(frozen=True)
+class SlidingModeParams(Params):
+    kind = "smc"
+
+    lam: float = param(9.0, "1/s", "sliding-surface slope lambda in s = e_dot + lambda*e (eq. 16)", positive)
+    alpha1: float = param(4.5, "m/s^2", "switching gain alpha1 of eq. 19 (reaching rate of s)", non_negative)
+    boundary_layer: float = param(0.0, "m/s", "boundary-layer width phi: sat(s/phi) instead of sign(s) (0 = pure sign)", non_negative)
+    min_speed: float = param(1.0, "m/s", "floor on Vx in the 1/Vx term of the equivalent command", positive)
+
+
+def _sign(x: float) -> float:
+    return 1.0 if x > 0.0 else (-1.0 if x < 0.0 else 0.0)
+
+
+class SlidingModeController(Controller):
+    name = "smc"
+    params_type = SlidingModeParams
+    description = "conventional SMC, eqs. 16, 19, 20 (equivalent + sign switching)"
+    diagnostic_names = ("sliding_variable", "equivalent_term", "switching_term", "saturated")
+    needs_beta = True
+
+    def reset(self, context) -> None:
+        super().reset(context)
+        v = context.vehicle
+        mu_cf = v.friction * v.cornering_stiffness_front
+        self._beta_gain = (v.cornering_stiffness_front + v.cornering_stiffness_rear) / v.cornering_stiffness_front
+        self._r_gain = (v.cg_to_front_axle * v.cornering_stiffness_front - v.cg_to_rear_axle * v.cornering_stiffness_rear) / v.cornering_stiffness_front
+        self._m_over_mu_cf = v.mass / mu_cf
+        self._limit = v.max_steer_angle
+        self._s = 0.0
+        self._eq = 0.0
+        self._sw = 0.0
+        self._sat = 0.0
+
+    def compute(self, m: Measurement) -> float:
+        if self._context is None:
+            raise RuntimeError(f"{self.name}: compute() called before reset()")
+        p = self.params
+        vx = m.vx
+        v = max(abs(vx), p.min_speed)
+        e_dot = m.lateral_error_rate
+        s = e_dot + p.lam * m.lateral_error
+        k = self._m_over_mu_cf
+        eq = self._beta_gain * m.beta + self._r_gain / v * m.yaw_rate + k * vx * vx * m.curvature - k * p.lam * e_dot
+        phi = p.boundary_layer
+        if phi > 0.0:
+            q = s / phi
+            switch = 1.0 if q > 1.0 else (-1.0 if q < -1.0 else q)
+        else:
+            switch = _sign(s)
+        sw = -k * p.alpha1 * switch
+        delta = eq + sw
+        limit = self._limit
+        sat = 0.0
+        if delta > limit:
+            delta, sat = limit, 1.0
+        elif delta < -limit:
+            delta, sat = -limit, 1.0
+        elif delta != delta:  # NaN from non-finite input: hold straight
+            delta = 0.0
+        self._s, self._eq, self._sw, self._sat = s, eq, sw, sat
+        return delta
+
+    def diagnostics(self) -> tuple[float, ...]:
+        return (self._s, self._eq, self._sw, self._sat)

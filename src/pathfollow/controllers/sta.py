@@ -1,0 +1,139 @@
+"""Super-twisting sliding-mode path-following controller (the paper's
+proposed controller, eq. 27), with its literal-print variant.
+
+Sliding variable ``s = e_dot + lambda*e`` (eq. 16, ISO 8855 signs: e > 0 left
+of the path). Control law::
+
+    delta = delta_EQ - g*k1*|s|^(1/2)*sign(s) - g*k2*w,     w = int_0^t sign(s) dt
+
+with ``delta_EQ`` the equivalent command of eq. 19 (first line of eq. 27).
+
+Scaling ``g``. Eq. 27 prints the two super-twisting terms with m/Cf while
+the equivalent command uses m/(mu*Cf). Substituting eq. 27 into eq. 25 then
+gives ``s_dot = -mu*k1*|s|^(1/2)*sign(s) - mu*k2*w + xi``, not eq. 29's
+``s_dot = -k1*... - k2*w + xi`` on which the proof (eqs. 30-45) rests.
+``"sta"`` (default) therefore uses g = m/(mu*Cf), the form consistent with
+eq. 29, so the gain conditions apply to k1, k2 as given; ``"sta-literal"``
+uses g = m/Cf exactly as printed (effective gains mu*k1, mu*k2).
+(Eq. 29 also carries a stray factor m on the k1 term: a misprint.)
+
+Discretisation. The controller runs at the control period T (context
+``control_dt``) under zero-order hold, so sign(s) is constant over each
+period from the controller's point of view; the integral is accumulated by
+forward Euler, w_{k+1} = w_k + T*sign(s_k), and the command at sample k uses
+w_k (the integral of the held signs up to t_k). This is the exact integral of
+the held signal, adds no algebraic loop and keeps the command a function of
+past samples only.
+
+Anti-windup (conditional integration). When the unclipped command exceeds
++-max_steer_angle (context vehicle) the increment is skipped if it would
+push the command further into saturation, i.e. if -g*k2*T*sign(s_k) has the
+sign of the violated limit. The output is clipped to +-max_steer_angle.
+
+lambda1, lambda2 and xi_plus enter only the gain conditions (eqs. 27, 41):
+they are kept as parameters so that ``pathfollow.analysis.gains`` can check
+the configured gains; they do not change the control law.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+from pathfollow.controllers.base import Controller, Measurement
+from pathfollow.params.base import Params, finite, non_negative, param, positive
+
+
+@dataclasses.dataclass(frozen=True)
+class SuperTwistingParams(Params):
+    kind = "sta"
+
+    lam: float = param(9.0, "1/s", "sliding-surface slope lambda in s = e_dot + lambda*e (eq. 16)", positive)
+    k1: float = param(4.5, "m^0.5/s^1.5", "super-twisting proportional gain k1 on |s|^0.5*sign(s) (eq. 27)", non_negative)
+    k2: float = param(5.0, "m/s^3", "super-twisting integral gain k2 on int sign(s) dt (eq. 27)", non_negative)
+    lambda1: float = param(1.2, "-", "Lyapunov matrix parameter lambda1 of eq. 36 (gain conditions only)", positive)
+    lambda2: float = param(1.2, "-", "Lyapunov matrix parameter lambda2 of eq. 36 (gain conditions only)", finite)
+    xi_plus: float = param(5.0, "m/s^3", "perturbation bound xi+ of eq. 27 (gain conditions only)", positive)
+    min_speed: float = param(1.0, "m/s", "floor on Vx in the 1/Vx term of the equivalent command", positive)
+
+
+def _sign(x: float) -> float:
+    return 1.0 if x > 0.0 else (-1.0 if x < 0.0 else 0.0)
+
+
+class SuperTwistingController(Controller):
+    name = "sta"
+    params_type = SuperTwistingParams
+    description = "super-twisting SMC, eq. 27, twisting terms scaled by m/(mu*Cf) (consistent with eq. 29)"
+    diagnostic_names = ("sliding_variable", "equivalent_term", "switching_term", "integral_term", "saturated")
+    needs_beta = True
+    #: scale the super-twisting terms by m/(mu*Cf) (True) or by m/Cf as printed (False)
+    mu_scaled: bool = True
+
+    def reset(self, context) -> None:
+        super().reset(context)
+        v = context.vehicle
+        cf = v.cornering_stiffness_front
+        mu_cf = v.friction * cf
+        self._beta_gain = (cf + v.cornering_stiffness_rear) / cf
+        self._r_gain = (v.cg_to_front_axle * cf - v.cg_to_rear_axle * v.cornering_stiffness_rear) / cf
+        self._m_over_mu_cf = v.mass / mu_cf
+        self._twist_scale = v.mass / mu_cf if self.mu_scaled else v.mass / cf
+        self._limit = v.max_steer_angle
+        self._dt = context.control_dt
+        self._w = 0.0  # integral of sign(s), s
+        self._s = 0.0
+        self._eq = 0.0
+        self._sw = 0.0
+        self._int = 0.0
+        self._sat = 0.0
+
+    def compute(self, m: Measurement) -> float:
+        if self._context is None:
+            raise RuntimeError(f"{self.name}: compute() called before reset()")
+        p = self.params
+        vx = m.vx
+        v = max(abs(vx), p.min_speed)
+        e_dot = m.lateral_error_rate
+        s = e_dot + p.lam * m.lateral_error
+        k = self._m_over_mu_cf
+        g = self._twist_scale
+        eq = self._beta_gain * m.beta + self._r_gain / v * m.yaw_rate + k * vx * vx * m.curvature - k * p.lam * e_dot
+        sgn = _sign(s)
+        sw = -g * p.k1 * math.sqrt(abs(s)) * sgn if s == s else 0.0
+        integral = -g * p.k2 * self._w
+        delta = eq + sw + integral
+        limit = self._limit
+        sat = 0.0
+        # conditional integration: skip increments that deepen saturation
+        integrate = True
+        if delta > limit:
+            delta, sat = limit, 1.0
+            integrate = sgn > 0.0  # increment -g*k2*T*sgn < 0 pulls back
+        elif delta < -limit:
+            delta, sat = -limit, 1.0
+            integrate = sgn < 0.0
+        elif delta != delta:
+            delta = 0.0
+            integrate = False
+        if integrate:
+            self._w += self._dt * sgn
+        self._s, self._eq, self._sw, self._int, self._sat = s, eq, sw, integral, sat
+        return delta
+
+    def diagnostics(self) -> tuple[float, ...]:
+        return (self._s, self._eq, self._sw, self._int, self._sat)
+
+
+@dataclasses.dataclass(frozen=True)
+class SuperTwistingLiteralParams(SuperTwistingParams):
+    kind = "sta-literal"
+
+
+class SuperTwistingLiteral(SuperTwistingController):
+    """Eq. 27 exactly as printed: super-twisting terms scaled by m/Cf (no mu)."""
+
+    name = "sta-literal"
+    params_type = SuperTwistingLiteralParams
+    description = "super-twisting SMC, eq. 27 as printed (twisting terms scaled by m/Cf)"
+    mu_scaled = False

@@ -1,0 +1,80 @@
+"""TOML case specs: a file that spells a :class:`Case` out, strictly.
+
+Unknown keys are errors (naming the key), every value goes through the same
+validation as the CLI, and units are SI as everywhere inside pathfollow.
+
+    scenario = "dlc-120"
+    controller = "sta"
+    plant = "dual-track"
+    tire = "A"
+    observer = "sto"
+    faults = ["delay:latency=0.05"]
+    [scenario_params]
+    speed_kmh = 100
+    [gains]
+    k1 = 5.0
+    [vehicle]
+    mass = 1470.0
+    [sim]
+    control_dt = 0.01
+"""
+
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+from typing import Any
+
+from pathfollow.errors import ValidationError
+from pathfollow.experiments.case import Case
+
+_TYPES: dict[str, tuple[type, ...]] = {
+    "scenario": (str,),
+    "path_file": (str,),
+    "speed_kmh": (int, float),
+    "controller": (str,),
+    "plant": (str,),
+    "tire": (str,),
+    "observer": (str,),
+    "label": (str,),
+    "scenario_params": (dict,),
+    "gains": (dict,),
+    "vehicle": (dict,),
+    "nominal_vehicle": (dict,),
+    "sim": (dict,),
+    "faults": (list,),
+}
+
+
+def case_from_mapping(data: dict[str, Any], source: str = "spec") -> Case:
+    for key, value in data.items():
+        if key not in _TYPES:
+            raise ValidationError(f"{source}: {key}", value, f"unknown key; known: {', '.join(_TYPES)}")
+        if isinstance(value, bool) or not isinstance(value, _TYPES[key]):
+            raise ValidationError(f"{source}: {key}", value, f"must be {' or '.join(t.__name__ for t in _TYPES[key])}")
+    if "faults" in data and not all(isinstance(f, str) for f in data["faults"]):
+        raise ValidationError(f"{source}: faults", data["faults"], "must be a list of strings NAME[:PARAM=VALUE,...]")
+    if "scenario" in data and "path_file" in data:
+        raise ValidationError(f"{source}: path_file", data["path_file"], "give scenario or path_file, not both")
+    if "path_file" in data and "scenario" not in data:
+        data = {**data, "scenario": None}
+    try:
+        return Case.from_dict(data)
+    except TypeError as exc:  # a value of the wrong type inside a section
+        raise ValidationError(source, data, str(exc)) from None
+
+
+def load_spec(filename: str | Path) -> Case:
+    path = Path(filename)
+    if not path.is_file():
+        raise ValidationError("--spec", str(filename), "file does not exist")
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
+        raise ValidationError("--spec", str(filename), f"is not valid TOML ({exc})") from None
+    case = case_from_mapping(data, source=path.name)
+    if case.path_file is not None and not Path(case.path_file).is_absolute():
+        import dataclasses
+
+        case = dataclasses.replace(case, path_file=str((path.parent / case.path_file).resolve()))
+    return case

@@ -1,0 +1,136 @@
+"""Super-twisting sliding-mode sideslip observer on the linear single-track
+model (eq. 1). The paper's ref. [44] is not given; this is our design, in the
+style of Davila, Fridman and Levant's second-order sliding-mode observer
+("Second-order sliding-mode observer for mechanical systems", IEEE TAC 2005).
+
+Model (nominal Table I parameters, cf = mu*Cf, cr = mu*Cr, v = max(|vx|, v_min))::
+
+    vy_dot = a11 vy + a12 r + b1 delta,   r_dot = a21 vy + a22 r + b2 delta
+    a11 = -(cf+cr)/(m v), a12 = -(lf cf - lr cr)/(m v) - v, b1 = cf/m
+    a21 = -(lf cf - lr cr)/(Iz v), a22 = -(lf^2 cf + lr^2 cr)/(Iz v), b2 = lf cf/Iz
+    ay = vy_dot + v r = a11 vy + (a12 + v) r + b1 delta   (pseudo-measurement of vy)
+
+Measured: yaw rate r, lateral acceleration ay, speed vx, applied steer delta.
+Observer (states vy_hat, r_hat; e_r = r - r_hat)::
+
+    r_hat_dot  = a21 vy_hat + a22 r + b2 delta + k1 |e_r|^(1/2) sign(e_r)
+    vy_hat_dot = a11 vy_hat + a12 r + b1 delta + (k2/a21) sign(e_r)
+                 + gamma * (vy_pm - vy_hat)
+    vy_pm      = vy_hat + (ay - ay_hat)/a11,  ay_hat = a11 vy_hat + (a12 + v) r + b1 delta
+
+With z = a21*vy the (e_r, e_z) error obeys the super-twisting inclusion
+e_r_dot = e_z - k1|e_r|^(1/2) sign(e_r), e_z_dot = -k2 sign(e_r) + rho, which
+converges in finite time for |rho| below the usual bound (k2 > L), while the
+lateral-acceleration injection adds the linear, speed-independent decay rate
+gamma on the vy error (ay - ay_hat = a11*(vy - vy_hat) on the model). On the
+design model both injections vanish at the true state, so the estimate is
+exact at steady state; with model mismatch they trade off (weight gamma).
+
+Discretisation: one update per control sample, period T = context control_dt,
+semi-implicit Euler: the stiff diagonal terms (a11 - gamma) on vy_hat are
+taken implicitly, so the update is stable for any speed (1/v grows at low
+speed) and finite at 0 km/h (v floored at ``min_speed``). Output:
+beta_hat = atan(vy_hat / v).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+from pathfollow.observers.base import SideslipObserver
+from pathfollow.params.base import Params, non_negative, param, positive
+
+
+@dataclasses.dataclass(frozen=True)
+class SuperTwistingObserverParams(Params):
+    kind = "sto"
+
+    k1: float = param(1.5, "rad^0.5/s^1.5", "super-twisting gain on |e_r|^0.5*sign(e_r) (yaw-rate error)", non_negative)
+    k2: float = param(1.0, "rad/s^2", "super-twisting gain on sign(e_r) (drives a21*vy_hat)", non_negative)
+    ay_gain: float = param(5.0, "1/s", "decay rate gamma of the lateral-acceleration pseudo-measurement injection", non_negative)
+    min_speed: float = param(1.0, "m/s", "floor on |vx| in the model's 1/vx terms", positive)
+
+
+def _sign(x: float) -> float:
+    return 1.0 if x > 0.0 else (-1.0 if x < 0.0 else 0.0)
+
+
+class SuperTwistingSideslipObserver(SideslipObserver):
+    name = "sto"
+    params_type = SuperTwistingObserverParams
+
+    def reset(self, context) -> None:
+        super().reset(context)
+        v = context.vehicle
+        self._m = v.mass
+        self._iz = v.yaw_inertia
+        self._lf = v.cg_to_front_axle
+        self._cf = v.friction * v.cornering_stiffness_front
+        self._cr = v.friction * v.cornering_stiffness_rear
+        lr = v.cg_to_rear_axle
+        self._sum = self._cf + self._cr
+        self._diff = self._lf * self._cf - lr * self._cr
+        self._inertial = self._lf * self._lf * self._cf + lr * lr * self._cr
+        self._dt = context.control_dt
+        self._vy = 0.0
+        self._r = 0.0
+        self._beta = 0.0
+        self._started = False
+
+    @property
+    def state(self) -> tuple[float, float]:
+        """(vy_hat m/s, r_hat rad/s)."""
+        return (self._vy, self._r)
+
+    def update(self, m) -> float:
+        p = self.params
+        v = max(abs(m.vx), p.min_speed)
+        if not (v < 1e9):  # non-finite or absurd speed: hold the estimate
+            return self._beta
+        r = m.yaw_rate
+        delta = m.steer
+        if not self._started:
+            self._r = r
+            self._started = True
+        mass = self._m
+        iz = self._iz
+        a11 = -self._sum / (mass * v)
+        a12 = -self._diff / (mass * v) - v
+        b1 = self._cf / mass
+        a21 = -self._diff / (iz * v)
+        a22 = -self._inertial / (iz * v)
+        b2 = self._lf * self._cf / iz
+        dt = self._dt
+        e_r = r - self._r
+        sgn = _sign(e_r)
+        vy = self._vy
+        # yaw-rate channel (explicit: the measured r is used in a22*r)
+        r_hat = self._r + dt * (a21 * vy + a22 * r + b2 * delta + p.k1 * math.sqrt(abs(e_r)) * sgn)
+        # vy channel: STA injection scaled by 1/a21, ay pseudo-measurement, stiff terms implicit
+        inj = p.k2 / a21 * sgn if a21 != 0.0 else 0.0
+        ay_hat = a11 * vy + (a12 + v) * r + b1 * delta
+        vy_pm = vy + (m.ay - ay_hat) / a11
+        gamma = p.ay_gain
+        # (vy_new - vy)/dt = a11*vy_new + a12 r + b1 delta + inj + gamma*(vy_pm - vy_new)
+        vy_new = (vy + dt * (a12 * r + b1 * delta + inj + gamma * vy_pm)) / (1.0 - dt * a11 + dt * gamma)
+        if vy_new == vy_new and r_hat == r_hat and abs(vy_new) < 1e6 and abs(r_hat) < 1e6:
+            self._vy = vy_new
+            self._r = r_hat
+        self._beta = math.atan(self._vy / v)
+        return self._beta
+
+
+OBSERVERS: dict[str, type[SideslipObserver]] = {"sto": SuperTwistingSideslipObserver}
+
+
+def make_observer(name: str = "sto", params: dict | None = None) -> SideslipObserver:
+    """Build a registered observer with its default parameters changed by ``params``."""
+    from pathfollow.errors import ValidationError
+
+    try:
+        cls = OBSERVERS[name]
+    except KeyError:
+        raise ValidationError("observer", name, f"unknown observer; known: {', '.join(OBSERVERS)}") from None
+    base = cls.params_type()
+    return cls(base.replace(**params) if params else base)
