@@ -108,11 +108,11 @@ def add_commands(sub, add_case_options: Callable, case_from_args: Callable, prin
         res = reproduce(quick=args.quick, workers=_workers(args.workers), on_done=prog, on_stage=prog.stage)
         report = write_reproduce(Path(args.out), res)
         print("Table III (handling): IWPEI % ours vs paper")
-        print_table(res.table3, ["controller", "status", "iwpei_pct", "iwpei_pct_paper", "compute_time_median_us", "compute_time_paper_ms"])
+        print_table(res.table3, ["reading", "controller", "status", "iwpei_pct", "iwpei_pct_paper", "compute_time_median_us", "compute_time_paper_ms"])
         print("\nTable IV (dlc-120): IWPEI % ours vs paper")
-        print_table(res.table4, ["controller", "status", "iwpei_pct", "iwpei_pct_paper", "cone_hits", "compute_time_median_us", "compute_time_paper_ms"])
+        print_table(res.table4, ["reading", "controller", "status", "iwpei_pct", "iwpei_pct_paper", "cone_hits", "compute_time_median_us", "compute_time_paper_ms"])
         print("\nTable V: Per % ours vs paper")
-        print_table(res.table5, ["scenario", "controller", "per_pct", "per_pct_paper"])
+        print_table(res.table5, ["reading", "scenario", "controller", "per_pct", "per_pct_paper"])
         print(f"\nwrote {Path(args.out)}/table3.csv, table4.csv, table5.csv, report.md and {report} in {res.wall_time_s:.1f} s")
         return 0
 

@@ -11,6 +11,7 @@ tuned to agree with the paper.
 from __future__ import annotations
 
 import dataclasses
+import math
 import time
 from typing import Any, Callable
 
@@ -43,6 +44,8 @@ OPEN_CHOICES = [
     "The sideslip observer (the paper's ref. 44) is not given: a super-twisting observer on the single-track model is used.",
     "The MPC of ref. 37 is not specified in the paper: a nonlinear MPC over previewed path points with a lateral-acceleration penalty, tuned on a separate training path.",
     "The plant is our dual-track model with Table II's tyres, not CarSim: the model mismatch against the design model (Table I) is ours, not the paper's.",
+    "Eq. 14's 25 deg/s rate limit makes the paper's SMC and STA (with its gains) unstable: the high-gain sign and |s|^0.5 terms behind a rate-limited actuator give a growing oscillation. Two readings are reported: 'eq14' (both limits, as printed) and 'no-rate-limit' (the +-20 deg angle limit only).",
+    "Table II's tyres (27525 N/rad and 5100 N at 5500 N) are soft: peak lateral force near 25 deg of slip. With them the plant's axle stiffnesses (47.2/29.4 kN/rad) differ from Table I's (25.75/34.95) and its understeer gradient is 1.4 deg/g against the design model's 12.9 deg/g: at 120 km/h the plant's steady yaw-rate gain is about five times the design model's.",
     "Robustness variants change the mass only (yaw inertia and CG position kept nominal); the scenario the paper used for Figure 15 is not stated, so both scenarios are run.",
 ]
 
@@ -104,47 +107,66 @@ def reductions_rows(key: str, ours: dict[str, float | None], paper: dict[str, fl
     return rows
 
 
-def reproduce(*, quick: bool = False, workers: int = 1, controllers=PAPER_CONTROLLERS, on_done: Callable | None = None,
+# Two readings of eq. 14 (docs/paper-notes.md, "the rate limit breaks STA and SMC"):
+# "eq14" applies both limits as printed; "no-rate-limit" keeps the +-20 deg angle
+# limit and lifts the 25 deg/s rate limit (on the plant and in the design data).
+READINGS = {"eq14": None, "no-rate-limit": math.radians(1000.0)}
+
+
+def _reading_case(reading: str, **kw) -> Case:
+    rate = READINGS[reading]
+    case = Case(**kw)
+    if rate is None:
+        return case
+    return dataclasses.replace(case, vehicle=case.vehicle.replace(max_steer_rate=rate), nominal_vehicle=case.nominal_vehicle.replace(max_steer_rate=rate))
+
+
+def reproduce(*, quick: bool = False, workers: int = 1, controllers=PAPER_CONTROLLERS, readings=tuple(READINGS), on_done: Callable | None = None,
               on_stage: Callable[[str], None] | None = None) -> ReproduceResult:
     t0 = time.perf_counter()
     sims = {
         "handling": SimConfig(duration=30.0) if quick else SimConfig(),
         "dlc-120": SimConfig(),
     }
-    scenarios: dict[str, Comparison] = {}
-    for name, sim in sims.items():
-        if on_stage:
-            on_stage(f"{name}: {', '.join(controllers)}")
-        scenarios[name] = compare(Case(scenario=name, sim=sim), controllers, workers=workers, on_done=on_done)
     masses = (MASSES_KG[0], MASSES_KG[-1]) if quick else MASSES_KG
     robust_scenarios = ("dlc-120",) if quick else ("dlc-120", "handling")
+    scenarios: dict[str, Comparison] = {}
     robust: dict[str, tuple[Comparison, list[dict[str, Any]]]] = {}
-    for name in robust_scenarios:
-        if on_stage:
-            on_stage(f"robustness on {name}: {len(controllers)} controllers x {len(masses) * len(TIRES)} plants")
-        robust[name] = robustness(Case(scenario=name, sim=sims[name]), controllers, masses=masses, workers=workers, on_done=on_done)
+    table3, table4, table5, reductions, timing = [], [], [], [], []
+    for reading in readings:
+        for name, sim in sims.items():
+            if on_stage:
+                on_stage(f"[{reading}] {name}: {', '.join(controllers)}")
+            comp = compare(_reading_case(reading, scenario=name, sim=sim), controllers, workers=workers, on_done=on_done)
+            scenarios[f"{reading}/{name}"] = comp
+        for name in robust_scenarios:
+            if on_stage:
+                on_stage(f"[{reading}] robustness on {name}: {len(controllers)} controllers x {len(masses) * len(TIRES)} plants")
+            robust[f"{reading}/{name}"] = robustness(_reading_case(reading, scenario=name, sim=sims[name]), controllers, masses=masses, workers=workers, on_done=on_done)
 
-    table3 = scenario_table(scenarios["handling"], PAPER_TABLE3)
-    table4 = scenario_table(scenarios["dlc-120"], PAPER_TABLE4)
-    table5 = []
-    for scen, (_, per_rows) in robust.items():
-        for r in per_rows:
-            if r["controller"] in PAPER_TABLE5:
-                table5.append({"scenario": scen, **r, "per_pct": _pct(r["per"]), "per_pct_paper": PAPER_TABLE5[r["controller"]]})
-    reductions = []
-    reductions += reductions_rows("handling", {r["controller"]: r["iwpei_pct"] for r in table3}, PAPER_REDUCTIONS["handling"])
-    reductions += reductions_rows("dlc-120", {r["controller"]: r["iwpei_pct"] for r in table4}, PAPER_REDUCTIONS["dlc-120"])
-    for scen in robust:
-        reductions += reductions_rows(f"per ({scen})", {r["controller"]: r["per_pct"] for r in table5 if r["scenario"] == scen}, PAPER_REDUCTIONS["per"])
-    timing = []
-    for scen, comp in scenarios.items():
-        sta_med = next((o.metrics.get("step_time_median_us") for o in comp.outputs if o.case.controller == "sta"), None)
-        for o in comp.outputs:
-            med = o.metrics.get("step_time_median_us")
-            timing.append({
-                "scenario": scen, "controller": o.case.controller, "median_us": med, "p99_us": o.metrics.get("step_time_p99_us"),
-                "max_us": o.metrics.get("step_time_max_us"), "total_ms": o.metrics.get("step_time_total_ms"),
-                "ratio_to_sta": (med / sta_med) if (med and sta_med) else None,
-                "paper_ms": (PAPER_TABLE3 if scen == "handling" else PAPER_TABLE4).get(o.case.controller, (None, None))[1],
-            })
+        t3 = [{"reading": reading, **r} for r in scenario_table(scenarios[f"{reading}/handling"], PAPER_TABLE3)]
+        t4 = [{"reading": reading, **r} for r in scenario_table(scenarios[f"{reading}/dlc-120"], PAPER_TABLE4)]
+        t5 = []
+        for scen in robust_scenarios:
+            for r in robust[f"{reading}/{scen}"][1]:
+                if r["controller"] in PAPER_TABLE5:
+                    t5.append({"reading": reading, "scenario": scen, **r, "per_pct": _pct(r["per"]), "per_pct_paper": PAPER_TABLE5[r["controller"]]})
+        table3 += t3
+        table4 += t4
+        table5 += t5
+        reductions += [{"reading": reading, **r} for r in reductions_rows("handling", {r["controller"]: r["iwpei_pct"] for r in t3}, PAPER_REDUCTIONS["handling"])]
+        reductions += [{"reading": reading, **r} for r in reductions_rows("dlc-120", {r["controller"]: r["iwpei_pct"] for r in t4}, PAPER_REDUCTIONS["dlc-120"])]
+        for scen in robust_scenarios:
+            reductions += [{"reading": reading, **r} for r in reductions_rows(f"per ({scen})", {r["controller"]: r["per_pct"] for r in t5 if r["scenario"] == scen}, PAPER_REDUCTIONS["per"])]
+        for scen in sims:
+            comp = scenarios[f"{reading}/{scen}"]
+            sta_med = next((o.metrics.get("step_time_median_us") for o in comp.outputs if o.case.controller == "sta"), None)
+            for o in comp.outputs:
+                med = o.metrics.get("step_time_median_us")
+                timing.append({
+                    "reading": reading, "scenario": scen, "controller": o.case.controller, "median_us": med, "p99_us": o.metrics.get("step_time_p99_us"),
+                    "max_us": o.metrics.get("step_time_max_us"), "total_ms": o.metrics.get("step_time_total_ms"),
+                    "ratio_to_sta": (med / sta_med) if (med and sta_med) else None,
+                    "paper_ms": (PAPER_TABLE3 if scen == "handling" else PAPER_TABLE4).get(o.case.controller, (None, None))[1],
+                })
     return ReproduceResult(scenarios, robust, table3, table4, table5, reductions, timing, quick, time.perf_counter() - t0, list(OPEN_CHOICES))

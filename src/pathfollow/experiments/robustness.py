@@ -36,7 +36,7 @@ def robustness_cases(base: Case, controllers: Sequence[str], masses: Sequence[fl
 
 def robustness(base: Case, controllers: Sequence[str], *, masses: Sequence[float] = MASSES_KG, tires: Sequence[str] = TIRES,
                workers: int = 1, on_done: Callable | None = None) -> tuple[Comparison, list[dict[str, Any]]]:
-    from pathfollow.metrics.iwpei import per_fluctuation
+    from pathfollow.metrics.iwpei import per as per_fluctuation
 
     cases = robustness_cases(base, controllers, masses, tires)
     results = run_cases(cases, workers=workers, on_done=on_done)

@@ -12,6 +12,10 @@ from pathfollow.reports.figures import comparison_figures, iwpei_bars
 from pathfollow.reports.html import Report
 
 FIGS = {
+    "eq14/handling": {"trajectory": "Fig. 7", "lateral": "Fig. 8", "steer": "Fig. 9", "yaw": "Fig. 10", "ay": "beyond the paper"},
+    "eq14/dlc-120": {"trajectory": "Fig. 11", "lateral": "beyond the paper", "steer": "Fig. 12", "yaw": "Fig. 13", "ay": "Fig. 14"},
+    "no-rate-limit/handling": {"trajectory": "Fig. 7", "lateral": "Fig. 8", "steer": "Fig. 9", "yaw": "Fig. 10", "ay": "beyond the paper"},
+    "no-rate-limit/dlc-120": {"trajectory": "Fig. 11", "lateral": "beyond the paper", "steer": "Fig. 12", "yaw": "Fig. 13", "ay": "Fig. 14"},
     "handling": {"trajectory": "Fig. 7", "lateral": "Fig. 8", "steer": "Fig. 9", "yaw": "Fig. 10", "ay": "beyond the paper"},
     "dlc-120": {"trajectory": "Fig. 11", "lateral": "beyond the paper", "steer": "Fig. 12", "yaw": "Fig. 13", "ay": "Fig. 14"},
 }
@@ -44,9 +48,11 @@ def write_reproduce(out_dir: Path, res: ReproduceResult) -> Path:
         figures[scen] = write_comparison_with_figures(out_dir / scen, comp, scen, FIGS.get(scen))
     robust_figs = {}
     for scen, (comp, per_rows) in res.robustness.items():
-        write_comparison(out_dir / f"robustness-{scen}", comp, label=lambda o: o.case.label.replace("/", "_"))
-        write_frame_csv(out_dir / f"robustness-{scen}" / "per.csv", pd.DataFrame(per_rows))
-        robust_figs[scen] = iwpei_bars(comp.rows, out_dir / f"robustness-{scen}" / "figures" / "iwpei_bars.png", f"IWPEI in the robustness test, {scen} (Fig. 15)")
+        reading, _, name = scen.rpartition("/")
+        rdir = out_dir / reading / f"robustness-{name}"
+        write_comparison(rdir, comp, label=lambda o: o.case.label.replace("/", "_"))
+        write_frame_csv(rdir / "per.csv", pd.DataFrame(per_rows))
+        robust_figs[scen] = iwpei_bars(comp.rows, rdir / "figures" / "iwpei_bars.png", f"IWPEI in the robustness test, {scen} (Fig. 15)")
     write_frame_csv(out_dir / "table3.csv", pd.DataFrame(res.table3))
     write_frame_csv(out_dir / "table4.csv", pd.DataFrame(res.table4))
     write_frame_csv(out_dir / "table5.csv", pd.DataFrame(res.table5))
@@ -62,20 +68,22 @@ def write_reproduce(out_dir: Path, res: ReproduceResult) -> Path:
     rep = Report("pathfollow: reproduction of 'Robust Backstepping Super-Twisting Sliding Mode Control for Autonomous Vehicle Path Following'")
     rep.para(f"Mode: {'quick (handling course truncated to 30 s, robustness on dlc-120 with 2 masses x 2 tyres)' if res.quick else 'full'}. "
              f"Wall time {res.wall_time_s:.1f} s. Plant: dual-track model with Table II tyres (our stand-in for CarSim); controllers use the nominal Table I parameters.")
+    rep.para("Two readings of eq. 14: 'eq14' applies the +-20 deg and +-25 deg/s limits as printed; 'no-rate-limit' keeps the angle limit only. "
+             "Under eq. 14's rate limit the paper's SMC and STA gains are unstable (see the notes below and docs/paper-notes.md).")
     rep.heading("Table III: normal driving (handling course)")
-    cols = ["controller", "status", "iwpei_pct", "iwpei_pct_paper", "compute_time_total_ms", "compute_time_median_us", "compute_time_paper_ms",
+    cols = ["reading", "controller", "status", "iwpei_pct", "iwpei_pct_paper", "compute_time_total_ms", "compute_time_median_us", "compute_time_paper_ms",
             "max_abs_lateral_error_m", "rms_lateral_error_m", "steer_tv_per_s"]
     rep.table(res.table3, cols)
     rep.heading("Table IV: fierce driving (double lane change at 120 km/h)")
     rep.table(res.table4, cols + ["cone_hits"])
     rep.heading("Table V: fluctuation of IWPEI (Per) over six plants")
-    rep.table(res.table5, ["scenario", "controller", "per_pct", "per_pct_paper", "iwpei_min", "iwpei_max", "n_completed", "n_variants"])
+    rep.table(res.table5, ["reading", "scenario", "controller", "per_pct", "per_pct_paper", "iwpei_min", "iwpei_max", "n_completed", "n_variants"])
     rep.heading("The abstract's reductions (STA against each benchmark)")
     rep.para("The paper's figures are percentage-point differences (e.g. 87.1 - 46.6 = 40.5); ours are given as points and as relative reductions.")
-    rep.table(res.reductions, ["comparison", "sta_vs", "paper_points", "ours_points", "ours_relative_pct"])
+    rep.table(res.reductions, ["reading", "comparison", "sta_vs", "paper_points", "ours_points", "ours_relative_pct"])
     rep.heading("Computation time")
     rep.para("Per-step controller compute time on this machine (the paper's 'computation time' is not defined; its values are listed beside ours).")
-    rep.table(res.timing, ["scenario", "controller", "median_us", "p99_us", "max_us", "total_ms", "ratio_to_sta", "paper_ms"])
+    rep.table(res.timing, ["reading", "scenario", "controller", "median_us", "p99_us", "max_us", "total_ms", "ratio_to_sta", "paper_ms"])
     for scen, files in figures.items():
         rep.heading(f"Figures: {scen}")
         for f in files:
