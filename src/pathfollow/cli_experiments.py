@@ -116,6 +116,23 @@ def add_commands(sub, add_case_options: Callable, case_from_args: Callable, prin
         print(f"\nwrote {Path(args.out)}/table3.csv, table4.csv, table5.csv, report.md and {report} in {res.wall_time_s:.1f} s")
         return 0
 
+    def cmd_faults(args: argparse.Namespace) -> int:
+        from pathfollow.sim.faults import describe_faults
+
+        if args.faults_command == "list":
+            for entry in describe_faults():
+                params = ", ".join(f"{q['name']}={q['default']!r} {q['unit']}".strip() for q in entry["parameters"])
+                print(f"{entry['name']:<13} {params}")
+            return 0
+        from pathfollow.experiments.fault_matrix import fault_matrix, write_fault_matrix_markdown
+
+        names = _controllers(args.controllers) if args.controllers else None
+        rows = fault_matrix(controllers=names, scenario=args.scenario, workers=_workers(args.workers), on_done=Progress())
+        write_fault_matrix_markdown(rows, Path(args.out))
+        crashed = [r for r in rows if r.get("crashed")]
+        print(f"wrote {args.out}: {len(rows)} runs, {len(crashed)} crashed")
+        return 0
+
     p = sub.add_parser("compare", help="compare controllers on one scenario (table, runs, figures)")
     add_case_options(p, controller=False)
     p.add_argument("--controllers", default="stanley,smc,mpc,sta", help="comma-separated controller names")
@@ -129,6 +146,16 @@ def add_commands(sub, add_case_options: Callable, case_from_args: Callable, prin
     p.add_argument("--out", required=True)
     p.add_argument("--workers", type=int)
     p.set_defaults(func=cmd_robustness)
+
+    p = sub.add_parser("faults", help="list faults, or run every controller x every fault")
+    fsub = p.add_subparsers(dest="faults_command", required=True)
+    fsub.add_parser("list", help="every fault with its parameters and defaults")
+    q = fsub.add_parser("matrix", help="every controller x every fault on a scenario; writes a markdown table")
+    q.add_argument("--scenario", default="dlc-120")
+    q.add_argument("--controllers", help="comma-separated (default: every registered controller)")
+    q.add_argument("--out", default="docs/fault-matrix.md")
+    q.add_argument("--workers", type=int)
+    p.set_defaults(func=cmd_faults)
 
     p = sub.add_parser("reproduce", help="regenerate Tables III-V and Figures 7-15 beside the paper's numbers")
     p.add_argument("--out", default="results/reproduce", help="output directory (default results/reproduce)")

@@ -103,3 +103,29 @@ def test_controllers_listing(capsys):
     assert {"pure-pursuit", "stanley", "smc", "sta", "sta-literal", "lqr"} <= names
     pp = next(e for e in entries if e["name"] == "pure-pursuit")
     assert all(p["unit"] for p in pp["parameters"])
+
+
+def test_gains_json_reports_the_paper_misprints(capsys):
+    assert main(["gains", "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    text = json.dumps(report).lower()
+    assert "2.7" in text  # k2 = 0.5*lambda2*k1 = 2.7 against the paper's 5
+    assert main(["gains", "--k1", "30", "--k2", "18", "--json"]) == 0
+    assert json.loads(capsys.readouterr().out) != report
+
+
+def test_faults_list(capsys):
+    assert main(["faults", "list"]) == 0
+    out = capsys.readouterr().out
+    for name in ("sensor-noise", "sensor-bias", "delay", "dropout", "actuator-lag", "rate-fault", "stuck", "mu-step", "split-mu", "crosswind", "mass-step"):
+        assert name in out
+
+
+def test_run_with_faults(tmp_path):
+    out = tmp_path / "f"
+    rc = main(["run", "--scenario", "dlc-120", "--speed-kmh", "60", "--plant", "linear-single-track", "--controller", "stanley",
+               "--fault", "delay:latency=0.03", "--fault", "crosswind:force=800", "--out", str(out)])
+    assert rc == 0
+    m = json.loads((out / "metrics.json").read_text())
+    assert m["config"]["faults"] == ["delay:latency=0.03", "crosswind:force=800"]
+    assert main(["run", "--scenario", "dlc-120", "--controller", "stanley", "--fault", "dropout:probability=3", "--out", str(out)]) == 2

@@ -157,6 +157,16 @@ def pack(vehicle, tire: TireParams | None = None, friction: float | None = None)
 
 
 @njit(cache=True, fastmath=FASTMATH)
+def smooth_sign(z):
+    """tanh(z), short-cut to +-1 where tanh equals it to double precision (|z| > 19)."""
+    if z > 19.0:
+        return 1.0
+    if z < -19.0:
+        return -1.0
+    return math.tanh(z)
+
+
+@njit(cache=True, fastmath=FASTMATH)
 def derivative_into(t, x, u, p, dx):
     """The right-hand side written into ``dx`` (the integrator's preallocated buffer)."""
     m = p[P_MASS]
@@ -183,7 +193,7 @@ def derivative_into(t, x, u, p, dx):
     a_cmd = p[P_SPEED_KP] * err + p[P_SPEED_KI] * x[S_SPEED_INTEGRAL]
     a_lim = min(max(a_cmd, -p[P_MAX_DECEL]), p[P_MAX_ACCEL])
     drag = p[P_DRAG] * vx * abs(vx)
-    rolling = p[P_ROLLING] * m * GRAVITY * math.tanh(vx / (radius * SPIN_SMOOTHING))
+    rolling = p[P_ROLLING] * m * GRAVITY * smooth_sign(vx / (radius * SPIN_SMOOTHING))
     torque = radius * (p[P_EQUIVALENT_MASS] * a_lim + drag + rolling)
     drive = min(max(torque, 0.0), p[P_MAX_DRIVE_TORQUE])
     brake = min(max(-torque, 0.0), p[P_MAX_BRAKE_TORQUE])
@@ -253,7 +263,7 @@ def derivative_into(t, x, u, p, dx):
         # traction control and ABS: fade the torque out as the slip ratio passes the limit
         t_drive *= min(max((SLIP_RATIO_LIMIT + SLIP_RATIO_BAND - slip_ratio) / SLIP_RATIO_BAND, 0.0), 1.0)
         t_brake *= min(max((SLIP_RATIO_LIMIT + SLIP_RATIO_BAND + slip_ratio) / SLIP_RATIO_BAND, 0.0), 1.0)
-        resisting = (t_brake + p[P_ROLLING] * fz * radius) * math.tanh(omega / SPIN_SMOOTHING)
+        resisting = (t_brake + p[P_ROLLING] * fz * radius) * smooth_sign(omega / SPIN_SMOOTHING)
         dx[S_OMEGA + i] = (t_drive - resisting - fxw * radius) / inertia
         fxb = cs * fxw - sn * fyw
         fyb = sn * fxw + cs * fyw

@@ -1,0 +1,83 @@
+"""compare, robustness and reproduce end to end, with the file contracts of their issues."""
+
+import json
+
+import pandas as pd
+import pytest
+
+from pathfollow.cli import main
+from pathfollow.experiments.case import Case, run_case
+from pathfollow.metrics.iwpei import comparison_normalisers
+
+COMPARE_COLUMNS = ["controller", "status", "iwpei", "iate", "iape", "iasa", "max_abs_lateral_error_m", "rms_lateral_error_m",
+                   "steer_tv_per_s", "cone_hits", "step_time_median_us"]
+
+
+def test_compare_writes_table_runs_and_figures(tmp_path):
+    out = tmp_path / "cmp"
+    rc = main(["compare", "--scenario", "dlc-120", "--speed-kmh", "70", "--plant", "linear-single-track", "--controllers", "stanley,sta,lqr",
+               "--workers", "1", "--out", str(out)])
+    assert rc == 0
+    table = pd.read_csv(out / "table.csv")
+    assert list(table.columns)[: len(COMPARE_COLUMNS)] == COMPARE_COLUMNS
+    assert list(table["controller"]) == ["stanley", "sta", "lqr"]
+    assert json.loads((out / "table.json").read_text())["rows"][0]["controller"] == "stanley"
+    assert (out / "table.md").read_text().startswith("| controller")
+    for c in ("stanley", "sta", "lqr"):
+        assert (out / "runs" / c / "trace.csv").is_file()
+        assert (out / "runs" / c / "metrics.json").is_file()
+    for fig in ("trajectory", "lateral_deviation", "steer", "yaw_rate", "lateral_acceleration"):
+        assert (out / "figures" / f"{fig}.png").stat().st_size > 5000
+    # one comparison, one pair of normalisers: shared by every run and equal to the largest values
+    norms = {(r["iwpei_norm_error"], r["iwpei_norm_steer"]) for _, r in table.iterrows()}
+    assert len(norms) == 1
+    traces = [pd.read_csv(out / "runs" / c / "trace.csv") for c in ("stanley", "sta", "lqr")]
+    ne, ns = comparison_normalisers([{k: t[k].to_numpy() for k in t.columns} for t in traces])
+    assert norms.pop() == pytest.approx((ne, ns), rel=1e-6)
+
+
+def test_iwpei_in_a_single_run_uses_its_own_normalisers():
+    o = run_case(Case(scenario="dlc-120", speed_kmh=60.0, plant="linear-single-track", controller="sta"))
+    import numpy as np
+
+    r = o.result
+    e = np.maximum(np.abs(r["lateral_error"]), np.abs(r["yaw_rate"] - r["yaw_rate_ref"]))
+    assert o.metrics["iwpei_norm_error"] == pytest.approx(float(np.max(e)))
+    assert o.metrics["iwpei_norm_steer"] == pytest.approx(float(np.max(np.abs(r["steer"]))))
+
+
+def test_robustness_table_five(tmp_path):
+    out = tmp_path / "rob"
+    rc = main(["robustness", "--scenario", "dlc-120", "--speed-kmh", "70", "--controllers", "stanley,sta", "--workers", "2", "--out", str(out)])
+    assert rc == 0
+    table = pd.read_csv(out / "table.csv")
+    assert list(table["controller"]) == ["stanley", "sta"]
+    variants = pd.read_csv(out / "variants.csv")
+    assert len(variants) == 12
+    assert set(variants["mass_kg"]) == {1270.0, 1470.0, 1670.0}
+    assert set(variants["tire"]) == {"A", "B"}
+    for _, row in table.iterrows():
+        vals = variants[variants["controller"] == row["controller"]]["iwpei"]
+        assert row["per"] == pytest.approx((vals.max() - vals.min()) / vals.max())
+    assert (out / "figures" / "iwpei_bars.png").is_file()
+
+
+@pytest.mark.slow
+def test_reproduce_quick_end_to_end(tmp_path):
+    out = tmp_path / "rep"
+    assert main(["reproduce", "--quick", "--out", str(out)]) == 0
+    t3 = pd.read_csv(out / "table3.csv")
+    t4 = pd.read_csv(out / "table4.csv")
+    t5 = pd.read_csv(out / "table5.csv")
+    for t in (t3, t4):
+        assert {"controller", "status", "iwpei_pct", "iwpei_pct_paper", "compute_time_paper_ms", "reading"} <= set(t.columns)
+        assert set(t["controller"]) == {"stanley", "smc", "mpc", "sta"}
+    assert dict(zip(t3[t3.reading == "eq14"].controller, t3[t3.reading == "eq14"].iwpei_pct_paper)) == {"stanley": 87.1, "smc": 72.4, "mpc": 57.5, "sta": 46.6}
+    assert dict(zip(t4[t4.reading == "eq14"].controller, t4[t4.reading == "eq14"].iwpei_pct_paper)) == {"stanley": 80.8, "smc": 42.3, "mpc": 25.1, "sta": 18.3}
+    assert set(t5["per_pct_paper"]) == {29.4, 29.1, 12.7, 6.8}
+    red = pd.read_csv(out / "reductions.csv")
+    assert set(red["paper_points"]) >= {40.5, 25.8, 10.9, 62.5, 24.0, 6.8, 22.6, 22.3, 5.9}
+    html = (out / "report.html").read_text()
+    assert html.count("data:image/png;base64,") >= 10
+    assert "What the paper left open" in (out / "report.md").read_text()
+    assert (out / "computation_time.csv").is_file()
