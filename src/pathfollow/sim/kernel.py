@@ -64,7 +64,9 @@ C_WINDOW = 9
 C_LF = 10
 C_STEER_CMD = 11
 C_SPEED_TARGET = 12
-N_CFG = 13
+C_SPEED_PREVIEW_M = 13
+C_SPEED_PREVIEW_S = 14
+N_CFG = 15
 
 
 def pack_path(path) -> np.ndarray:
@@ -142,6 +144,9 @@ def make_kernel(model, integrator: str = "rk4"):
 
     @njit
     def step(x, p, path2d, cfg, obs):
+        # the speed controller previews the profile, as a driver reads the road ahead
+        s_preview = obs[O_S] + cfg[C_SPEED_PREVIEW_M] + cfg[C_SPEED_PREVIEW_S] * max(obs[O_VX], 0.0)
+        cfg[C_SPEED_TARGET] = interp_uniform(path2d[4], cfg[C_DS], cfg[C_CLOSED] > 0.5, s_preview)
         t, steer, ok = advance(obs[O_T], x, obs[O_STEER], cfg[C_STEER_CMD], cfg[C_SPEED_TARGET], int(cfg[C_N_SUB]), cfg[C_DT], p, cfg[C_MAX_ANGLE], cfg[C_MAX_RATE], cfg[C_TAU])
         obs[O_T] = t
         obs[O_STEER] = steer

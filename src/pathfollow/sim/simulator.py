@@ -160,6 +160,8 @@ def simulate(
     pf = path.project(float(x0) + lf * math.cos(yaw0), float(y0) + lf * math.sin(yaw0))
     obs[K.O_INDEX] = pr.index
     obs[K.O_INDEX_FRONT] = pf.index
+    cfg[K.C_SPEED_PREVIEW_M] = SPEED_PREVIEW_M
+    cfg[K.C_SPEED_PREVIEW_S] = SPEED_PREVIEW_S
     cfg[K.C_SPEED_TARGET] = path.speed_at(pr.s + SPEED_PREVIEW_M + SPEED_PREVIEW_S * speed0)
     stops_at_end = (not closed) and float(path.speed[-1]) <= STOP_SPEED
     observe(x, p, path2d, cfg, obs)
@@ -179,15 +181,11 @@ def simulate(
     perf = time.perf_counter_ns
     fault_log: list[str] = []
     has_faults = len(faults) > 0
-    pv = path2d[4]
-    ds = path.ds
-    interp = K.interp_uniform
 
     # compile the step kernel now (no plant step taken) so wall time is the loop alone
     warm_cfg = cfg.copy()
     warm_cfg[K.C_N_SUB] = 0
     step(x.copy(), p.copy(), path2d, warm_cfg, obs.copy())
-    interp(pv, ds, closed, 0.0)
 
     wall0 = time.perf_counter()
     k = 0
@@ -249,8 +247,6 @@ def simulate(
                 f.plant(o[0], o[10], p, actuator)
             cfg[K.C_MAX_ANGLE], cfg[K.C_MAX_RATE], cfg[K.C_TAU] = actuator
         cfg[K.C_STEER_CMD] = cmd
-        # the speed controller previews the profile (2 m + 0.5 s ahead), as a driver reads the road
-        cfg[K.C_SPEED_TARGET] = interp(pv, ds, closed, o[10] + SPEED_PREVIEW_M + SPEED_PREVIEW_S * max(o[4], 0.0))
         if not step(x, p, path2d, cfg, obs):
             status, message = "diverged", f"non-finite plant state at t={obs[K.O_T]:.3f} s"
             break
