@@ -133,6 +133,21 @@ def add_commands(sub, add_case_options: Callable, case_from_args: Callable, prin
         print(f"wrote {args.out}: {len(rows)} runs, {len(crashed)} crashed")
         return 0
 
+    def cmd_sweep(args: argparse.Namespace) -> int:
+        from pathfollow.experiments.case import validate_case
+        from pathfollow.experiments.sweep import parse_axis, run_sweep, sweep_cases
+
+        base = case_from_args(args)
+        axes = dict(parse_axis(a) for a in args.param)
+        if not axes:
+            raise ValidationError("--param", None, "give at least one axis NAME=values")
+        cases = sweep_cases(base, axes, zip_axes=args.zip)
+        for c in cases:  # every case is valid before the first one runs
+            validate_case(c)
+        rows = run_sweep(Path(args.out), cases, workers=_workers(args.workers), on_done=Progress(len(cases)))
+        print(f"wrote {Path(args.out) / 'results.csv'}: {len(cases)} cases, {len(rows)} rows (finished cases are kept in cases/ and skipped on a re-run)")
+        return 0
+
     p = sub.add_parser("compare", help="compare controllers on one scenario (table, runs, figures)")
     add_case_options(p, controller=False)
     p.add_argument("--controllers", default="stanley,smc,mpc,sta", help="comma-separated controller names")
@@ -146,6 +161,14 @@ def add_commands(sub, add_case_options: Callable, case_from_args: Callable, prin
     p.add_argument("--out", required=True)
     p.add_argument("--workers", type=int)
     p.set_defaults(func=cmd_robustness)
+
+    p = sub.add_parser("sweep", help="run a case over a grid of parameters by dotted name (resumable)")
+    add_case_options(p)
+    p.add_argument("--param", action="append", default=[], metavar="NAME=v1,v2|start:stop:count", help="axis by dotted name: plant.mass, controller.k1, sim.control_dt, scenario.speed_kmh (repeatable)")
+    p.add_argument("--zip", action="store_true", help="zip the axes instead of taking their product")
+    p.add_argument("--out", required=True)
+    p.add_argument("--workers", type=int)
+    p.set_defaults(func=cmd_sweep)
 
     p = sub.add_parser("faults", help="list faults, or run every controller x every fault")
     fsub = p.add_subparsers(dest="faults_command", required=True)
