@@ -79,3 +79,12 @@ def test_closed_loop_completes_one_lap():
     res = simulate(p, make_controller("pure-pursuit"), LIN, SimConfig())
     assert res.status == "completed"
     assert res.sim_time_s == pytest.approx(2 * math.pi * r / 12.0, rel=0.02)
+
+
+def test_start_on_a_path_that_passes_its_start_again():
+    # 2.1 laps of a circle: the start point is also at s = 942 m and s = 1885 m
+    r = 150.0
+    p = ReferencePath.from_curvature([0.0, 2000.0], [1 / r, 1 / r], 15.0)
+    res = simulate(p, make_controller("pure-pursuit"), LIN, SimConfig(duration=5.0))
+    assert res["s"][0] == pytest.approx(0.0, abs=1e-6)
+    assert res["s"][-1] == pytest.approx(15.0 * 5.0, rel=0.01)

@@ -156,8 +156,10 @@ def simulate(
     actuator = [vehicle.max_steer_angle, vehicle.max_steer_rate, vehicle.steering_time_constant]
     cfg[K.C_MAX_ANGLE], cfg[K.C_MAX_RATE], cfg[K.C_TAU] = actuator
     obs = np.zeros(K.N_OBS)
-    pr = path.project(float(x0), float(y0))
-    pf = path.project(float(x0) + lf * math.cos(yaw0), float(y0) + lf * math.sin(yaw0))
+    # the car starts at s = 0: search there, so a path that passes the start again later
+    # (an overlapping loop) cannot claim the start
+    pr = path.project(float(x0), float(y0), s_hint=0.0)
+    pf = path.project(float(x0) + lf * math.cos(yaw0), float(y0) + lf * math.sin(yaw0), s_hint=0.0)
     obs[K.O_INDEX] = pr.index
     obs[K.O_INDEX_FRONT] = pf.index
     cfg[K.C_SPEED_PREVIEW_M] = SPEED_PREVIEW_M
