@@ -37,7 +37,6 @@ command is clipped to +-max_steer_angle.
 from __future__ import annotations
 
 import dataclasses
-import math
 
 from pathfollow.controllers.base import Controller, Measurement
 from pathfollow.params.base import Params, non_negative, param, positive

@@ -25,6 +25,7 @@ from __future__ import annotations
 import dataclasses
 
 from pathfollow.controllers.base import Controller, Measurement
+from pathfollow.controllers.equivalent import equivalent_gains, sign, sliding_and_equivalent
 from pathfollow.params.base import Params, non_negative, param, positive
 
 
@@ -38,10 +39,6 @@ class SlidingModeParams(Params):
     min_speed: float = param(1.0, "m/s", "floor on Vx in the 1/Vx term of the equivalent command", positive)
 
 
-def _sign(x: float) -> float:
-    return 1.0 if x > 0.0 else (-1.0 if x < 0.0 else 0.0)
-
-
 class SlidingModeController(Controller):
     name = "smc"
     params_type = SlidingModeParams
@@ -51,12 +48,8 @@ class SlidingModeController(Controller):
 
     def reset(self, context) -> None:
         super().reset(context)
-        v = context.vehicle
-        mu_cf = v.friction * v.cornering_stiffness_front
-        self._beta_gain = (v.cornering_stiffness_front + v.cornering_stiffness_rear) / v.cornering_stiffness_front
-        self._r_gain = (v.cg_to_front_axle * v.cornering_stiffness_front - v.cg_to_rear_axle * v.cornering_stiffness_rear) / v.cornering_stiffness_front
-        self._m_over_mu_cf = v.mass / mu_cf
-        self._limit = v.max_steer_angle
+        self._gains = equivalent_gains(context.vehicle)
+        self._limit = context.vehicle.max_steer_angle
         self._s = 0.0
         self._eq = 0.0
         self._sw = 0.0
@@ -66,18 +59,14 @@ class SlidingModeController(Controller):
         if self._context is None:
             raise RuntimeError(f"{self.name}: compute() called before reset()")
         p = self.params
-        vx = m.vx
-        v = max(abs(vx), p.min_speed)
-        e_dot = m.lateral_error_rate
-        s = e_dot + p.lam * m.lateral_error
-        k = self._m_over_mu_cf
-        eq = self._beta_gain * m.beta + self._r_gain / v * m.yaw_rate + k * vx * vx * m.curvature - k * p.lam * e_dot
+        s, eq = sliding_and_equivalent(m, p.lam, p.min_speed, self._gains)
+        k = self._gains.m_over_mu_cf
         phi = p.boundary_layer
         if phi > 0.0:
             q = s / phi
             switch = 1.0 if q > 1.0 else (-1.0 if q < -1.0 else q)
         else:
-            switch = _sign(s)
+            switch = sign(s)
         sw = -k * p.alpha1 * switch
         delta = eq + sw
         limit = self._limit

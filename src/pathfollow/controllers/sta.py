@@ -41,6 +41,7 @@ import dataclasses
 import math
 
 from pathfollow.controllers.base import Controller, Measurement
+from pathfollow.controllers.equivalent import equivalent_gains, sign, sliding_and_equivalent
 from pathfollow.params.base import Params, finite, non_negative, param, positive
 
 
@@ -57,10 +58,6 @@ class SuperTwistingParams(Params):
     min_speed: float = param(1.0, "m/s", "floor on Vx in the 1/Vx term of the equivalent command", positive)
 
 
-def _sign(x: float) -> float:
-    return 1.0 if x > 0.0 else (-1.0 if x < 0.0 else 0.0)
-
-
 class SuperTwistingController(Controller):
     name = "sta"
     params_type = SuperTwistingParams
@@ -73,12 +70,8 @@ class SuperTwistingController(Controller):
     def reset(self, context) -> None:
         super().reset(context)
         v = context.vehicle
-        cf = v.cornering_stiffness_front
-        mu_cf = v.friction * cf
-        self._beta_gain = (cf + v.cornering_stiffness_rear) / cf
-        self._r_gain = (v.cg_to_front_axle * cf - v.cg_to_rear_axle * v.cornering_stiffness_rear) / cf
-        self._m_over_mu_cf = v.mass / mu_cf
-        self._twist_scale = v.mass / mu_cf if self.mu_scaled else v.mass / cf
+        self._gains = equivalent_gains(v)
+        self._twist_scale = self._gains.m_over_mu_cf if self.mu_scaled else v.mass / v.cornering_stiffness_front
         self._limit = v.max_steer_angle
         self._dt = context.control_dt
         self._w = 0.0  # integral of sign(s), s
@@ -92,14 +85,9 @@ class SuperTwistingController(Controller):
         if self._context is None:
             raise RuntimeError(f"{self.name}: compute() called before reset()")
         p = self.params
-        vx = m.vx
-        v = max(abs(vx), p.min_speed)
-        e_dot = m.lateral_error_rate
-        s = e_dot + p.lam * m.lateral_error
-        k = self._m_over_mu_cf
+        s, eq = sliding_and_equivalent(m, p.lam, p.min_speed, self._gains)
         g = self._twist_scale
-        eq = self._beta_gain * m.beta + self._r_gain / v * m.yaw_rate + k * vx * vx * m.curvature - k * p.lam * e_dot
-        sgn = _sign(s)
+        sgn = sign(s)
         sw = -g * p.k1 * math.sqrt(abs(s)) * sgn if s == s else 0.0
         integral = -g * p.k2 * self._w
         delta = eq + sw + integral

@@ -9,25 +9,14 @@ None, never as NaN.
 
 from __future__ import annotations
 
-import math
 from typing import Any, Mapping, Sequence
 
 import numpy as np
 
+from pathfollow.io import clean_json as _plain
 from pathfollow.metrics import cones as cone_metrics
 from pathfollow.metrics import iwpei as iw
 from pathfollow.metrics import tracking as tr
-
-
-def _plain(value: Any) -> Any:
-    if isinstance(value, (bool, np.bool_)):
-        return bool(value)
-    if isinstance(value, (int, np.integer)):
-        return int(value)
-    if isinstance(value, (float, np.floating)):
-        v = float(value)
-        return v if math.isfinite(v) else None
-    return value
 
 
 def _cone_xy(cones) -> tuple[np.ndarray, np.ndarray]:

@@ -1,0 +1,43 @@
+"""The sliding variable and the equivalent command shared by SMC and STA.
+
+Eq. 16: s = e_dot + lambda*e. Eq. 19 (from s_dot = 0 with eq. 18):
+
+    delta_EQ = (Cf+Cr)/Cf*beta + (lf*Cf - lr*Cr)/(Cf*Vx)*r + m*Vx^2/(mu*Cf)*rho - m*lambda/(mu*Cf)*e_dot
+
+with the nominal (Table I) parameters; Vx in the 1/Vx term is floored at
+``min_speed`` so the command stays finite at standstill.
+"""
+
+from __future__ import annotations
+
+from typing import NamedTuple
+
+from pathfollow.controllers.base import Measurement
+from pathfollow.params.vehicle import VehicleParams
+
+
+class EquivalentGains(NamedTuple):
+    beta: float  # (Cf+Cr)/Cf
+    yaw_rate: float  # (lf*Cf - lr*Cr)/Cf, divided by Vx at run time
+    m_over_mu_cf: float  # m/(mu*Cf)
+
+
+def equivalent_gains(vehicle: VehicleParams) -> EquivalentGains:
+    cf = vehicle.cornering_stiffness_front
+    cr = vehicle.cornering_stiffness_rear
+    return EquivalentGains((cf + cr) / cf, (vehicle.cg_to_front_axle * cf - vehicle.cg_to_rear_axle * cr) / cf, vehicle.mass / (vehicle.friction * cf))
+
+
+def sliding_and_equivalent(m: Measurement, lam: float, min_speed: float, g: EquivalentGains) -> tuple[float, float]:
+    """(s, delta_EQ) of eqs. 16 and 19."""
+    vx = m.vx
+    v = max(abs(vx), min_speed)
+    e_dot = m.lateral_error_rate
+    s = e_dot + lam * m.lateral_error
+    k = g.m_over_mu_cf
+    eq = g.beta * m.beta + g.yaw_rate / v * m.yaw_rate + k * vx * vx * m.curvature - k * lam * e_dot
+    return s, eq
+
+
+def sign(x: float) -> float:
+    return 1.0 if x > 0.0 else (-1.0 if x < 0.0 else 0.0)
