@@ -7,7 +7,6 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from pathfollow.models.registry import get_model
-from pathfollow.params.vehicle import C_CLASS
 from pathfollow.paths.reference_path import ReferencePath
 from pathfollow.sim.config import SimConfig
 from pathfollow.sim.integrators import make_euler, make_rk4, steering_actuator
