@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 import time
 
 import numpy as np
@@ -69,22 +68,26 @@ def test_limits_and_rate_limit_held_on_lane_change():
     assert np.all(np.abs(cmd) <= v.max_steer_angle + 1e-12)
     rate = np.abs(np.diff(steer)) / 0.01
     assert np.all(rate <= v.max_steer_rate * (1 + 1e-9))
-    # the rate limit is reached and held for several consecutive samples
-    at_limit = rate >= v.max_steer_rate * (1 - 1e-6)
+    # the commanded steer is reachable: within one period's rate limit of the applied steer
+    assert np.all(np.abs(cmd[:-1] - steer[:-1]) <= v.max_steer_rate * 0.01 * (1 + 1e-9))
+    # the applied rate reaches >= 0.95x the 25 deg/s limit and is held there for several samples
+    at_limit = rate >= 0.95 * v.max_steer_rate
     runs = np.diff(np.flatnonzero(np.diff(np.r_[0, at_limit.astype(int), 0])))[::2]
-    assert at_limit.sum() > 5 and runs.max() >= 3
+    assert at_limit.sum() >= 5 and runs.max() >= 3, (at_limit.sum(), runs)
     assert r.controller_stats["solver_failures"] == 0
     assert np.max(np.abs(r["lateral_error"])) < 0.2
 
 
 def test_forced_failure_falls_back_and_is_counted(monkeypatch):
+    """10 isolated failures are bridged by the shifted plan; 150 consecutive ones exhaust it
+    (it covers 1.21 s = 120 control periods) and the safe law takes over; then it recovers."""
     c = make_controller("mpc")
     calls = {"n": 0}
     orig = type(c)._solve
 
     def flaky(self, *a):
         calls["n"] += 1
-        if 50 <= calls["n"] < 60 or calls["n"] >= 300:
+        if 50 <= calls["n"] < 60 or 150 <= calls["n"] < 300:
             raise RuntimeError("forced")
         return orig(self, *a)
 
@@ -92,12 +95,85 @@ def test_forced_failure_falls_back_and_is_counted(monkeypatch):
     r = simulate(lane_change(), c, PLANT, SimConfig(duration=4.0))
     assert r.status == "completed"
     st = r.controller_stats
-    assert st["solver_failures"] == 10 + (r.n_samples - 299)
-    assert st["fallback_shift_steps"] > 0 and st["fallback_safe_steps"] > 0
+    assert st["solver_failures"] == 160
+    assert st["fallback_shift_steps"] == 10 + 120
+    assert st["fallback_safe_steps"] == 30
     assert st["fallback_steps"] == st["solver_failures"]
     status = r["solver_status"]
     assert set(np.unique(status)) <= {0.0, 1.0, 2.0}
     assert np.all(status[49:59] == 1.0)
+    assert np.all(status[149:269] == 1.0) and np.all(status[269:299] == 2.0)
+    assert np.all(status[299:] == 0.0) and status[59] == 0.0
+    assert np.all(np.abs(r["steer_cmd"]) <= c.context.vehicle.max_steer_angle)
+    assert np.max(np.abs(r["lateral_error"])) < 0.5
+
+
+def test_compute_before_reset_raises():
+    for name in ("mpc", "ltv-mpc", "mpc-ipopt"):
+        with pytest.raises(RuntimeError):
+            make_controller(name).compute(_measurement())
+
+
+def _measurement(**kw):
+    from pathfollow.controllers.base import Measurement
+
+    base = dict(t=0.0, x=0.0, y=0.0, yaw=0.0, vx=33.0, vy=0.0, yaw_rate=0.0, ay=0.0, beta=0.0, steer=0.0, s=0.0,
+                lateral_error=0.0, heading_error=0.0, lateral_error_rate=0.0, curvature=0.0, speed_ref=33.0,
+                lateral_error_front=0.0, heading_error_front=0.0, s_front=1.0)
+    base.update(kw)
+    return Measurement(**base)
+
+
+def test_command_limits_without_lag():
+    """tau = 0: command = planned steer after one period, within the rate limit of m.steer and +-max angle,
+    also when the measured steer is outside the angle limit."""
+    c = make_controller("mpc")
+    c.reset(_context())
+    v = c.context.vehicle
+    step = v.max_steer_rate * 0.01
+    for steer in (-0.5, -v.max_steer_angle, -0.1, 0.0, 0.2, v.max_steer_angle, 0.5):
+        for e in (-3.0, 0.0, 3.0):
+            u = c.compute(_measurement(steer=steer, lateral_error=e, lateral_error_front=e))
+            ref = min(max(steer, -v.max_steer_angle), v.max_steer_angle)
+            assert abs(u) <= v.max_steer_angle + 1e-15
+            assert abs(u - ref) <= step + 1e-12, (steer, e, u)
+
+
+@pytest.mark.parametrize("target", [0.0005, 0.002, 0.0035, 0.00436])
+def test_lag_command_reaches_planned_steer(target):
+    """tau > 0: the command makes the rate-limited first-order actuator reach the planned steer
+    after one control period (checked with the plant's actuator at a fine step)."""
+    from pathfollow.params.vehicle import C_CLASS
+    from pathfollow.sim.integrators import steering_actuator
+
+    tau = 0.03
+    veh = C_CLASS.replace(steering_time_constant=tau)
+    c = make_controller("mpc")
+    from pathfollow.controllers.base import ControlContext
+
+    c.reset(ControlContext(path=lane_change(), vehicle=veh, control_dt=0.01))
+    for d0 in (0.0, 0.1):
+        for sgn in (1.0, -1.0):
+            m = _measurement(steer=d0)
+            cmd = c.lag_command(d0 + sgn * target, m, tau)
+            steer = d0
+            h = 1e-6
+            for _ in range(int(round(0.01 / h))):
+                steer = steering_actuator(steer, cmd, h, veh.max_steer_angle, veh.max_steer_rate, tau)
+            reach = min(abs(target), veh.max_steer_rate * 0.01)
+            assert abs(steer - (d0 + sgn * reach)) < 2e-6, (target, d0, sgn, cmd, steer)
+
+
+def test_closed_loop_with_actuator_lag():
+    from pathfollow.params.vehicle import C_CLASS
+
+    veh = C_CLASS.replace(steering_time_constant=0.03)
+    c = make_controller("mpc")
+    r = simulate(lane_change(), c, PlantSetup(model="linear-single-track", vehicle=veh), SimConfig(duration=6.0), nominal_vehicle=veh)
+    assert r.status == "completed"
+    assert np.all(np.abs(r["steer_cmd"]) <= veh.max_steer_angle + 1e-12)
+    assert r.controller_stats["solver_failures"] == 0
+    assert np.max(np.abs(r["lateral_error"])) < 0.25
 
 
 def test_compile_cache_reused():
@@ -125,11 +201,34 @@ def test_ltv_runs_without_exception():
     assert np.all(np.isfinite(r["steer_cmd"]))
 
 
-@pytest.mark.xfail(reason="ltv-mpc OSQP set-up currently does not converge to the NMPC solution (see report)", strict=False)
+LTV_TOL_DEG = 0.01
+
+
 def test_ltv_tracks_lane_change_like_ipopt():
+    """One QP per step about the shifted plan (real-time iteration) vs IPOPT to convergence."""
     path = lane_change()
-    _, ra = run("ltv-mpc", path, 6.0)
+    ca_, ra = run("ltv-mpc", path, 6.0)
     _, rb = run("mpc-ipopt", path, 6.0)
-    assert ra.status == "completed"
+    assert ra.status == rb.status == "completed"
     n = min(ra.n_samples, rb.n_samples)
-    assert np.degrees(np.max(np.abs(ra["steer"][:n] - rb["steer"][:n]))) < 0.05
+    diff = np.degrees(np.max(np.abs(ra["steer"][:n] - rb["steer"][:n])))
+    assert diff < LTV_TOL_DEG, diff
+    assert ra.controller_stats["solver_failures"] == 0
+
+
+@pytest.mark.slow
+def test_same_closed_loop_on_dual_track():
+    """Plant-model mismatch (dual-track, tyre A) does not separate the solvers: same OCP, same optimum."""
+    path = lane_change()
+    plant = PlantSetup(model="dual-track")
+    res = {}
+    for name in ("mpc", "ltv-mpc", "mpc-ipopt"):
+        c = make_controller(name)
+        res[name] = simulate(path, c, plant, SimConfig(duration=3.0))
+        assert res[name].status == "completed"
+        assert res[name].controller_stats["solver_failures"] == 0
+    ref = res["mpc-ipopt"]["steer"]
+    for name, tol in (("mpc", 0.01), ("ltv-mpc", LTV_TOL_DEG)):
+        s = res[name]["steer"]
+        n = min(len(s), len(ref))
+        assert np.degrees(np.max(np.abs(s[:n] - ref[:n]))) < tol

@@ -52,6 +52,15 @@ curvatures, interval lengths, limits) is a parameter or a bound of the solver
 functions, never a constant, so one compiled library serves every run at a
 given horizon (see :func:`compiled_function`).
 
+Command
+    the planned steer one control period ahead (node x_1), which the rate limit
+    reaches from the applied steer ``Measurement.steer``; it is clipped to that
+    period's rate limit and to +-max_steer_angle (also when the measured steer
+    is outside the limit or the solver returned nonsense). With an actuator lag
+    (``vehicle.steering_time_constant`` tau > 0, opt-in) the command is instead
+    the angle whose rate-limited first-order response reaches the planned steer
+    after one period (:meth:`MPCBase.lag_command`), clipped to +-max_steer_angle.
+
 Fallback (never fatal): when the solver fails (exception, non-convergence,
 non-finite result, time-out) the controller applies the previous plan shifted
 by one control period while it still covers the next sample; then a safe law:
@@ -112,7 +121,20 @@ def boolean(name: str, value: Any) -> None:
 
 @dataclasses.dataclass(frozen=True)
 class MPCParams(Params):
-    """Parameters shared by every MPC variant (defaults tuned on the curvy training path)."""
+    """Parameters shared by every MPC variant (defaults tuned on the curvy training path).
+
+    Weight tuning (done once, ``python benchmarks/bench_mpc.py --tune``): variant ``mpc``,
+    scenario ``curvy`` (the training path, not the handling course nor a lane change),
+    dual-track plant, tyre A, true sideslip, first 40 s (~800 m, 60-90 km/h), N = 25,
+    50 ms. Grid: weight_lateral {3, 10, 30} x weight_heading {1, 10} x
+    weight_lateral_accel {1e-4, 1e-3} x weight_steer_rate {0.01, 0.05} (24 runs; steer
+    weight 1, terminal factor 5 fixed). Cost (IWPEI-like): RMS lateral error (m) +
+    0.1 * mean |d delta/dt| (rad/s, steer total variation per second); a run that does not
+    complete scores infinity (w_e 3, w_psi 1, w_omega 0.05 spun). Chosen: w_e 30, w_psi 10,
+    w_ay 1e-3, w_omega 0.01: RMS e 0.0155 m, TV 0.0585 rad/s, cost 0.0213 (previous defaults
+    10/10/1e-3/0.05: RMS e 0.0439 m, TV 0.162 rad/s, cost 0.0601; w_omega = 0.05 lets the
+    steer oscillate on the dual-track plant). The optimum is on the grid's edge in w_e and w_omega.
+    """
 
     kind = "mpc-common"
 
@@ -120,10 +142,10 @@ class MPCParams(Params):
     sample_time: float = param(0.05, "s", "length of every interval after the first (the first is the control period)", positive)
     first_interval_control_period: bool = param(True, "-", "first interval = control period (else = sample_time)", boolean)
     preview_spacing: float = param(0.0, "m", "if > 0 the previewed points are this arc length apart (dt_k = ds/v_k) instead of sample_time", non_negative)
-    weight_lateral: float = param(10.0, "1/m^2", "weight of the lateral error at each previewed point", non_negative)
+    weight_lateral: float = param(30.0, "1/m^2", "weight of the lateral error at each previewed point", non_negative)
     weight_heading: float = param(10.0, "1/rad^2", "weight of the heading error at each previewed point", non_negative)
     weight_steer: float = param(1.0, "1/rad^2", "weight of the steer's deviation from the eq. 8 feed-forward", non_negative)
-    weight_steer_rate: float = param(0.05, "s^2/rad^2", "weight of the steer rate", non_negative)
+    weight_steer_rate: float = param(0.01, "s^2/rad^2", "weight of the steer rate", non_negative)
     weight_lateral_accel: float = param(1e-3, "s^4/m^2", "weight of the predicted lateral acceleration (keeps it low)", non_negative)
     terminal_factor: float = param(5.0, "-", "lateral and heading weights are multiplied by this at the last point", non_negative)
     min_speed: float = param(1.0, "m/s", "speed floor of the prediction model", positive)
@@ -351,6 +373,48 @@ def _renamed(fn, new_name: str):
     return ca.Function(new_name, args, fn.call(args), fn.name_in(), fn.name_out())
 
 
+class BufferedFunction:
+    """Zero-copy evaluation of a CasADi Function through ``Function.buffer()``.
+
+    A plain Python call converts every argument and result to DM and costs
+    ~0.1-0.2 ms per call here, more than the compiled code itself; the buffer
+    binds preallocated numpy arrays once. ``__call__`` copies the inputs in,
+    evaluates and returns the (reused) result arrays: nonzeros, column-major.
+    Falls back to the plain call where ``buffer()`` is not available.
+    """
+
+    def __init__(self, fn) -> None:
+        self.fn = fn
+        self.args = [np.zeros(fn.nnz_in(i)) for i in range(fn.n_in())]
+        self.res = [np.zeros(fn.nnz_out(i)) for i in range(fn.n_out())]
+        self._eval = None
+        try:
+            buf, ev = fn.buffer()
+            for i, a in enumerate(self.args):
+                buf.set_arg(i, memoryview(a))
+            for i, r in enumerate(self.res):
+                buf.set_res(i, memoryview(r))
+            self._buf = buf
+            self._eval = ev
+        except Exception:  # older CasADi or a function without buffer support
+            self._eval = None
+
+    def __call__(self, *inputs) -> list[np.ndarray]:
+        if self._eval is not None:
+            for a, x in zip(self.args, inputs):
+                a[:] = np.ravel(x)
+            self._eval()
+            return self.res
+        out = self.fn(*inputs)
+        out = out if isinstance(out, (list, tuple)) else [out]
+        for r, o in zip(self.res, out):
+            r[:] = np.asarray(o.nonzeros() if hasattr(o, "nonzeros") else o, dtype=float).ravel()
+        return self.res
+
+    def sparsity_out(self, i: int):
+        return self.fn.sparsity_out(i)
+
+
 def clear_memory_cache() -> None:
     """Forget libraries loaded in this process (tests use it to force a disk load)."""
     _LOADED.clear()
@@ -365,10 +429,10 @@ class Plan:
     x: np.ndarray  # (N+1, NX)
     u: np.ndarray  # (N,)
     age: int = 0  # control periods since it was computed
-    valid: float = -1.0  # seconds of solved (not extrapolated) content from times[0]
+    valid: float | None = None  # seconds of solved (not extrapolated) content from times[0]; None: all of it
 
     def __post_init__(self) -> None:
-        if self.valid < 0:
+        if self.valid is None:  # (a negative value is meaningful: an exhausted shifted plan)
             self.valid = float(self.times[-1])
 
 
@@ -431,25 +495,47 @@ class MPCBase(Controller):
             dt[0] = self.context.control_dt
         return dt
 
+    def _path_tables(self):
+        """(s grid, speed, curvature) of the path, built once per run (closed paths wrap)."""
+        tables = getattr(self, "_tables", None)
+        path = self.context.path
+        if tables is None or tables[0] is not path:
+            sg = np.asarray(path.s, dtype=float)
+            sp = np.asarray(path.speed, dtype=float)
+            ku = np.asarray(path.curvature, dtype=float)
+            if path.closed:
+                sg, sp, ku = np.append(sg, path.length), np.append(sp, sp[0]), np.append(ku, ku[0])
+            tables = (path, sg, sp, ku, bool(path.closed), float(path.length))
+            self._tables = tables
+        return tables
+
     def preview(self, m: Measurement) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Speeds, curvatures and lengths of the N intervals from the measured s."""
-        path = self.context.path
+        _path, sg, sp, ku, closed, length = self._path_tables()
         p = self.params
         n = self._n
         vmin = p.min_speed
         v0 = max(abs(m.vx), vmin)
         # two passes: speeds from a constant-speed guess of the arc lengths, then from those
         v = np.full(n, v0)
+        fixed = p.preview_spacing <= 0
+        dt = self.interval_lengths(v)
         for _ in range(2):
-            dt = self.interval_lengths(v)
+            if not fixed:
+                dt = self.interval_lengths(v)
             s_nodes = m.s + np.concatenate(([0.0], np.cumsum(v * dt)))
             s_mid = 0.5 * (s_nodes[:-1] + s_nodes[1:])
-            v = np.maximum(np.asarray(path.speed_at(s_mid), dtype=float), vmin)
+            if closed:
+                s_mid = np.mod(s_mid, length)
+            v = np.maximum(np.interp(s_mid, sg, sp), vmin)
             v[0] = v0
-        dt = self.interval_lengths(v)
+        if not fixed:
+            dt = self.interval_lengths(v)
         s_nodes = m.s + np.concatenate(([0.0], np.cumsum(v * dt)))
         s_mid = 0.5 * (s_nodes[:-1] + s_nodes[1:])
-        kappa = np.asarray(path.curvature_at(s_mid), dtype=float)
+        if closed:
+            s_mid = np.mod(s_mid, length)
+        kappa = np.interp(s_mid, sg, ku)
         return v, kappa, dt
 
     def parameter_vector(self, v, kappa, dt) -> np.ndarray:
@@ -504,12 +590,54 @@ class MPCBase(Controller):
         return ff - m.heading_error_front - math.atan(self.params.fallback_gain * m.lateral_error_front / vx)
 
     def limit(self, cmd: float, m: Measurement) -> float:
+        """Clip to the angle limit and to what the rate limit reaches from the applied steer in one period."""
         dt = self.context.control_dt
-        lo = max(-self._max_angle, m.steer - self._max_rate * dt)
-        hi = min(self._max_angle, m.steer + self._max_rate * dt)
+        amax = self._max_angle
+        steer = min(max(m.steer, -amax), amax) if math.isfinite(m.steer) else 0.0
+        lo = max(-amax, steer - self._max_rate * dt)
+        hi = min(amax, steer + self._max_rate * dt)
+        if not math.isfinite(cmd):
+            cmd = steer
         return min(max(cmd, lo), hi)
 
+    def lag_command(self, target: float, m: Measurement, tau: float) -> float:
+        """Command whose response reaches ``target`` after one control period through the
+        actuator of eq. 14 with a first-order lag ``tau`` > 0 (continuous-time model of
+        :func:`pathfollow.sim.integrators.steering_actuator`).
+
+        The actuator moves at rate min(max_rate, |c - delta| / tau) towards the command c:
+        with g = |c - delta0| <= tau R the response is pure lag, d = g (1 - exp(-T/tau));
+        beyond, it slews at R for t1 = (g - tau R)/R and then lags, d = h + tau R (1 - exp(-(T - t1)/tau))
+        with h = g - tau R. Both are increasing in g; the inverse is closed-form in the first
+        case and found by bisection in the second. A target beyond what the slew reaches (d >= R T)
+        asks for the smallest command that slews the whole period.
+        """
+        T = self.context.control_dt
+        R = self._max_rate
+        amax = self._max_angle
+        d0 = min(max(m.steer, -amax), amax) if math.isfinite(m.steer) else 0.0
+        d = target - d0
+        sgn = 1.0 if d >= 0.0 else -1.0
+        d = abs(d)
+        a = math.exp(-T / tau)
+        if d <= tau * R * (1.0 - a):
+            g = d / (1.0 - a)
+        elif d >= R * T:
+            g = R * T + tau * R
+        else:
+            lo, hi = 0.0, R * T
+            for _ in range(60):
+                h = 0.5 * (lo + hi)
+                if h + tau * R * (1.0 - math.exp(-(T - h / R) / tau)) < d:
+                    lo = h
+                else:
+                    hi = h
+            g = 0.5 * (lo + hi) + tau * R
+        cmd = d0 + sgn * g
+        return min(max(cmd, -amax), amax)
+
     def compute(self, m: Measurement) -> float:
+        context = self.context  # RuntimeError before reset()
         t0 = time.perf_counter()
         self._steps += 1
         x0 = self.measured_state(m)
@@ -541,14 +669,14 @@ class MPCBase(Controller):
         if ok:
             plan = self.unpack(w, dt)
             self._plan = plan
-            cmd = float(plan.x[1, IX_DELTA])
+            cmd = self.planned_steer(plan, ctrl_dt)
             status = STATUS_OK
             self._iter_total += iters
         else:
             self._failures += 1
             if prev is not None and guess.valid >= guess.times[1] - 1e-12:
                 self._plan = guess
-                cmd = float(guess.x[1, IX_DELTA])
+                cmd = self.planned_steer(guess, ctrl_dt)
                 status = STATUS_SHIFT
                 self._fallback_shift += 1
             else:
@@ -557,18 +685,29 @@ class MPCBase(Controller):
                 status = STATUS_SAFE
                 self._fallback_safe += 1
             cost = float("nan")
-        tau = float(self.context.vehicle.steering_time_constant)
-        dt_c = self.context.control_dt
+        tau = float(context.vehicle.steering_time_constant)
+        if not math.isfinite(cmd):
+            cmd = float(x0[IX_DELTA]) if math.isfinite(x0[IX_DELTA]) else 0.0
         if tau > 0.0:
-            # first-order actuator lag: ask for the angle whose lagged response reaches the planned one
-            cmd = m.steer + (cmd - m.steer) / (1.0 - math.exp(-dt_c / tau))
-            cmd = min(max(cmd, -self._max_angle), self._max_angle)
+            # first-order actuator lag: ask for the angle whose (rate-limited) lagged response
+            # reaches the planned one after one period; the plan itself respects the rate limit
+            cmd = self.lag_command(self.limit(cmd, m), m, tau)
         else:
+            # no lag: the applied steer reaches the command within the period (rate-limited)
             cmd = self.limit(cmd, m)
+        if not math.isfinite(cost):
+            cost = float("nan")
         solve_us = (time.perf_counter() - t0) * 1e6
         self._solve_times.append(solve_us)
         self._diag = (solve_us, float(iters), float(status), float(cost))
         return cmd
+
+    @staticmethod
+    def planned_steer(plan: Plan, ctrl_dt: float) -> float:
+        """Planned steer one control period ahead (the node x_1 when the first interval is the period)."""
+        if abs(plan.times[1] - ctrl_dt) <= 1e-12:
+            return float(plan.x[1, IX_DELTA])
+        return float(np.interp(ctrl_dt, plan.times, plan.x[:, IX_DELTA]))
 
     def diagnostics(self) -> tuple[float, ...]:
         return self._diag

@@ -18,21 +18,26 @@ one control period, to the same tolerance, so they give the same closed loop:
   structure and the CasADi version; every run-dependent number is a
   parameter. Iterations stop when the step's infinity norm is below
   ``tolerance``. Without a compiler the interpreted function is used (warning).
+  The function is evaluated through ``Function.buffer()`` on preallocated
+  numpy arrays (:class:`mpc_common.BufferedFunction`): the plain Python call's
+  argument conversion cost more than the compiled iteration.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import hashlib
+import inspect
 import os
 import time
 
 import numpy as np
 
 from pathfollow.controllers.mpc_common import (
-    NU,
     NX,
     MPCBase,
     MPCParams,
+    BufferedFunction,
     boolean,
     build_ocp,
     compiled_function,
@@ -155,9 +160,11 @@ class NonlinearMPCFast(MPCBase):
 
     def _build(self) -> None:
         p = self.params
-        structure = ocp_structure_key(self._n, {"solver": "gn-sqp-condensed-daqp-fullstep", "reg": p.hessian_regularisation})
+        src = hashlib.sha256(inspect.getsource(build_sqp_step).encode()).hexdigest()[:16]
+        structure = ocp_structure_key(self._n, {"solver": "gn-sqp-condensed-daqp-fullstep", "reg": p.hessian_regularisation, "builder": src})
         t0 = time.perf_counter()
-        self._step_fn, info = compiled_function(f"pf_mpc_sqp_n{self._n}", structure, lambda: build_sqp_step(self._n, p.hessian_regularisation), compile=p.compile, link=_daqp_link())
+        fn, info = compiled_function(f"pf_mpc_sqp_n{self._n}", structure, lambda: build_sqp_step(self._n, p.hessian_regularisation), compile=p.compile, link=_daqp_link())
+        self._step_fn = BufferedFunction(fn)
         info["build_s"] = time.perf_counter() - t0
         self.build_info = info
         self._lim = np.array([self._max_angle, self._max_rate])
@@ -176,17 +183,17 @@ class NonlinearMPCFast(MPCBase):
         it = 0
         xs = None
         for it in range(1, p.max_iterations + 1):
-            out = fn(u, x0, pvec, lim, lam_x, lam_a)
-            u = np.asarray(out[0]).ravel()
-            step = float(out[1])
-            lam_x = np.asarray(out[3]).ravel()
-            lam_a = np.asarray(out[4]).ravel()
+            out = fn(u, x0, pvec, lim, lam_x, lam_a)  # reused result arrays: copy what is kept
+            u = out[0].copy()
+            step = float(out[1][0])
+            lam_x = out[3].copy()
+            lam_a = out[4].copy()
             xs = out[5]
             if not np.isfinite(step):
                 return guess, it, False, cost
             if step < p.tolerance:
                 ok = True
-                cost = float(out[2])
+                cost = float(out[2][0])
                 break
             if time.perf_counter() - t0 > p.max_solve_time:
                 break

@@ -15,6 +15,7 @@ Lateral error is positive when the point is left of the path (ISO 8855).
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import NamedTuple
@@ -221,9 +222,11 @@ class ReferencePath:
             return float(self.heading[-1] - self.heading[0] + self.curvature[-1] * self.ds)
         return float(self.heading[-1] - self.heading[0])
 
-    @property
+    @functools.cached_property
     def s(self) -> np.ndarray:
-        return np.arange(self.n_points) * self.ds
+        s = np.arange(self.n_points) * self.ds
+        s.setflags(write=False)
+        return s
 
     def _interp(self, values: np.ndarray, s: np.ndarray | float) -> np.ndarray | float:
         if self.closed:
