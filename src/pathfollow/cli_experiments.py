@@ -127,11 +127,15 @@ def add_commands(sub, add_case_options: Callable, case_from_args: Callable, prin
         from pathfollow.experiments.fault_matrix import fault_matrix, write_fault_matrix_markdown
 
         names = _controllers(args.controllers) if args.controllers else None
-        rows = fault_matrix(controllers=names, scenario=args.scenario, workers=_workers(args.workers), on_done=Progress())
-        write_fault_matrix_markdown(rows, Path(args.out))
+        faults = [f.strip() for f in args.faults.split(",")] if args.faults else None
+        rows = fault_matrix(controllers=names, faults=faults, scenario=args.scenario, workers=_workers(args.workers), on_done=Progress())
+        command = f"pathfollow faults matrix --scenario {args.scenario}" + (f" --controllers {args.controllers}" if args.controllers else "") + (f" --faults {args.faults}" if args.faults else "")
+        write_fault_matrix_markdown(rows, Path(args.out), scenario=args.scenario, command=command)
         crashed = [r for r in rows if r.get("crashed")]
         print(f"wrote {args.out}: {len(rows)} runs, {len(crashed)} crashed")
-        return 0
+        for r in crashed:
+            print(f"  crashed: {r['controller']} x {r['fault']}: {r.get('error')}")
+        return 1 if crashed else 0
 
     def cmd_sweep(args: argparse.Namespace) -> int:
         from pathfollow.experiments.case import validate_case
@@ -176,6 +180,7 @@ def add_commands(sub, add_case_options: Callable, case_from_args: Callable, prin
     q = fsub.add_parser("matrix", help="every controller x every fault on a scenario; writes a markdown table")
     q.add_argument("--scenario", default="dlc-120")
     q.add_argument("--controllers", help="comma-separated (default: every registered controller)")
+    q.add_argument("--faults", help="comma-separated fault specs (default: every fault with its defaults)")
     q.add_argument("--out", default="docs/fault-matrix.md")
     q.add_argument("--workers", type=int)
     p.set_defaults(func=cmd_faults)

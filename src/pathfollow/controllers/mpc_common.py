@@ -356,8 +356,9 @@ def compiled_function(name: str, structure: dict[str, Any], build, *, compile: b
             warnings.warn(f"pathfollow MPC: compiling {name} failed ({proc.stderr[-500:]}); using the interpreted form", RuntimeWarning, stacklevel=3)
             return fn, {"source": "interpreted", "load_s": time.perf_counter() - t0, "compile_s": compile_s, "path": ""}
         os.replace(tmp_so, so_path)  # atomic: concurrent workers never see half a library
-        with open(so_path.with_suffix(".json"), "w") as fh:
-            json.dump({"name": name, "structure": structure}, fh, indent=1, sort_keys=True)
+        from pathfollow.io import write_text
+
+        write_text(so_path.with_suffix(".json"), json.dumps({"name": name, "structure": structure}, indent=1, sort_keys=True))
     finally:
         shutil.rmtree(tmpdir, ignore_errors=True)
     out = ca.external(fname, str(so_path))

@@ -144,7 +144,10 @@ def validate_case(case: Case) -> None:
         from pathfollow.sim.faults import parse_fault
 
         for spec in case.faults:
-            parse_fault(spec)
+            fault = parse_fault(spec)
+            check = getattr(fault, "check_plant", None)
+            if check is not None:
+                check(case.vehicle)
 
 
 @dataclasses.dataclass

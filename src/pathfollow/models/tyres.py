@@ -83,7 +83,7 @@ def pack_tire(tire) -> np.ndarray:
     return tp
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
 def magic_formula(slip, stiffness, shape, peak, curvature):
     """D*sin(C*atan(B*s - E*(B*s - atan(B*s)))) with B = K/(C*D); 0 when D <= 0."""
     if peak <= 0.0:
@@ -93,7 +93,7 @@ def magic_formula(slip, stiffness, shape, peak, curvature):
     return peak * math.sin(shape * math.atan(bs - e * (bs - math.atan(bs))))
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
 def cornering_stiffness(fz, tp):
     """K_y = pKy1*Fz0*sin(2*atan(Fz/(pKy2*Fz0))), N/rad."""
     if fz <= 0.0:
@@ -103,7 +103,7 @@ def cornering_stiffness(fz, tp):
     return tp[T_CORNERING_FACTOR] * tp[T_NOMINAL_LOAD] * 2.0 * q / (1.0 + q * q)
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
 def lateral_peak(fz, mu, tp):
     """D_y = mu*(pDy1 + pDy2*dfz)*Fz, N."""
     if fz <= 0.0:
@@ -112,7 +112,7 @@ def lateral_peak(fz, mu, tp):
     return mu * max(tp[T_LAT_PEAK] + tp[T_LAT_PEAK_LOAD] * dfz, 0.0) * fz
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
 def slip_stiffness(fz, tp):
     """K_x = pKx1*Fz*exp(pKx3*dfz), N per unit slip ratio."""
     if fz <= 0.0:
@@ -121,7 +121,7 @@ def slip_stiffness(fz, tp):
     return tp[T_SLIP_STIFFNESS] * fz * math.exp(tp[T_SLIP_STIFFNESS_LOAD] * dfz)
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
 def longitudinal_peak(fz, mu, tp):
     """D_x = mu*(pDx1 + pDx2*dfz)*Fz, N."""
     if fz <= 0.0:
@@ -130,7 +130,7 @@ def longitudinal_peak(fz, mu, tp):
     return mu * max(tp[T_LON_PEAK] + tp[T_LON_PEAK_LOAD] * dfz, 0.0) * fz
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
 def lateral_force(alpha, fz, mu, tp):
     """Pure-slip lateral force (N) at slip angle ``alpha`` (rad)."""
     if fz <= 0.0:
@@ -140,7 +140,7 @@ def lateral_force(alpha, fz, mu, tp):
     return magic_formula(alpha, cornering_stiffness(fz, tp), tp[T_LAT_SHAPE], lateral_peak(fz, mu, tp), curvature)
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
 def longitudinal_force(kappa, fz, mu, tp):
     """Pure-slip longitudinal force (N) at slip ratio ``kappa``."""
     if fz <= 0.0:
@@ -150,7 +150,7 @@ def longitudinal_force(kappa, fz, mu, tp):
     return magic_formula(kappa, slip_stiffness(fz, tp), tp[T_LON_SHAPE], longitudinal_peak(fz, mu, tp), curvature)
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
 def _normalised_curve(s, shape, curvature):
     """f(s) = sin(C*atan(z - E*(z - atan z))), z = s/C: the MF with unit peak and unit slope."""
     z = s / shape
@@ -158,7 +158,7 @@ def _normalised_curve(s, shape, curvature):
     return math.sin(shape * math.atan(z - e * (z - math.atan(z))))
 
 
-@njit(cache=True, fastmath=FASTMATH)
+@njit(cache=True, fastmath=FASTMATH, error_model="numpy")
 def combined_forces(kappa, alpha, fz, mu, tp):
     """(F_x, F_y) in N at slip ratio ``kappa`` and slip angle ``alpha`` (normalised-slip method)."""
     if fz <= 0.0:

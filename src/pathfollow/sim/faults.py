@@ -244,12 +244,9 @@ class _Repack(Fault):
     def plant(self, t, s, p, actuator) -> None:
         on = self._condition(t, s)
         if on != self.active:
-            src = self.changed if on else self.nominal
-            # keep slots other faults own (external forces) as they are
-            keep = {i: p[i] for i in self.model.param_index.values()}
-            p[:] = src
-            for i, v in keep.items():
-                p[i] = v
+            # write only the slots this fault changes, so several faults compose
+            slots = np.flatnonzero(self.changed != self.nominal)
+            p[slots] = (self.changed if on else self.nominal)[slots]
             self.active = on
             self.log.append(f"{self.name} {'on' if on else 'off'} at t={t:.2f} s, s={s:.1f} m")
 
@@ -292,11 +289,15 @@ class MassStep(_Repack):
     def __init__(self, params: MassStepParams) -> None:
         self.params = params
 
-    def _changed_params(self, plant):
-        mass = plant.vehicle.mass + self.params.delta_kg
+    def check_plant(self, vehicle) -> None:
+        """Checked with the case, before any run starts."""
+        mass = vehicle.mass + self.params.delta_kg
         if mass <= 0:
             raise ValidationError("mass-step.delta_kg", self.params.delta_kg, f"leaves a mass of {mass} kg; must stay > 0")
-        return self._pack(plant, plant.vehicle.replace(mass=mass))
+
+    def _changed_params(self, plant):
+        self.check_plant(plant.vehicle)
+        return self._pack(plant, plant.vehicle.replace(mass=plant.vehicle.mass + self.params.delta_kg))
 
     def _condition(self, t, s):
         return t >= self.params.start

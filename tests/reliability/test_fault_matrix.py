@@ -1,0 +1,169 @@
+"""The fault matrix in CI: every registered controller x every fault on dlc-120.
+
+The full matrix (9 controllers x 12 columns, the whole scenario, no shortened
+duration) is one module-scoped run shared by the checks below; it is marked
+slow (about 2 min on two free cores: the MPC controllers take 1-25 ms a step).
+Checks: no cell crashes (every cell ends with a status), every fault changes
+the run of at least one controller against the ``none`` baseline (a fault that
+does nothing is a defect), and nothing non-finite reaches metrics.json.
+
+The fast tests check the API and the markdown writer on a tiny matrix.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from pathfollow.controllers.registry import controller_names
+from pathfollow.experiments.case import Case, RunOutput, write_run
+from pathfollow.experiments.fault_matrix import BASELINE, default_faults, fault_matrix, fault_matrix_markdown, write_fault_matrix_markdown
+from pathfollow.sim.config import SimConfig
+from pathfollow.sim.faults import FAULTS
+from pathfollow.sim.simulator import TRACE_COLUMNS, STATUSES
+
+ROW_KEYS = {"controller", "fault", "status", "iwpei", "max_abs_lateral_error_m", "crashed", "error"}
+
+
+def _reject_constant(token):
+    raise ValueError(f"non-finite JSON token {token!r}")
+
+
+def strict_json(text: str):
+    return json.loads(text, parse_constant=_reject_constant)
+
+
+def _finite_everywhere(value, where="metrics"):
+    if isinstance(value, dict):
+        for k, v in value.items():
+            _finite_everywhere(v, f"{where}.{k}")
+    elif isinstance(value, list):
+        for i, v in enumerate(value):
+            _finite_everywhere(v, f"{where}[{i}]")
+    elif isinstance(value, float):
+        assert math.isfinite(value), where
+
+
+def _trace_key(output: RunOutput):
+    cols = output.result.columns
+    return tuple(np.asarray(cols[c]).tobytes() for c in TRACE_COLUMNS if c != "step_time_us")
+
+
+# ------------------------------------------------------------------ fast tests
+def test_default_columns_are_the_baseline_and_every_fault():
+    assert default_faults() == [BASELINE, *FAULTS]
+
+
+def test_small_matrix_rows_and_markdown(tmp_path):
+    base = Case(sim=SimConfig(duration=1.0))
+    outputs = []
+    seen = []
+    rows = fault_matrix(["pure-pursuit", "stanley"], ["none", "delay", "mass-step:delta_kg=-5000"], "dlc-120", workers=1,
+                        on_done=lambda i, c, r: seen.append(i), base=base, outputs=outputs)
+    assert sorted(seen) == list(range(6))
+    assert len(rows) == len(outputs) == 6
+    assert [(r["controller"], r["fault"]) for r in rows][:3] == [("pure-pursuit", "none"), ("pure-pursuit", "delay"), ("pure-pursuit", "mass-step:delta_kg=-5000")]
+    for r in rows:
+        assert ROW_KEYS <= set(r)
+    ok = [r for r in rows if not r["fault"].startswith("mass-step")]
+    assert all(r["status"] in STATUSES and not r["crashed"] and r["error"] is None for r in ok)
+    assert all(isinstance(r["iwpei"], float) for r in ok)
+    # a run that raises is reported, not propagated: crashed, with the error
+    bad = [r for r in rows if r["fault"].startswith("mass-step")]
+    assert all(r["crashed"] and r["status"] is None and "mass-step.delta_kg" in r["error"] for r in bad)
+
+    out = write_fault_matrix_markdown(rows, tmp_path / "docs" / "m.md")
+    text = out.read_text()
+    assert "python -m pathfollow.experiments.fault_matrix" in text and "dlc-120" in text and "pathfollow 0." in text
+    lines = [ln for ln in text.splitlines() if ln.startswith("|")]
+    assert lines[0] == "| controller | none | delay | mass-step:delta_kg=-5000 |"
+    assert len(lines) == 2 + 2  # header, rule, two controllers
+    assert all(ln.count("|") == 5 for ln in lines)
+    assert "**CRASH**" in lines[2] and "Crashes:" in text
+    r0 = rows[0]
+    assert f"{r0['status']} / {r0['iwpei']:.3f}" in lines[2]
+    assert not list(tmp_path.rglob("*.tmp"))
+
+
+def test_markdown_without_iwpei_and_bad_names():
+    rows = [{"controller": "x", "fault": "none", "status": "diverged", "iwpei": None, "max_abs_lateral_error_m": None, "crashed": False, "error": None}]
+    assert "| x | diverged / - |" in fault_matrix_markdown(rows, date="today")
+    from pathfollow.errors import ValidationError
+
+    with pytest.raises(ValidationError):
+        fault_matrix(["pure-pursuit"], ["bogus"], workers=1)
+    with pytest.raises(ValidationError):
+        fault_matrix(["no-such-controller"], ["none"], workers=1)
+
+
+# ------------------------------------------------------------------ the matrix
+@pytest.fixture(scope="module")
+def matrix(tmp_path_factory):
+    outputs: list = []
+    rows = fault_matrix(None, None, "dlc-120", workers=2, outputs=outputs)
+    root = tmp_path_factory.mktemp("fault-matrix")
+    for row, out in zip(rows, outputs):
+        if isinstance(out, RunOutput):
+            write_run(root / f"{row['controller']}__{row['fault']}", out)
+    return rows, outputs, root
+
+
+@pytest.mark.slow
+def test_every_cell_ends_with_a_status_and_none_crashes(matrix):
+    rows, outputs, _ = matrix
+    names, faults = controller_names(), default_faults()
+    assert [(r["controller"], r["fault"]) for r in rows] == [(c, f) for c in names for f in faults]
+    crashes = [f"{r['controller']} x {r['fault']}: {r['error']}" for r in rows if r["crashed"]]
+    assert not crashes, "\n".join(crashes)
+    for r, out in zip(rows, outputs):
+        assert isinstance(out, RunOutput)
+        assert r["status"] in STATUSES, r
+        assert out.result.n_samples > 0
+
+
+@pytest.mark.slow
+def test_every_fault_changes_something_for_some_controller(matrix):
+    rows, outputs, _ = matrix
+    by = {(r["controller"], r["fault"]): o for r, o in zip(rows, outputs)}
+    idle = []
+    for fault in FAULTS:
+        changed = [c for c in controller_names() if _trace_key(by[(c, fault)]) != _trace_key(by[(c, BASELINE)])]
+        if not changed:
+            idle.append(fault)
+    assert not idle, f"faults that changed no run on dlc-120: {idle}"
+
+
+@pytest.mark.slow
+def test_runtime_faults_report_their_fallbacks_or_nothing(matrix):
+    rows, outputs, _ = matrix
+    # dual-track supports every fault natively: no 'ignored'/'fallback' line in any log
+    for r in rows:
+        assert not any("ignored" in line for line in r["fault_log"]), r
+
+
+@pytest.mark.slow
+def test_metrics_json_is_strict_json_everywhere(matrix):
+    rows, _, root = matrix
+    files = sorted(root.glob("*/metrics.json"))
+    assert len(files) == len(rows)
+    for f in files:
+        text = f.read_text()
+        for token in ("NaN", "Infinity"):
+            assert token not in text, f
+        data = strict_json(text)
+        _finite_everywhere(data, f.parent.name)
+        assert data["status"] in STATUSES
+        assert (f.parent / "trace.csv").stat().st_size > 0
+    assert not list(root.rglob("*.tmp"))
+
+
+@pytest.mark.slow
+def test_matrix_rows_are_finite(matrix):
+    rows, _, _ = matrix
+    for r in rows:
+        for key in ("iwpei", "max_abs_lateral_error_m"):
+            assert r[key] is None or math.isfinite(r[key]), r
+        assert r["max_abs_lateral_error_m"] is not None, r
