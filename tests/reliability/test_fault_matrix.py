@@ -57,29 +57,43 @@ def test_default_columns_are_the_baseline_and_every_fault():
     assert default_faults() == [BASELINE, *FAULTS]
 
 
-def test_small_matrix_rows_and_markdown(tmp_path):
+def test_small_matrix_rows_and_markdown(tmp_path, monkeypatch):
+    import pathfollow.experiments.executor as executor
+    from pathfollow.errors import ValidationError
+
+    # a fault that cannot apply to the car is refused before any run starts
+    with pytest.raises(ValidationError, match="mass-step.delta_kg"):
+        fault_matrix(["stanley"], ["mass-step:delta_kg=-5000"], "dlc-120", workers=1)
+    # a run that raises inside the batch is reported as a crash, not propagated
+    real = executor.run_case
+
+    def flaky(case):
+        if case.faults and case.faults[0].startswith("dropout"):
+            raise RuntimeError("boom")
+        return real(case)
+
+    monkeypatch.setattr(executor, "run_case", flaky)
     base = Case(sim=SimConfig(duration=1.0))
     outputs = []
     seen = []
-    rows = fault_matrix(["pure-pursuit", "stanley"], ["none", "delay", "mass-step:delta_kg=-5000"], "dlc-120", workers=1,
+    rows = fault_matrix(["pure-pursuit", "stanley"], ["none", "delay", "dropout"], "dlc-120", workers=1,
                         on_done=lambda i, c, r: seen.append(i), base=base, outputs=outputs)
     assert sorted(seen) == list(range(6))
     assert len(rows) == len(outputs) == 6
-    assert [(r["controller"], r["fault"]) for r in rows][:3] == [("pure-pursuit", "none"), ("pure-pursuit", "delay"), ("pure-pursuit", "mass-step:delta_kg=-5000")]
+    assert [(r["controller"], r["fault"]) for r in rows][:3] == [("pure-pursuit", "none"), ("pure-pursuit", "delay"), ("pure-pursuit", "dropout")]
     for r in rows:
         assert ROW_KEYS <= set(r)
-    ok = [r for r in rows if not r["fault"].startswith("mass-step")]
+    ok = [r for r in rows if r["fault"] != "dropout"]
     assert all(r["status"] in STATUSES and not r["crashed"] and r["error"] is None for r in ok)
     assert all(isinstance(r["iwpei"], float) for r in ok)
-    # a run that raises is reported, not propagated: crashed, with the error
-    bad = [r for r in rows if r["fault"].startswith("mass-step")]
-    assert all(r["crashed"] and r["status"] is None and "mass-step.delta_kg" in r["error"] for r in bad)
+    bad = [r for r in rows if r["fault"] == "dropout"]
+    assert all(r["crashed"] and r["status"] is None and "boom" in r["error"] for r in bad)
 
     out = write_fault_matrix_markdown(rows, tmp_path / "docs" / "m.md")
     text = out.read_text()
     assert "python -m pathfollow.experiments.fault_matrix" in text and "dlc-120" in text and "pathfollow 0." in text
     lines = [ln for ln in text.splitlines() if ln.startswith("|")]
-    assert lines[0] == "| controller | none | delay | mass-step:delta_kg=-5000 |"
+    assert lines[0] == "| controller | none | delay | dropout |"
     assert len(lines) == 2 + 2  # header, rule, two controllers
     assert all(ln.count("|") == 5 for ln in lines)
     assert "**CRASH**" in lines[2] and "Crashes:" in text
