@@ -60,7 +60,7 @@ def main() -> None:
             print(f"  {name:<24} {per_step_cost(name):6.2f} us")
         except ImportError as exc:
             print(f"  {name:<24} not available ({exc})")
-    for ctrl in ("pure-pursuit", "stanley", "sta"):
+    for ctrl in ("pure-pursuit", "stanley", "lqr"):
         try:
             wall, n = closed_loop_141s(ctrl)
         except ImportError as exc:

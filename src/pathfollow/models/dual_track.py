@@ -259,7 +259,9 @@ def derivative_into(t, x, u, p, dx):
         dx[S_SLIP_RATIO + i] = (omega * radius - vwx - v_relax * slip_ratio) / sigma_x
         dx[S_LATERAL_SLIP + i] = (-vwy - v_relax * lateral_slip) / sigma_y
         mu_wheel = mu * (p[P_MU_SCALE_LEFT] if left else p[P_MU_SCALE_RIGHT])
-        fxw, fyw = combined_forces(slip_ratio, math.atan(lateral_slip), fz, mu_wheel, tp)
+        # the Magic Formula takes tan(alpha) as its slip input (Pacejka's MF 5.2/6.1: alpha* = tan(alpha)),
+        # which is exactly the transient lateral slip state: no atan needed
+        fxw, fyw = combined_forces(slip_ratio, lateral_slip, fz, mu_wheel, tp)
         # traction control and ABS: fade the torque out as the slip ratio passes the limit
         t_drive *= min(max((SLIP_RATIO_LIMIT + SLIP_RATIO_BAND - slip_ratio) / SLIP_RATIO_BAND, 0.0), 1.0)
         t_brake *= min(max((SLIP_RATIO_LIMIT + SLIP_RATIO_BAND + slip_ratio) / SLIP_RATIO_BAND, 0.0), 1.0)

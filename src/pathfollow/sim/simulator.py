@@ -105,6 +105,35 @@ class Fault:
         """Mutate plant parameters ``p`` or actuator limits [max_angle, max_rate, tau] in place."""
 
 
+N_MEASUREMENT = len(Measurement._fields)
+# trace column -> index in the kernel's observation vector
+_OBS_COLUMNS = {
+    "t": K.O_T, "s": K.O_S, "x": K.O_X, "y": K.O_Y, "yaw": K.O_YAW, "vx": K.O_VX, "vy": K.O_VY, "yaw_rate": K.O_YAW_RATE,
+    "beta": K.O_BETA, "steer": K.O_STEER, "lateral_error": K.O_E, "heading_error": K.O_HEADING_ERROR,
+    "lateral_error_rate": K.O_E_RATE, "curvature": K.O_KAPPA, "ay": K.O_AY, "ax": K.O_AX, "speed_ref": K.O_SPEED_REF,
+}
+_EXTRA_COLUMNS = {"beta_est": 0, "steer_cmd": 1, "step_time_us": 2}
+
+
+def _trace_columns(obs_rows: list, extra_rows: list, diag_names: tuple[str, ...]) -> dict[str, np.ndarray]:
+    n = len(obs_rows)
+    obs = np.array(obs_rows, dtype=float).reshape(n, K.N_OBS)
+    extra = np.array(extra_rows, dtype=float).reshape(n, 3 + len(diag_names))
+    columns: dict[str, np.ndarray] = {}
+    for name in TRACE_COLUMNS:
+        if name in _OBS_COLUMNS:
+            columns[name] = np.ascontiguousarray(obs[:, _OBS_COLUMNS[name]])
+        elif name in _EXTRA_COLUMNS:
+            columns[name] = np.ascontiguousarray(extra[:, _EXTRA_COLUMNS[name]])
+        elif name == "yaw_rate_ref":  # eq. 7: Vx*rho(s)
+            columns[name] = obs[:, K.O_VX] * obs[:, K.O_KAPPA]
+        else:  # pragma: no cover - a column without a source is a programming error
+            raise KeyError(name)
+    for i, name in enumerate(diag_names):
+        columns[name] = np.ascontiguousarray(extra[:, 3 + i])
+    return columns
+
+
 def default_max_time(path, speed: float) -> float:
     mean_speed = float(np.mean(path.speed)) if np.any(path.speed > 0) else max(speed, 1.0)
     return 2.5 * path.length / max(mean_speed, 1.0) + 20.0
@@ -173,8 +202,12 @@ def simulate(
         max_time = max(max_time, config.duration + config.control_dt)
     n_max = int(math.ceil(max_time / config.control_dt)) + 2
     diag_names = tuple(controller.diagnostic_names)
-    rows: list[tuple] = []
-    append = rows.append
+    # per sample: the observation vector and (beta_est, steer_cmd, step_time_us, diagnostics...)
+    obs_rows: list[list[float]] = []
+    extra_rows: list[tuple] = []
+    append_obs = obs_rows.append
+    append_extra = extra_rows.append
+    new_tuple = tuple.__new__
     use_true_beta = config.use_true_beta or observer is None
     progress = 0.0
     s_prev = obs[K.O_S]
@@ -189,11 +222,19 @@ def simulate(
     warm_cfg[K.C_N_SUB] = 0
     step(x.copy(), p.copy(), path2d, warm_cfg, obs.copy())
 
+    max_e = config.max_lateral_error
+    max_beta = config.max_sideslip
+    duration = config.duration
+    end_s = length - 1e-6
+    compute = controller.compute
+    diagnostics = controller.diagnostics
+    isfinite = math.isfinite
+
     wall0 = time.perf_counter()
     k = 0
     while True:
         o = obs.tolist()
-        m = Measurement(o[0], o[1], o[2], o[3], o[4], o[5], o[6], o[7], o[8], o[9], o[10], o[11], o[12], o[13], o[14], o[15], o[16], o[17], o[18])
+        m = new_tuple(Measurement, o[:N_MEASUREMENT])
         if has_faults:
             for f in faults:
                 m = f.measurement(m)
@@ -204,17 +245,14 @@ def simulate(
         if not use_true_beta:
             m = m._replace(beta=beta_est)
         t0 = perf()
-        cmd = controller.compute(m)
+        cmd = compute(m)
         step_us = (perf() - t0) * 1e-3
         if has_faults:
             for f in faults:
                 cmd = f.command(o[0], cmd, o[9])
         cmd = float(cmd)
-        row = (
-            o[0], o[10], o[1], o[2], o[3], o[4], o[5], o[6], o[8], beta_est, cmd, o[9],
-            o[11], o[12], o[13], o[14], o[4] * o[14], o[7], o[19], o[15], step_us,
-        )
-        append(row + controller.diagnostics() if diag_names else row)
+        append_obs(o)
+        append_extra((beta_est, cmd, step_us) + diagnostics() if diag_names else (beta_est, cmd, step_us))
         k += 1
         # end conditions, checked on the state just recorded
         ds_step = o[10] - s_prev
@@ -222,20 +260,20 @@ def simulate(
             ds_step = (ds_step + 0.5 * length) % length - 0.5 * length
         progress += ds_step
         s_prev = o[10]
-        if not math.isfinite(cmd):
+        if not isfinite(cmd):
             status, message = "diverged", f"controller returned a non-finite steer command at t={o[0]:.3f} s"
             break
-        if abs(o[11]) > config.max_lateral_error:
-            status, message = "off-path", f"|lateral error| {abs(o[11]):.2f} m > {config.max_lateral_error} m at t={o[0]:.2f} s"
+        if abs(o[11]) > max_e:
+            status, message = "off-path", f"|lateral error| {abs(o[11]):.2f} m > {max_e} m at t={o[0]:.2f} s"
             break
-        if abs(o[8]) > config.max_sideslip:
-            status, message = "spun", f"|beta| {math.degrees(abs(o[8])):.1f} deg > {math.degrees(config.max_sideslip):.1f} deg at t={o[0]:.2f} s"
+        if abs(o[8]) > max_beta:
+            status, message = "spun", f"|beta| {math.degrees(abs(o[8])):.1f} deg > {math.degrees(max_beta):.1f} deg at t={o[0]:.2f} s"
             break
-        if config.duration > 0:
-            if o[0] >= config.duration - 1e-9:
+        if duration > 0:
+            if o[0] >= duration - 1e-9:
                 status = "completed"
                 break
-        elif progress >= length - 1e-6 or (not closed and o[10] >= length - 1e-6):
+        elif progress >= end_s or (not closed and o[10] >= end_s):
             status = "completed"
             break
         elif stops_at_end and o[10] >= length - STOP_ZONE and abs(o[4]) < STOP_SPEED:
@@ -253,9 +291,7 @@ def simulate(
             status, message = "diverged", f"non-finite plant state at t={obs[K.O_T]:.3f} s"
             break
     wall = time.perf_counter() - wall0
-    names = TRACE_COLUMNS + diag_names
-    data = np.array(rows, dtype=float).reshape(len(rows), len(names))
-    columns = {name: np.ascontiguousarray(data[:, i]) for i, name in enumerate(names)}
+    columns = _trace_columns(obs_rows, extra_rows, diag_names)
     sim_time = float(columns["t"][-1]) if k else 0.0
     if len(fault_log) == 0:
         for f in faults:
