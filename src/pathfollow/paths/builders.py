@@ -202,13 +202,14 @@ def load_waypoints_csv(cls, filename, speed_kmh=None, *, closed=None, ds: float)
             data[name].append(value)
     x = np.array(data["x"])
     y = np.array(data["y"])
-    if speed_kmh is not None:
-        speed = float(speed_kmh) / 3.6
-    elif "v" in data:
+    if "v" in data:  # validated even when --speed-kmh overrides it: bad data is refused, not ignored
         v = np.array(data["v"])
         if np.any(v < 0):
             raise ValidationError(f"{path.name}: column 'v'", float(v.min()), "speeds must be >= 0 km/h")
-        speed = v / 3.6
+    if speed_kmh is not None:
+        speed = float(speed_kmh) / 3.6
+    elif "v" in data:
+        speed = np.array(data["v"]) / 3.6
     else:
         raise ValidationError("speed", None, f"{path.name} has no v column: give --speed-kmh")
     if closed is None:
