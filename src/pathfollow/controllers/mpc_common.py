@@ -148,7 +148,7 @@ class MPCParams(Params):
     weight_steer_rate: float = param(0.01, "s^2/rad^2", "weight of the steer rate", non_negative)
     weight_lateral_accel: float = param(1e-3, "s^4/m^2", "weight of the predicted lateral acceleration (keeps it low)", non_negative)
     terminal_factor: float = param(5.0, "-", "lateral and heading weights are multiplied by this at the last point", non_negative)
-    min_speed: float = param(1.0, "m/s", "speed floor of the prediction model", positive)
+    min_speed: float = param(3.0, "m/s", "speed floor of the prediction model (below ~3 m/s the 1/Vx terms of eq. 1 make a 50 ms RK4 interval unstable)", positive)
     max_iterations: int = param(30, "-", "solver iteration limit (SQP iterations, IPOPT iterations, OSQP ADMM iterations x100)", non_negative_int)
     tolerance: float = param(1e-6, "-", "convergence tolerance (SQP: infinity norm of the step, rad and rad/s; IPOPT: tol; OSQP: eps_abs/eps_rel)", positive)
     max_solve_time: float = param(0.25, "s", "solver time limit; beyond it the step falls back (generous: deterministic closed loop)", positive)
