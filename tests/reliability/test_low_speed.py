@@ -150,7 +150,9 @@ def test_standing_start_on_a_constant_speed_path(request, controller, model):
     r = check_run(*runs[label], label)
     assert r["vx"][0] == 0.0
     if (controller, model) in STANDING_START_KNOWN_BAD and r.status != "completed":
-        pytest.xfail(f"known low-speed defect: {label} ends {r.status} ({r.message})")
+        # not a low-speed defect: eq. 14's rate limit destabilises the paper's STA gains at any
+        # speed (docs/paper-notes.md 5.5); the run must still end with a status and finite numbers
+        pytest.xfail(f"eq. 14 rate-limit instability of the paper's STA gains: {label} ends {r.status} ({r.message})")
     assert r.status == "completed", f"{label}: {r.status} {r.message}"
 
 
@@ -194,3 +196,23 @@ def test_mpc_solver_holds_at_low_speed(request, controller):
         shares[m] = res.metrics["solver_failures"] / steps
     if max(shares.values()) > 0.02:
         pytest.xfail(f"known low-speed defect: {controller} solver fails on {shares} of the stop-go steps (fallback commands)")
+
+
+@pytest.mark.parametrize("controller", ["sta", "sta-literal", "smc"])
+@pytest.mark.parametrize("model", MODELS)
+def test_standing_start_completes_without_the_rate_limit(path_files, tmp_path, controller, model):
+    """The standing-start failures above are the rate-limit instability, not low speed:
+    with eq. 14's rate limit lifted (angle limit kept) the same runs complete."""
+    import math
+
+    from pathfollow.experiments.case import run_case
+    from pathfollow.params.vehicle import C_CLASS
+
+    fast = C_CLASS.replace(max_steer_rate=math.radians(1000.0))
+    case = Case(scenario=None, path_file=path_files["standing-start"], controller=controller, plant=model, vehicle=fast,
+                nominal_vehicle=fast, sim=SimConfig(initial_speed=0.0), label=f"standing-start-no-rate-limit/{controller}/{model}")
+    res = run_case(case)
+    write_run(tmp_path / "run", res)
+    r = check_run(res, tmp_path / "run", case.label)
+    assert r.status == "completed", f"{case.label}: {r.status} {r.message}"
+    assert np.max(np.abs(r["lateral_error"])) < 0.5
