@@ -10,10 +10,22 @@ with the nominal (Table I) parameters; Vx in the 1/Vx term is floored at
 
 from __future__ import annotations
 
+import dataclasses
 from typing import NamedTuple
 
 from pathfollow.controllers.base import Measurement
+from pathfollow.params.base import Params, param, positive
 from pathfollow.params.vehicle import VehicleParams
+
+
+@dataclasses.dataclass(frozen=True)
+class SlidingSurfaceParams(Params):
+    """The parameters of s = e_dot + lambda*e and of delta_EQ that SMC and STA share."""
+
+    kind = "sliding-surface"
+
+    lam: float = param(9.0, "1/s", "sliding-surface slope lambda in s = e_dot + lambda*e (eq. 16)", positive)
+    min_speed: float = param(1.0, "m/s", "floor on Vx in the 1/Vx term of the equivalent command", positive)
 
 
 class EquivalentGains(NamedTuple):

@@ -25,18 +25,16 @@ from __future__ import annotations
 import dataclasses
 
 from pathfollow.controllers.base import Controller, Measurement
-from pathfollow.controllers.equivalent import equivalent_gains, sign, sliding_and_equivalent
-from pathfollow.params.base import Params, non_negative, param, positive
+from pathfollow.controllers.equivalent import SlidingSurfaceParams, equivalent_gains, sign, sliding_and_equivalent
+from pathfollow.params.base import non_negative, param
 
 
 @dataclasses.dataclass(frozen=True)
-class SlidingModeParams(Params):
+class SlidingModeParams(SlidingSurfaceParams):
     kind = "smc"
 
-    lam: float = param(9.0, "1/s", "sliding-surface slope lambda in s = e_dot + lambda*e (eq. 16)", positive)
     alpha1: float = param(4.5, "m/s^2", "switching gain alpha1 of eq. 19 (reaching rate of s)", non_negative)
     boundary_layer: float = param(0.0, "m/s", "boundary-layer width phi: sat(s/phi) instead of sign(s) (0 = pure sign)", non_negative)
-    min_speed: float = param(1.0, "m/s", "floor on Vx in the 1/Vx term of the equivalent command", positive)
 
 
 class SlidingModeController(Controller):

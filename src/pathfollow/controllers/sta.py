@@ -41,21 +41,19 @@ import dataclasses
 import math
 
 from pathfollow.controllers.base import Controller, Measurement
-from pathfollow.controllers.equivalent import equivalent_gains, sign, sliding_and_equivalent
-from pathfollow.params.base import Params, finite, non_negative, param, positive
+from pathfollow.controllers.equivalent import SlidingSurfaceParams, equivalent_gains, sign, sliding_and_equivalent
+from pathfollow.params.base import finite, non_negative, param, positive
 
 
 @dataclasses.dataclass(frozen=True)
-class SuperTwistingParams(Params):
+class SuperTwistingParams(SlidingSurfaceParams):
     kind = "sta"
 
-    lam: float = param(9.0, "1/s", "sliding-surface slope lambda in s = e_dot + lambda*e (eq. 16)", positive)
     k1: float = param(4.5, "m^0.5/s^1.5", "super-twisting proportional gain k1 on |s|^0.5*sign(s) (eq. 27)", non_negative)
     k2: float = param(5.0, "m/s^3", "super-twisting integral gain k2 on int sign(s) dt (eq. 27)", non_negative)
     lambda1: float = param(1.2, "-", "Lyapunov matrix parameter lambda1 of eq. 36 (gain conditions only)", positive)
     lambda2: float = param(1.2, "-", "Lyapunov matrix parameter lambda2 of eq. 36 (gain conditions only)", finite)
     xi_plus: float = param(5.0, "m/s^3", "perturbation bound xi+ of eq. 27 (gain conditions only)", positive)
-    min_speed: float = param(1.0, "m/s", "floor on Vx in the 1/Vx term of the equivalent command", positive)
 
 
 class SuperTwistingController(Controller):
