@@ -160,24 +160,39 @@ def _normalised_curve(s, shape, curvature):
 
 @njit(cache=True, fastmath=FASTMATH, error_model="numpy")
 def combined_forces(kappa, alpha, fz, mu, tp):
-    """(F_x, F_y) in N at slip ratio ``kappa`` and slip angle ``alpha`` (normalised-slip method)."""
+    """(F_x, F_y) in N at slip ratio ``kappa`` and slip angle ``alpha`` (normalised-slip method).
+
+    The same formulas as the pure-slip helpers above, written out once with the
+    load terms and reciprocals shared: this is the plant's innermost call.
+    """
     if fz <= 0.0:
         return 0.0, 0.0
-    dfz = (fz - tp[T_NOMINAL_LOAD]) / tp[T_NOMINAL_LOAD]
-    kx = slip_stiffness(fz, tp)
-    ky = cornering_stiffness(fz, tp)
-    dx = longitudinal_peak(fz, mu, tp)
-    dy = lateral_peak(fz, mu, tp)
+    fz0 = tp[T_NOMINAL_LOAD]
+    inv_fz0 = 1.0 / fz0
+    dfz = (fz - fz0) * inv_fz0
+    kx = tp[T_SLIP_STIFFNESS] * fz * math.exp(tp[T_SLIP_STIFFNESS_LOAD] * dfz)
+    q = fz * inv_fz0 / tp[T_CORNERING_LOAD]
+    # K_y = pKy1*Fz0*sin(2*atan(q)) = pKy1*Fz0*2q/(1+q^2)
+    ky = tp[T_CORNERING_FACTOR] * fz0 * 2.0 * q / (1.0 + q * q)
+    dx = mu * max(tp[T_LON_PEAK] + tp[T_LON_PEAK_LOAD] * dfz, 0.0) * fz
+    dy = mu * max(tp[T_LAT_PEAK] + tp[T_LAT_PEAK_LOAD] * dfz, 0.0) * fz
     if dx <= 0.0 or dy <= 0.0:
         return 0.0, 0.0
-    sx = kx * kappa / dx
-    sy = ky * alpha / dy
+    fx_lin = kx * kappa
+    fy_lin = ky * alpha
+    sx = fx_lin / dx
+    sy = fy_lin / dy
     s = math.sqrt(sx * sx + sy * sy)
     if s < _TINY_SLIP:
         # f(s)/s -> 1: the linear forces, without 0/0
-        return kx * kappa, ky * alpha
-    ex = tp[T_LON_CURVATURE] + tp[T_LON_CURVATURE_LOAD] * dfz
-    ey = tp[T_LAT_CURVATURE] + tp[T_LAT_CURVATURE_LOAD] * dfz
-    fx = dx * _normalised_curve(s, tp[T_LON_SHAPE], ex) * (sx / s)
-    fy = dy * _normalised_curve(s, tp[T_LAT_SHAPE], ey) * (sy / s)
-    return fx, fy
+        return fx_lin, fy_lin
+    inv_s = 1.0 / s
+    ex = min(tp[T_LON_CURVATURE] + tp[T_LON_CURVATURE_LOAD] * dfz, 1.0)
+    ey = min(tp[T_LAT_CURVATURE] + tp[T_LAT_CURVATURE_LOAD] * dfz, 1.0)
+    cx = tp[T_LON_SHAPE]
+    cy = tp[T_LAT_SHAPE]
+    zx = s / cx
+    zy = s / cy
+    fx = math.sin(cx * math.atan(zx - ex * (zx - math.atan(zx))))
+    fy = math.sin(cy * math.atan(zy - ey * (zy - math.atan(zy))))
+    return dx * fx * sx * inv_s, dy * fy * sy * inv_s
