@@ -12,9 +12,13 @@ def _lanes(sc):
     return sc.params["lanes"]
 
 
+REFERENCES = ["min-curvature", "centre"]
+
+
+@pytest.mark.parametrize("reference", REFERENCES)
 @pytest.mark.parametrize("b", [1.80, 1.60])
-def test_iso3888_1_numbers(b):
-    sc = get_scenario("iso3888-1", vehicle_width=b)
+def test_iso3888_1_numbers(b, reference):
+    sc = get_scenario("iso3888-1", vehicle_width=b, reference=reference)
     assert sc.params["section_lengths_m"] == (15.0, 30.0, 25.0, 25.0, 15.0, 15.0)
     l1, l3, l5 = _lanes(sc)
     assert l1["width_m"] == pytest.approx(1.1 * b + 0.25)
@@ -26,9 +30,10 @@ def test_iso3888_1_numbers(b):
     assert sc.default_speed_kmh == 80.0 and np.allclose(sc.path.speed, 80 / 3.6)
 
 
-def test_iso3888_2_numbers():
+@pytest.mark.parametrize("reference", REFERENCES)
+def test_iso3888_2_numbers(reference):
     b = 1.80
-    sc = get_scenario("iso3888-2")
+    sc = get_scenario("iso3888-2", reference=reference)
     assert sc.params["section_lengths_m"] == (12.0, 13.5, 11.0, 12.5, 12.0)
     l1, l3, l5 = _lanes(sc)
     assert l1["width_m"] == pytest.approx(1.1 * b + 0.25)
@@ -36,12 +41,13 @@ def test_iso3888_2_numbers():
     assert l5["width_m"] == pytest.approx(max(1.3 * b + 0.25, 3.0))
     assert l3["right_m"] - l1["left_m"] == pytest.approx(1.0)
     assert (l3["x_start_m"], l3["x_end_m"], l5["x_start_m"], l5["x_end_m"]) == pytest.approx((25.5, 36.5, 49, 61))
-    assert get_scenario("iso3888-2", vehicle_width=2.2).params["lanes"][2]["width_m"] == pytest.approx(1.3 * 2.2 + 0.25)
+    assert get_scenario("iso3888-2", vehicle_width=2.2, reference=reference).params["lanes"][2]["width_m"] == pytest.approx(1.3 * 2.2 + 0.25)
 
 
-@pytest.mark.parametrize("name", ["iso3888-1", "iso3888-2", "dlc-120"])
-def test_reference_inside_every_gate_and_smooth(name):
-    sc = get_scenario(name)
+@pytest.mark.parametrize("name, params", [("iso3888-1", {"reference": "centre"}), ("iso3888-2", {"reference": "centre"}), ("dlc-120", {})])
+def test_reference_inside_every_gate_and_smooth(name, params):
+    """The lane-centre line (the min-curvature line has its own tests in test_iso3888_reference.py)."""
+    sc = get_scenario(name, **params)
     p = sc.path
     for lane in _lanes(sc):
         inside = (p.x >= lane["x_start_m"]) & (p.x <= lane["x_end_m"])
@@ -53,14 +59,25 @@ def test_reference_inside_every_gate_and_smooth(name):
     assert p.x[0] == pytest.approx(-60.0) and p.x[-1] > _lanes(sc)[-1]["x_end_m"] + 59
 
 
+@pytest.mark.parametrize("reference", REFERENCES)
 @pytest.mark.parametrize("name", ["iso3888-1", "iso3888-2"])
-def test_cones_on_lane_lines(name):
-    sc = get_scenario(name)
+def test_cones_on_lane_lines(name, reference):
+    sc = get_scenario(name, reference=reference)
     df = sc.cones_frame()
     for gate, lane in enumerate(_lanes(sc)):
         g = df[df.gate == gate]
         assert np.allclose(g[g.side == "left"].y, lane["left_m"]) and np.allclose(g[g.side == "right"].y, lane["right_m"])
         assert g.x.min() == pytest.approx(lane["x_start_m"]) and g.x.max() == pytest.approx(lane["x_end_m"])
+
+
+@pytest.mark.parametrize("name, peak", [("iso3888-1", 15.8), ("iso3888-2", 55.6)])
+def test_centre_line_peak_lateral_acceleration(name, peak):
+    """The lane-centre line at 80 km/h needs far more than any car's grip (the reason for min-curvature)."""
+    sc = get_scenario(name, reference="centre")
+    v = 80 / 3.6
+    assert v**2 * np.abs(sc.path.curvature).max() == pytest.approx(peak, abs=0.05)
+    assert sc.params["peak_lat_accel_mps2"] == pytest.approx(peak, abs=0.05)
+    assert sc.params["reference"] == "centre"
 
 
 def test_dlc_120_peak_lateral_acceleration():
@@ -73,6 +90,7 @@ def test_dlc_120_peak_lateral_acceleration():
     l1, l3, l5 = _lanes(sc)
     assert l3["width_m"] == pytest.approx(1.2 * 1.8 + 0.25) and l3["right_m"] - l1["right_m"] == pytest.approx(3.5)
     assert sc.default_speed_kmh == 120.0
+    assert "reference" not in sc.params and sc.version == "1.0"  # dlc-120 keeps its centre-line construction
 
 
 def test_speed_parameter_and_validation():

@@ -32,6 +32,34 @@ ramp, hold, ramp per half), k and the arc length solved so the curve spans the
 section's exact x-length and lateral shift. A straight lead-in (default 60 m)
 before section 1 and a run-out (default 60 m) after the last section let the
 car settle at entry and finish the manoeuvre.
+
+That lane-centre line (``reference="centre"``) is what the two ISO scenarios
+built up to v1.0; at 80 km/h it needs v^2*max|kappa| = 15.8 m/s^2 (-1) and
+55.6 m/s^2 (-2), beyond any car's grip: the standards expect the driver to
+use the lane widths. ``reference="min-curvature"`` (the default since v1.1)
+does that. The car's body is taken as a segment of width b centred on the
+line and square to it (length ignored); its lateral extent is
+b/2*cos(heading) <= b/2 either side, so keeping line +- b/2 inside every
+lane's cone lines with ``margin_m`` to spare, from b/2 before each lane to
+b/2*sin(heading_max) after it (a body end reaches b/2*|sin(heading)| ahead
+or behind its line point; the LP bounds |y'| <= ``MINCURV_MAX_SLOPE``), keeps
+the whole body inside. In
+small-angle form kappa = y''(x), and with y'' piecewise linear on a grid of
+<= 0.25 m (nodes on every lane end; y cubic, C2) the problem
+
+    minimise t  s.t.  |w_i*y''_i| <= t,  lo_i <= y_i <= hi_i in the lanes,
+                      y = y' = y'' = 0 at x = 0 (end of the straight lead-in),
+                      y' = y'' = 0 at the end of the last lane (straight run-out)
+
+is a linear program (y, y' exact integrals of y''). The weights
+w_i = (1 + y'_i^2)^-1.5 turn y'' into the true curvature; they are updated
+from the previous solution (sequential LP, ``MINCURV_PASSES`` passes). The pure
+min-max solution is bang-bang (kappa reverses within one grid cell), so a
+second LP keeps the peak within ``MINCURV_PEAK_SLACK`` (2 %) of that minimum
+and minimises the peak curvature rate |dkappa/dx|. The line is then the
+waypoint spline (C2, curvature continuous) through the solved y on the grid,
+preceded and followed by the straights. Constraints carry a 1 mm guard on top
+of the margin against the spline's and the grid's interpolation error.
 """
 
 from __future__ import annotations
@@ -40,20 +68,30 @@ import dataclasses
 import math
 
 import numpy as np
-from scipy.optimize import brentq, fsolve
+import functools
+
+from scipy import sparse
+from scipy.optimize import brentq, fsolve, linprog
 
 from pathfollow.errors import ValidationError
 from pathfollow.paths.reference_path import ReferencePath
 from pathfollow.scenarios.base import Cones, Scenario, ScenarioBuilder, ScenarioParam
 from pathfollow.units import GRAVITY
 
-VERSION = "1.0"
+VERSION = "1.1"  # iso3888-1/-2; 1.1: reference="min-curvature" line (new default) besides "centre"
+DLC_VERSION = "1.0"  # dlc-120 is unchanged
 ISO1_SECTIONS = (15.0, 30.0, 25.0, 25.0, 15.0, 15.0)  # m, ISO 3888-1:2018 sections 1-6
 ISO1_OFFSET = 3.5  # m, right cone line of lane 1 to right cone line of lane 3
 ISO2_SECTIONS = (12.0, 13.5, 11.0, 12.5, 12.0)  # m, ISO 3888-2:2011 sections 1-5
 ISO2_OFFSET = 1.0  # m, left cone line of lane 1 to right cone line of lane 3
 ISO2_MIN_EXIT_WIDTH = 3.0  # m
 DLC_PEAK_SHARE = 0.7  # of mu*g, peak lateral acceleration of the dlc-120 reference line
+REFERENCES = ("min-curvature", "centre")  # reference lines of iso3888-1/-2; the first is the default
+MINCURV_GRID = 0.25  # m, largest x step of the min-curvature LP grid (and of the waypoints)
+MINCURV_PEAK_SLACK = 0.02  # the smoothing LP may exceed the minimum peak curvature by this share
+MINCURV_PASSES = 2  # sequential-LP passes updating the slope weights (1 + y'^2)^-1.5
+MINCURV_GUARD = 1e-3  # m, on top of margin_m against grid and spline interpolation error
+MINCURV_MAX_SLOPE = 0.35  # |dy/dx| bound of the min-curvature line (19.3 deg); sets how far beyond a lane the corridor holds
 
 
 @dataclasses.dataclass(frozen=True)
@@ -154,10 +192,108 @@ def lane_cones(lanes: list[Lane], max_spacing: float, section_bounds: dict[int, 
     return Cones.from_lists(xs, ys, sides, gates, sections)
 
 
-def _build(name, description, lanes, section_lengths, speed_kmh, vehicle_width, lead_in, run_out, spacing, extra):
-    s_k, k_k, peaks = reference_knots(lanes, lead_in, run_out)
+def _mincurv_grid(lanes: list[Lane], h: float, ext: float) -> np.ndarray:
+    """x grid from 0 to the end of the last lane, steps <= h, a node on every lane end and at +- ext from it."""
+    x_end = lanes[-1].x_end
+    pts = sorted({min(max(xb, 0.0), x_end) for lane in lanes for xb in (lane.x_start - ext, lane.x_start, lane.x_end, lane.x_end + ext)} | {0.0})
+    breaks = [0.0]
+    for xb in pts:
+        if xb > breaks[-1] + 1e-9:
+            breaks.append(xb)
+    parts = [np.array([0.0])]
+    for a, c in zip(breaks[:-1], breaks[1:]):
+        parts.append(np.linspace(a, c, int(math.ceil((c - a) / h - 1e-9)) + 1)[1:])
+    return np.concatenate(parts)
+
+
+@functools.lru_cache(maxsize=32)
+def min_curvature_offsets(lanes: tuple[Lane, ...], vehicle_width: float, margin: float) -> tuple[np.ndarray, np.ndarray]:
+    """Grid x and lateral offset y(x) of the min-peak-curvature line (see the module doc).
+
+    Variables z = [y (n), y' (n), y'' (n), t]; y, y' are the exact integrals of
+    the piecewise-linear y''. Raises ValidationError when no line fits.
+    """
+    # a body end inside a lane can belong to a line point up to b/2*|sin(heading)| outside
+    # it: with |y'| <= MINCURV_MAX_SLOPE that is at most ext, so the corridor is kept ext
+    # beyond both lane ends (the straights hold it where that reaches into the lead-in or run-out)
+    ext = 0.5 * vehicle_width * MINCURV_MAX_SLOPE / math.hypot(1.0, MINCURV_MAX_SLOPE)
+    x = _mincurv_grid(list(lanes), MINCURV_GRID, ext)
+    n = x.size
+    h = np.diff(x)
+    lo, hi = np.full(n, -np.inf), np.full(n, np.inf)
+    for lane in lanes:
+        inside = (x >= lane.x_start - ext - 1e-9) & (x <= lane.x_end + ext + 1e-9)
+        lo[inside] = np.maximum(lo[inside], lane.right + 0.5 * vehicle_width + margin + MINCURV_GUARD)
+        hi[inside] = np.minimum(hi[inside], lane.left - 0.5 * vehicle_width - margin - MINCURV_GUARD)
+    if np.any(lo > hi):
+        raise ValidationError("margin_m", margin, f"leaves no room: a lane is narrower than vehicle_width + 2*margin_m + {2 * MINCURV_GUARD:g} m")
+    iy, ip, im, it = 0, n, 2 * n, 3 * n
+    nv = 3 * n + 1
+    k = np.arange(n - 1)
+    ones = np.ones(n - 1)
+    # y'_{k+1} - y'_k - h/2 (y''_k + y''_{k+1}) = 0;  y_{k+1} - y_k - h y'_k - h^2/3 y''_k - h^2/6 y''_{k+1} = 0
+    rows = np.concatenate([k] * 4 + [n - 1 + k] * 5)
+    cols = np.concatenate([ip + k + 1, ip + k, im + k, im + k + 1, iy + k + 1, iy + k, ip + k, im + k, im + k + 1])
+    vals = np.concatenate([ones, -ones, -h / 2, -h / 2, ones, -ones, -h, -h * h / 3, -h * h / 6])
+    a_eq = sparse.coo_matrix((vals, (rows, cols)), shape=(2 * (n - 1), nv)).tocsr()
+    fixed = sparse.coo_matrix((np.ones(5), (np.arange(5), [iy, ip, im, ip + n - 1, im + n - 1])), shape=(5, nv)).tocsr()
+    a_eq = sparse.vstack([a_eq, fixed]).tocsr()
+    b_eq = np.zeros(a_eq.shape[0])
+    free = (None, None)
+    slope = [(-MINCURV_MAX_SLOPE, MINCURV_MAX_SLOPE)] * n
+    y_bounds = [(None if not np.isfinite(a) else a, None if not np.isfinite(c) else c) for a, c in zip(lo, hi)]
+    diff = sparse.diags([-1.0 / h, 1.0 / h], [0, 1], shape=(n - 1, n))
+    w = np.ones(n)
+    for _ in range(MINCURV_PASSES):
+        # LP 1: minimise t with |w y''| <= t
+        wd = sparse.diags(w)
+        a_ub = sparse.vstack([sparse.hstack([sparse.csr_matrix((n, 2 * n)), wd, -np.ones((n, 1))]),
+                              sparse.hstack([sparse.csr_matrix((n, 2 * n)), -wd, -np.ones((n, 1))])]).tocsr()
+        c = np.zeros(nv)
+        c[it] = 1.0
+        res = linprog(c, A_ub=a_ub, b_ub=np.zeros(2 * n), A_eq=a_eq, b_eq=b_eq, bounds=y_bounds + slope + [free] * n + [(0.0, None)], method="highs")
+        if res.status != 0:
+            raise ValidationError("margin_m", margin, f"no reference line fits the lanes ({res.message})")
+        cap = (1.0 + MINCURV_PEAK_SLACK) * res.x[it] / w
+        # LP 2: within the capped peak, minimise the peak rate r >= |dy''/dx|
+        a_ub2 = sparse.vstack([sparse.hstack([sparse.csr_matrix((n - 1, 2 * n)), diff, -np.ones((n - 1, 1))]),
+                               sparse.hstack([sparse.csr_matrix((n - 1, 2 * n)), -diff, -np.ones((n - 1, 1))])]).tocsr()
+        res2 = linprog(c, A_ub=a_ub2, b_ub=np.zeros(2 * (n - 1)), A_eq=a_eq, b_eq=b_eq,
+                       bounds=y_bounds + slope + [(-cp, cp) for cp in cap] + [(0.0, None)], method="highs")
+        if res2.status != 0:
+            raise ValidationError("margin_m", margin, f"no reference line fits the lanes ({res2.message})")
+        y, yp = res2.x[iy:iy + n], res2.x[ip:ip + n]
+        w = (1.0 + yp * yp) ** -1.5
+    y = np.clip(y, lo, hi)  # remove solver round-off at active bounds
+    x.setflags(write=False)
+    y.setflags(write=False)
+    return x, y
+
+
+def min_curvature_path(lanes: list[Lane], vehicle_width: float, margin: float, lead_in: float, run_out: float, speed: float, name: str) -> ReferencePath:
+    """Straight lead-in, the min-curvature line over the lanes, straight run-out (waypoint spline)."""
+    x, y = min_curvature_offsets(tuple(lanes), float(vehicle_width), float(margin))
+    n_in = int(math.ceil(lead_in / MINCURV_GRID - 1e-9))
+    n_out = int(math.ceil(run_out / MINCURV_GRID - 1e-9))
+    x_in = np.linspace(-lead_in, 0.0, n_in + 1)[:-1]
+    x_out = np.linspace(x[-1], x[-1] + run_out, n_out + 1)[1:]
+    xs = np.concatenate([x_in, x, x_out])
+    ys = np.concatenate([np.zeros(n_in), y, np.full(n_out, y[-1])])
+    return ReferencePath.from_waypoints(xs, ys, speed, name=name)
+
+
+def _build(name, description, lanes, section_lengths, speed_kmh, vehicle_width, lead_in, run_out, spacing, extra, reference=None, margin=None, version=VERSION):
+    """``reference=None``: the lane-centre line with no reference keys in params (dlc-120, unchanged)."""
     v = speed_kmh / 3.6
-    path = ReferencePath.from_curvature(s_k, k_k, v, x0=-lead_in, y0=0.0, heading0=0.0, name=name)
+    if reference in (None, "centre"):
+        s_k, k_k, peaks = reference_knots(lanes, lead_in, run_out)
+        path = ReferencePath.from_curvature(s_k, k_k, v, x0=-lead_in, y0=0.0, heading0=0.0, name=name)
+        peak_lat = v * v * max(peaks)
+    else:
+        path = min_curvature_path(lanes, vehicle_width, margin, lead_in, run_out, v, name)
+        mids = [0.5 * (ln.x_start + ln.x_end) for ln in lanes]
+        peaks = [float(np.abs(path.curvature[(path.x >= a) & (path.x <= c)]).max()) for a, c in zip(mids[:-1], mids[1:])]
+        peak_lat = v * v * float(np.abs(path.curvature).max())
     bounds = {}
     x = 0.0
     for i, length in enumerate(section_lengths, start=1):
@@ -169,18 +305,23 @@ def _build(name, description, lanes, section_lengths, speed_kmh, vehicle_width, 
         "section_lengths_m": tuple(float(v_) for v_ in section_lengths),
         "lanes": [{"sections": ln.sections, "x_start_m": ln.x_start, "x_end_m": ln.x_end, "width_m": ln.width, "right_m": ln.right, "left_m": ln.left, "centre_m": ln.centre} for ln in lanes],
         "transition_peak_curvature": peaks,
-        "peak_lat_accel_mps2": v * v * max(peaks),
+        "peak_lat_accel_mps2": peak_lat,
         **extra,
     }
-    return Scenario(name=name, version=VERSION, description=description, path=path, default_speed_kmh=speed_kmh, params=params, closed=False, cones=cones)
+    if reference is not None:
+        params["reference"] = reference
+        params["margin_m"] = margin
+        if reference != "centre":
+            params["transition_peak_curvature_between"] = "lane mid-points"
+    return Scenario(name=name, version=version, description=description, path=path, default_speed_kmh=speed_kmh, params=params, closed=False, cones=cones)
 
 
-def build_iso3888_1(speed_kmh: float, vehicle_width: float, lead_in_m: float, run_out_m: float) -> Scenario:
-    return _build("iso3888-1", "ISO 3888-1:2018 severe double lane change", iso3888_1_lanes(vehicle_width), ISO1_SECTIONS, speed_kmh, vehicle_width, lead_in_m, run_out_m, 5.0, {"offset_m": ISO1_OFFSET, "offset_between": "right cone lines of lanes 1 and 3"})
+def build_iso3888_1(speed_kmh: float, vehicle_width: float, lead_in_m: float, run_out_m: float, reference: str = REFERENCES[0], margin_m: float = 0.05) -> Scenario:
+    return _build("iso3888-1", "ISO 3888-1:2018 severe double lane change", iso3888_1_lanes(vehicle_width), ISO1_SECTIONS, speed_kmh, vehicle_width, lead_in_m, run_out_m, 5.0, {"offset_m": ISO1_OFFSET, "offset_between": "right cone lines of lanes 1 and 3"}, reference, margin_m)
 
 
-def build_iso3888_2(speed_kmh: float, vehicle_width: float, lead_in_m: float, run_out_m: float) -> Scenario:
-    return _build("iso3888-2", "ISO 3888-2:2011 obstacle avoidance lane change", iso3888_2_lanes(vehicle_width), ISO2_SECTIONS, speed_kmh, vehicle_width, lead_in_m, run_out_m, 3.0, {"offset_m": ISO2_OFFSET, "offset_between": "left cone line of lane 1 and right cone line of lane 3"})
+def build_iso3888_2(speed_kmh: float, vehicle_width: float, lead_in_m: float, run_out_m: float, reference: str = REFERENCES[0], margin_m: float = 0.05) -> Scenario:
+    return _build("iso3888-2", "ISO 3888-2:2011 obstacle avoidance lane change", iso3888_2_lanes(vehicle_width), ISO2_SECTIONS, speed_kmh, vehicle_width, lead_in_m, run_out_m, 3.0, {"offset_m": ISO2_OFFSET, "offset_between": "left cone line of lane 1 and right cone line of lane 3"}, reference, margin_m)
 
 
 def dlc_transition_scale(speed_kmh: float, vehicle_width: float, friction: float, peak_share: float = DLC_PEAK_SHARE) -> float:
@@ -210,7 +351,26 @@ def build_dlc_120(speed_kmh: float, vehicle_width: float, lead_in_m: float, run_
         "transition_lengths_m": (t2, t4), "target_peak_lat_accel_mps2": DLC_PEAK_SHARE * friction * GRAVITY,
         "deviation": f"ISO 3888-1 sections 2 and 4 lengthened x{scale:.4f} to {t2:.2f} m and {t4:.2f} m so v^2*max|kappa| = {DLC_PEAK_SHARE}*mu*g",
     }
-    return _build("dlc-120", "paper's 120 km/h double lane change: ISO 3888-1 widths and offset, transitions lengthened for 0.7*mu*g", iso3888_1_lanes(vehicle_width, (t2, t4)), sections, speed_kmh, vehicle_width, lead_in_m, run_out_m, 5.0, extra)
+    return _build("dlc-120", "paper's 120 km/h double lane change: ISO 3888-1 widths and offset, transitions lengthened for 0.7*mu*g", iso3888_1_lanes(vehicle_width, (t2, t4)), sections, speed_kmh, vehicle_width, lead_in_m, run_out_m, 5.0, extra, version=DLC_VERSION)
+
+
+@dataclasses.dataclass(frozen=True)
+class ChoiceParam(ScenarioParam):
+    """A parameter that takes one of a few strings (``default`` is the first choice)."""
+
+    choices: tuple[str, ...] = ()
+
+    def check(self, scenario: str, value):
+        if not isinstance(value, str) or value not in self.choices:
+            raise ValidationError(f"{scenario}.{self.name}", value, f"must be one of {', '.join(repr(c) for c in self.choices)}")
+        return value
+
+
+def _reference_params() -> tuple[ScenarioParam, ...]:
+    return (
+        ChoiceParam("reference", REFERENCES[0], "-", "reference line: 'min-curvature' (uses the lane widths, least peak curvature) or 'centre' (lane centres, v1.0 line)", choices=REFERENCES),
+        ScenarioParam("margin_m", 0.05, "m", "min-curvature line: clearance kept between the car body (line +- b/2) and every cone line", 0.0, 0.5),
+    )
 
 
 def _common(speed: float) -> tuple[ScenarioParam, ...]:
@@ -223,7 +383,7 @@ def _common(speed: float) -> tuple[ScenarioParam, ...]:
 
 
 BUILDERS = {
-    "iso3888-1": ScenarioBuilder("iso3888-1", VERSION, "ISO 3888-1:2018 severe double lane change, cones and lane-centre line", _common(80.0), build_iso3888_1),
-    "iso3888-2": ScenarioBuilder("iso3888-2", VERSION, "ISO 3888-2:2011 obstacle avoidance, cones and lane-centre line", _common(80.0), build_iso3888_2),
-    "dlc-120": ScenarioBuilder("dlc-120", VERSION, "paper Sec. IV-C DLC at 120 km/h: ISO 3888-1 with transitions lengthened to 0.7*mu*g peak", _common(120.0) + (ScenarioParam("friction", 0.85, "-", "road friction mu that sets the peak lateral acceleration", 0.05, 1.5),), build_dlc_120),
+    "iso3888-1": ScenarioBuilder("iso3888-1", VERSION, "ISO 3888-1:2018 severe double lane change, cones and a min-curvature (default) or lane-centre line", _common(80.0) + _reference_params(), build_iso3888_1),
+    "iso3888-2": ScenarioBuilder("iso3888-2", VERSION, "ISO 3888-2:2011 obstacle avoidance, cones and a min-curvature (default) or lane-centre line", _common(80.0) + _reference_params(), build_iso3888_2),
+    "dlc-120": ScenarioBuilder("dlc-120", DLC_VERSION, "paper Sec. IV-C DLC at 120 km/h: ISO 3888-1 with transitions lengthened to 0.7*mu*g peak", _common(120.0) + (ScenarioParam("friction", 0.85, "-", "road friction mu that sets the peak lateral acceleration", 0.05, 1.5),), build_dlc_120),
 }

@@ -1,0 +1,146 @@
+"""The iso3888-1/-2 ``reference`` option: the min-curvature line (default) and the lane-centre line."""
+
+import numpy as np
+import pytest
+
+from pathfollow.errors import ValidationError
+from pathfollow.scenarios import iso3888
+from pathfollow.scenarios.registry import get_scenario
+
+NAMES = ["iso3888-1", "iso3888-2"]
+V80 = 80 / 3.6
+
+
+def _body_clearance(sc):
+    """Smallest clearance (m) of the body to any cone line over every lane, from params alone.
+
+    The body is the segment of width b square to the path at each sample; both its
+    ends are checked against the lane whose x range contains them, and the line
+    +- b/2 (the small-angle body) is checked at every path sample inside a lane.
+    Dense: the path is resampled to 0.02 m.
+    """
+    p = sc.path
+    b = sc.params["vehicle_width"]
+    s = np.arange(p.x.size) * p.ds
+    sf = np.arange(0.0, s[-1], 0.02)
+    x, y, psi = np.interp(sf, s, p.x), np.interp(sf, s, p.y), np.interp(sf, s, p.heading)
+    worst = np.inf
+    for lane in sc.params["lanes"]:
+        inside = (x >= lane["x_start_m"]) & (x <= lane["x_end_m"])
+        assert inside.sum() > 100
+        worst = min(worst, (y[inside] - 0.5 * b - lane["right_m"]).min(), (lane["left_m"] - y[inside] - 0.5 * b).min())
+        for sign in (1.0, -1.0):  # the body's two ends, square to the heading
+            ex, ey = x - sign * 0.5 * b * np.sin(psi), y + sign * 0.5 * b * np.cos(psi)
+            ins = (ex >= lane["x_start_m"]) & (ex <= lane["x_end_m"])
+            worst = min(worst, (ey[ins] - lane["right_m"]).min(), (lane["left_m"] - ey[ins]).min())
+    return worst
+
+
+@pytest.mark.parametrize("params", [{}, {"margin_m": 0.10}, {"vehicle_width": 1.60}, {"vehicle_width": 2.0, "margin_m": 0.0}, {"speed_kmh": 60}])
+@pytest.mark.parametrize("name", NAMES)
+def test_body_inside_every_lane_with_margin(name, params):
+    sc = get_scenario(name, **params)
+    assert sc.params["reference"] == "min-curvature"
+    margin = sc.params["margin_m"]
+    assert margin == params.get("margin_m", 0.05)
+    assert _body_clearance(sc) >= margin - 1e-4
+    # the line really uses the lane width: it touches some cone-line bound (not the centre line)
+    assert _body_clearance(sc) < margin + 0.01
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_min_curvature_line_is_curvature_continuous_with_straights(name):
+    sc = get_scenario(name)
+    p = sc.path
+    k = p.curvature
+    peak = np.abs(k).max()
+    # no jump: adjacent samples (0.1 m) differ by a few % of the peak (a jump would be ~peak)
+    assert np.abs(np.diff(k)).max() < 0.06 * peak
+    assert np.abs(np.diff(p.heading)).max() < 1.1 * peak * p.ds
+    # the same bound on dkappa/ds on a finer resampling: the rate is finite, not grid-sized
+    assert np.abs(np.diff(k)).max() / p.ds < 0.02
+    lanes = sc.params["lanes"]
+    assert p.x[0] == pytest.approx(-60.0) and p.x[-1] == pytest.approx(lanes[-1]["x_end_m"] + 60.0, abs=0.1)
+    lead, run = p.x < -0.5, p.x > lanes[-1]["x_end_m"] + 0.5
+    assert np.abs(k[lead]).max() < 1e-6 and np.abs(k[run]).max() < 1e-6  # straights stay straight
+    assert np.abs(p.y[lead]).max() < 1e-6 and np.abs(p.heading[lead]).max() < 1e-6
+    assert np.abs(p.heading[run]).max() < 1e-6
+
+
+@pytest.mark.parametrize("name, centre_peak, at_most", [("iso3888-1", 15.8, 3.5), ("iso3888-2", 55.6, 12.0)])
+def test_peak_lateral_acceleration_far_below_the_centre_line(name, centre_peak, at_most):
+    mc, ce = get_scenario(name), get_scenario(name, reference="centre")
+    peak_mc = V80**2 * np.abs(mc.path.curvature).max()
+    peak_ce = V80**2 * np.abs(ce.path.curvature).max()
+    assert peak_ce == pytest.approx(centre_peak, abs=0.05)
+    assert peak_mc < at_most and peak_mc < 0.25 * peak_ce
+    assert mc.params["peak_lat_accel_mps2"] == pytest.approx(peak_mc, rel=1e-12)
+    # params scale with speed, the line does not
+    slow = get_scenario(name, speed_kmh=40)
+    assert np.array_equal(slow.path.y, mc.path.y)
+    assert slow.params["peak_lat_accel_mps2"] == pytest.approx(peak_mc * 0.25)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_deterministic_and_cached(name):
+    builder = iso3888.BUILDERS[name]
+    iso3888.min_curvature_offsets.cache_clear()
+    a = builder.build(**builder.resolve({}))
+    iso3888.min_curvature_offsets.cache_clear()
+    b = builder.build(**builder.resolve({}))
+    for field in ("x", "y", "heading", "curvature", "speed"):
+        assert np.array_equal(getattr(a.path, field), getattr(b.path, field))
+    assert a.params == b.params
+    assert get_scenario(name) is get_scenario(name, reference="min-curvature", margin_m=0.05)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_centre_reference_is_the_v1_0_line(name):
+    sc = get_scenario(name, reference="centre")
+    lanes = iso3888.iso3888_1_lanes(1.8) if name == "iso3888-1" else iso3888.iso3888_2_lanes(1.8)
+    s_k, k_k, _ = iso3888.reference_knots(lanes, 60.0, 60.0)
+    old = iso3888.ReferencePath.from_curvature(s_k, k_k, V80, x0=-60.0, y0=0.0, heading0=0.0, name=name)
+    for field in ("x", "y", "heading", "curvature", "speed"):
+        assert np.array_equal(getattr(sc.path, field), getattr(old, field))
+    for lane in sc.params["lanes"]:  # on the lane centres, as in v1.0
+        inside = (sc.path.x >= lane["x_start_m"]) & (sc.path.x <= lane["x_end_m"])
+        assert np.allclose(sc.path.y[inside], lane["centre_m"], atol=1e-3)
+    # pinned v1.0 numbers
+    assert sc.params["peak_lat_accel_mps2"] == pytest.approx({"iso3888-1": 15.8455016943, "iso3888-2": 55.5612430107}[name], rel=1e-9)
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_cones_and_lanes_do_not_depend_on_the_reference(name):
+    mc, ce = get_scenario(name), get_scenario(name, reference="centre")
+    assert mc.params["lanes"] == ce.params["lanes"] and mc.params["section_lengths_m"] == ce.params["section_lengths_m"]
+    for field in ("x", "y", "side", "gate", "section"):
+        assert np.array_equal(getattr(mc.cones, field), getattr(ce.cones, field))
+    assert {k: v for k, v in mc.params.items() if k not in ("reference", "peak_lat_accel_mps2", "transition_peak_curvature", "transition_peak_curvature_between")} == \
+        {k: v for k, v in ce.params.items() if k not in ("reference", "peak_lat_accel_mps2", "transition_peak_curvature")}
+
+
+@pytest.mark.parametrize("bad", ["centerline", "Centre", "", 1, None])
+def test_unknown_reference_is_rejected(bad):
+    with pytest.raises(ValidationError, match="reference") as exc:
+        get_scenario("iso3888-1", reference=bad)
+    assert exc.value.field == "iso3888-1.reference"
+    with pytest.raises(ValidationError, match="reference"):
+        get_scenario("dlc-120", reference="centre")  # dlc-120 has no reference option
+
+
+def test_margin_validation():
+    with pytest.raises(ValidationError, match="margin_m"):
+        get_scenario("iso3888-1", margin_m=-0.01)
+    # lane 1 leaves (0.1b + 0.25)/2 = 0.215 m either side for b = 1.8: a 0.3 m margin cannot fit
+    with pytest.raises(ValidationError, match="margin_m"):
+        get_scenario("iso3888-1", margin_m=0.3)
+
+
+def test_build_is_fast():
+    import time
+
+    builder = iso3888.BUILDERS["iso3888-1"]
+    iso3888.min_curvature_offsets.cache_clear()
+    t0 = time.perf_counter()
+    builder.build(**builder.resolve({"margin_m": 0.07}))
+    assert time.perf_counter() - t0 < 2.0  # ~0.4 s on one core; loose for shared CI machines
