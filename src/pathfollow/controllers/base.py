@@ -67,6 +67,20 @@ class ControlContext:
     control_dt: float
 
 
+def clip_steer(delta: float, limit: float) -> tuple[float, float]:
+    """``delta`` clipped to +-limit and the side it saturates on (+1 upper, -1 lower, 0 inside).
+
+    A NaN command (from non-finite input) becomes 0: hold the wheels straight.
+    """
+    if delta > limit:
+        return limit, 1.0
+    if delta < -limit:
+        return -limit, -1.0
+    if delta != delta:
+        return 0.0, 0.0
+    return delta, 0.0
+
+
 class Controller:
     """Base class; subclasses set ``name``, ``params_type`` and implement the laws."""
 

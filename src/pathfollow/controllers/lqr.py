@@ -38,7 +38,7 @@ from __future__ import annotations
 
 import dataclasses
 
-from pathfollow.controllers.base import Controller, Measurement
+from pathfollow.controllers.base import Controller, Measurement, clip_steer
 from pathfollow.params.base import Params, non_negative, param, positive
 
 _TABLE_CACHE: dict = {}
@@ -176,16 +176,8 @@ class LQRController(Controller):
             ff = (self._wheelbase + self._understeer * v2) * kappa - k3 * (self._beta_lr - self._beta_v2 * v2) * kappa
         else:
             ff = 0.0
-        delta = fb + ff
-        limit = self._limit
-        sat = 0.0
-        if delta > limit:
-            delta, sat = limit, 1.0
-        elif delta < -limit:
-            delta, sat = -limit, 1.0
-        elif delta != delta:
-            delta = 0.0
-        self._fb, self._ff, self._sat = fb, ff, sat
+        delta, side = clip_steer(fb + ff, self._limit)
+        self._fb, self._ff, self._sat = fb, ff, abs(side)
         return delta
 
     def diagnostics(self) -> tuple[float, ...]:

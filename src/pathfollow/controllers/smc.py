@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import dataclasses
 
-from pathfollow.controllers.base import Controller, Measurement
+from pathfollow.controllers.base import Controller, Measurement, clip_steer
 from pathfollow.controllers.equivalent import SlidingSurfaceParams, equivalent_gains, sign, sliding_and_equivalent
 from pathfollow.params.base import non_negative, param
 
@@ -66,16 +66,8 @@ class SlidingModeController(Controller):
         else:
             switch = sign(s)
         sw = -k * p.alpha1 * switch
-        delta = eq + sw
-        limit = self._limit
-        sat = 0.0
-        if delta > limit:
-            delta, sat = limit, 1.0
-        elif delta < -limit:
-            delta, sat = -limit, 1.0
-        elif delta != delta:  # NaN from non-finite input: hold straight
-            delta = 0.0
-        self._s, self._eq, self._sw, self._sat = s, eq, sw, sat
+        delta, side = clip_steer(eq + sw, self._limit)
+        self._s, self._eq, self._sw, self._sat = s, eq, sw, abs(side)
         return delta
 
     def diagnostics(self) -> tuple[float, ...]:

@@ -40,7 +40,7 @@ from __future__ import annotations
 import dataclasses
 import math
 
-from pathfollow.controllers.base import Controller, Measurement
+from pathfollow.controllers.base import Controller, Measurement, clip_steer
 from pathfollow.controllers.equivalent import SlidingSurfaceParams, equivalent_gains, sign, sliding_and_equivalent
 from pathfollow.params.base import finite, non_negative, param, positive
 
@@ -88,23 +88,13 @@ class SuperTwistingController(Controller):
         sgn = sign(s)
         sw = -g * p.k1 * math.sqrt(abs(s)) * sgn if s == s else 0.0
         integral = -g * p.k2 * self._w
-        delta = eq + sw + integral
-        limit = self._limit
-        sat = 0.0
-        # conditional integration: skip increments that deepen saturation
-        integrate = True
-        if delta > limit:
-            delta, sat = limit, 1.0
-            integrate = sgn > 0.0  # increment -g*k2*T*sgn < 0 pulls back
-        elif delta < -limit:
-            delta, sat = -limit, 1.0
-            integrate = sgn < 0.0
-        elif delta != delta:
-            delta = 0.0
-            integrate = False
-        if integrate:
+        raw = eq + sw + integral
+        delta, side = clip_steer(raw, self._limit)
+        # conditional integration: skip increments that deepen saturation (the increment
+        # -g*k2*T*sgn moves the command against sgn, so it pulls back when side*sgn > 0)
+        if raw == raw and (side == 0.0 or side * sgn > 0.0):
             self._w += self._dt * sgn
-        self._s, self._eq, self._sw, self._int, self._sat = s, eq, sw, integral, sat
+        self._s, self._eq, self._sw, self._int, self._sat = s, eq, sw, integral, abs(side)
         return delta
 
     def diagnostics(self) -> tuple[float, ...]:

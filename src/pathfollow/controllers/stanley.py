@@ -23,7 +23,7 @@ from __future__ import annotations
 import dataclasses
 import math
 
-from pathfollow.controllers.base import Controller, Measurement
+from pathfollow.controllers.base import Controller, Measurement, clip_steer
 from pathfollow.params.base import Params, non_negative, param, positive
 
 
@@ -58,14 +58,8 @@ class Stanley(Controller):
             delta -= p.yaw_rate_gain * (m.yaw_rate - m.vx * m.curvature)
         self._heading_term = heading_term
         self._crosstrack_term = crosstrack_term
-        if delta > limit:
-            delta = limit
-            self._saturated = 1.0
-        elif delta < -limit:
-            delta = -limit
-            self._saturated = 1.0
-        else:
-            self._saturated = 0.0
+        delta, side = clip_steer(delta, limit)
+        self._saturated = abs(side)
         return delta
 
     def diagnostics(self) -> tuple[float, ...]:
