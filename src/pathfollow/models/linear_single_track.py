@@ -17,6 +17,7 @@ import numpy as np
 from numba import njit
 
 from pathfollow.models.base import SPEED_TARGET, STEER, VehicleModel
+from pathfollow.models.single_track_states import S_BETA, S_R, S_VX, STATE_NAMES, initial_state, output_vector, state_derivative
 
 MIN_SPEED = 0.5  # m/s
 
@@ -35,8 +36,6 @@ N_PARAMS = 10
 
 SPEED_TIME_CONSTANT = 0.5  # s, longitudinal speed tracking lag
 
-STATE_NAMES = ("x", "y", "yaw", "vx", "beta", "yaw_rate")
-S_X, S_Y, S_YAW, S_VX, S_BETA, S_R = range(6)
 
 
 def pack(vehicle, tire=None, friction: float | None = None) -> np.ndarray:
@@ -68,20 +67,8 @@ def _lateral(vx, beta, r, delta, p):
 
 @njit(cache=True)
 def derivative(t, x, u, p):
-    yaw = x[S_YAW]
-    vx = x[S_VX]
-    beta = x[S_BETA]
-    r = x[S_R]
-    beta_dot, r_dot = _lateral(vx, beta, r, u[STEER], p)
-    vy = vx * math.tan(beta)
-    dx = np.empty(6)
-    dx[S_X] = vx * math.cos(yaw) - vy * math.sin(yaw)
-    dx[S_Y] = vx * math.sin(yaw) + vy * math.cos(yaw)
-    dx[S_YAW] = r
-    dx[S_VX] = (u[SPEED_TARGET] - vx) / p[P_SPEED_TAU]
-    dx[S_BETA] = beta_dot
-    dx[S_R] = r_dot
-    return dx
+    beta_dot, r_dot = _lateral(x[S_VX], x[S_BETA], x[S_R], u[STEER], p)
+    return state_derivative(x, (u[SPEED_TARGET] - x[S_VX]) / p[P_SPEED_TAU], beta_dot, r_dot)
 
 
 @njit(cache=True)
@@ -91,22 +78,9 @@ def outputs(t, x, u, p):
     r = x[S_R]
     beta_dot, r_dot = _lateral(vx, beta, r, u[STEER], p)
     ax = (u[SPEED_TARGET] - vx) / p[P_SPEED_TAU]
-    tb = math.tan(beta)
-    vy = vx * tb
     # ay = d(vy)/dt + vx*r, with vy = vx*tan(beta)
-    ay = ax * tb + vx * beta_dot / (math.cos(beta) ** 2) + vx * r
-    out = np.empty(6)
-    out[0] = vx
-    out[1] = vy
-    out[2] = r
-    out[3] = beta
-    out[4] = ay
-    out[5] = ax - vy * r
-    return out
-
-
-def initial_state(x: float, y: float, yaw: float, speed: float, p: np.ndarray) -> np.ndarray:
-    return np.array([x, y, yaw, speed, 0.0, 0.0])
+    ay = ax * math.tan(beta) + vx * beta_dot / (math.cos(beta) ** 2) + vx * r
+    return output_vector(x, ay, ax)
 
 
 MODEL = VehicleModel(

@@ -24,6 +24,7 @@ import numpy as np
 from numba import njit
 
 from pathfollow.models.base import SPEED_TARGET, STEER, VehicleModel
+from pathfollow.models.single_track_states import S_BETA, S_R, S_VX, STATE_NAMES, initial_state, output_vector, state_derivative
 from pathfollow.models.tyres import N_TIRE, lateral_force, pack_tire
 from pathfollow.params.tyres import TIRE_A, TireParams, matched_tire
 
@@ -46,8 +47,6 @@ P_EXT_FY = P_TIRE_REAR + N_TIRE  # external lateral force at the CG (N): crosswi
 P_EXT_MZ = P_EXT_FY + 1  # external yaw moment (N m)
 N_PARAMS = P_EXT_FY + 2
 
-STATE_NAMES = ("x", "y", "yaw", "vx", "beta", "yaw_rate")
-S_X, S_Y, S_YAW, S_VX, S_BETA, S_R = range(6)
 
 
 def pack(vehicle, tire: TireParams | None = None, friction: float | None = None, tire_rear: TireParams | None = None) -> np.ndarray:
@@ -117,41 +116,14 @@ def _lateral(vx, beta, r, delta, speed_target, p):
 
 @njit(cache=True)
 def derivative(t, x, u, p):
-    yaw = x[S_YAW]
-    vx = x[S_VX]
-    beta = x[S_BETA]
-    r = x[S_R]
-    beta_dot, r_dot, ay, vx_dot = _lateral(vx, beta, r, u[STEER], u[SPEED_TARGET], p)
-    vy = vx * math.tan(beta)
-    dx = np.empty(6)
-    dx[S_X] = vx * math.cos(yaw) - vy * math.sin(yaw)
-    dx[S_Y] = vx * math.sin(yaw) + vy * math.cos(yaw)
-    dx[S_YAW] = r
-    dx[S_VX] = vx_dot
-    dx[S_BETA] = beta_dot
-    dx[S_R] = r_dot
-    return dx
+    beta_dot, r_dot, ay, vx_dot = _lateral(x[S_VX], x[S_BETA], x[S_R], u[STEER], u[SPEED_TARGET], p)
+    return state_derivative(x, vx_dot, beta_dot, r_dot)
 
 
 @njit(cache=True)
 def outputs(t, x, u, p):
-    vx = x[S_VX]
-    beta = x[S_BETA]
-    r = x[S_R]
-    beta_dot, r_dot, ay, vx_dot = _lateral(vx, beta, r, u[STEER], u[SPEED_TARGET], p)
-    vy = vx * math.tan(beta)
-    out = np.empty(6)
-    out[0] = vx
-    out[1] = vy
-    out[2] = r
-    out[3] = beta
-    out[4] = ay
-    out[5] = vx_dot - vy * r
-    return out
-
-
-def initial_state(x: float, y: float, yaw: float, speed: float, p: np.ndarray) -> np.ndarray:
-    return np.array([x, y, yaw, speed, 0.0, 0.0])
+    beta_dot, r_dot, ay, vx_dot = _lateral(x[S_VX], x[S_BETA], x[S_R], u[STEER], u[SPEED_TARGET], p)
+    return output_vector(x, ay, vx_dot)
 
 
 MODEL = VehicleModel(
