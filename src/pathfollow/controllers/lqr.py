@@ -150,8 +150,7 @@ class LQRController(Controller):
         self._sat = 0.0
 
     def compute(self, m: Measurement) -> float:
-        if self._context is None:
-            raise RuntimeError(f"{self.name}: compute() called before reset()")
+        self.context  # raises RuntimeError before reset()
         vx = m.vx
         f = (abs(vx) - self._v0) / self._dv
         n = self._n

@@ -80,8 +80,7 @@ class SuperTwistingController(Controller):
         self._sat = 0.0
 
     def compute(self, m: Measurement) -> float:
-        if self._context is None:
-            raise RuntimeError(f"{self.name}: compute() called before reset()")
+        self.context  # raises RuntimeError before reset()
         p = self.params
         s, eq = sliding_and_equivalent(m, p.lam, p.min_speed, self._gains)
         g = self._twist_scale
