@@ -1,0 +1,19 @@
+"""Gymnasium environments over the pathfollow simulator; importing this module registers them.
+
+    import gymnasium, pathfollow.envs
+    env = gymnasium.make("pathfollow/PathFollow-v0", scenario="iso3888-1", plant="dual-track", reading="eq14")
+
+(or ``gymnasium.make("pathfollow.envs:pathfollow/PathFollow-v0", ...)`` without the import).
+``import pathfollow`` does not import gymnasium: only this module does.
+"""
+
+from __future__ import annotations
+
+import gymnasium
+
+ENV_ID = "pathfollow/PathFollow-v0"
+
+if ENV_ID not in gymnasium.registry:
+    gymnasium.register(id=ENV_ID, entry_point="pathfollow.envs.path_follow:PathFollowEnv")
+
+__all__ = ["ENV_ID"]

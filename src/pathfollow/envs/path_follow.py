@@ -1,0 +1,241 @@
+"""``pathfollow/PathFollow-v0``: the closed-loop simulator as a Gymnasium environment.
+
+Same plant, steering actuator and limits, measurement and sideslip observer as
+:func:`pathfollow.sim.simulator.simulate` (the set-up and the end conditions are
+the simulator's own functions); only the controller is replaced by the agent.
+
+- Observation: the :class:`~pathfollow.controllers.base.Measurement` a controller
+  gets, as a float64 vector in field order (``MEASUREMENT_FIELDS``, SI units,
+  ISO 8855 signs), ``beta`` being the observer's estimate (the true sideslip with
+  ``sim={"use_true_beta": True}`` or ``observer=None``).
+- Action: the front road-wheel steer command (rad, ``action="steer"``) or its rate
+  (rad/s, ``action="steer-rate"``, integrated over the control period), clipped to
+  +-max_steer_angle of the nominal car, as :class:`PolicyController` does.
+- Reward: minus the IWPEI integrand (paper eq. 50) by the trapezoidal rule,
+  ``-(w1*c/(E*T) + w2*(t-t0)*c/(E*T^2) + w3*|delta|/(D*T)) dt`` with
+  c = |e_trc| + |r - vx*kappa| and delta the applied steer: an episode's return is
+  minus the run's IWPEI with T = ``reference_duration`` (``sim.duration`` if set,
+  else path length / mean reference speed), E = ``norm_error`` (default
+  ``sim.max_lateral_error``, the off-path bound) and D = ``norm_steer`` (default the
+  max steer angle). A failure (off-path, spun, diverged) also costs ``failure_penalty``.
+- End: ``terminated`` on the path's end (status completed), off-path, spun or diverged;
+  ``truncated`` on the run's time limit (status timeout) or on ``sim.duration``
+  (status completed). ``info["status"]`` is the simulator's status (``running`` before).
+- Seeding: ``reset(seed=...)`` seeds the fault streams (the run's ``sim.seed``) and the
+  random start (``initial_offset_range`` m, ``initial_heading_range`` rad, uniform
+  +-range around the case's initial offset and heading): same seed, same episode.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+from pathfollow.controllers.base import Measurement
+from pathfollow.errors import ValidationError
+from pathfollow.metrics.iwpei import DEFAULT_WEIGHTS, check_weights
+from pathfollow.sim import kernel as K
+from pathfollow.sim import simulator as S
+
+MEASUREMENT_FIELDS = Measurement._fields
+ACTIONS = ("steer", "steer-rate")
+
+
+class _NoController:
+    """Stands in for the agent where the simulator's set-up resets a controller."""
+
+    def reset(self, context) -> None:
+        pass
+
+
+def env_case(scenario: str | None, plant: str, reading: str, case_fields: dict[str, Any]):
+    """The case the environment's arguments spell (spec names and units, as a TOML spec), under ``reading``."""
+    from pathfollow.experiments.case import Case, case_from_user
+    from pathfollow.experiments.readings import apply_reading
+
+    case = case_fields.pop("case", None)
+    if case is None:
+        data = {"plant": plant, **case_fields}
+        if scenario is not None:
+            data["scenario"] = scenario
+        case = case_from_user(data)
+    elif not isinstance(case, Case) or case_fields:
+        raise ValidationError("case", case, "give a Case alone, or scenario/plant/reading and case fields")
+    return apply_reading(case, reading)
+
+
+class PathFollowEnv(gym.Env):
+    metadata = {"render_modes": []}
+
+    def __init__(self, scenario: str | None = "iso3888-1", plant: str = "dual-track", reading: str = "eq14", *, action: str = "steer",
+                 weights=DEFAULT_WEIGHTS, norm_error: float | None = None, norm_steer: float | None = None, failure_penalty: float = 10.0,
+                 initial_offset_range: float = 0.0, initial_heading_range: float = 0.0, **case_fields: Any) -> None:
+        from pathfollow.experiments.case import build_path_and_cones, plant_tires
+
+        if action not in ACTIONS:
+            raise ValidationError("action", action, f"must be one of {', '.join(ACTIONS)}")
+        self.case = env_case(scenario, plant, reading, dict(case_fields))
+        c = self.case
+        tire, tire_rear = plant_tires(c)
+        self.path, _ = build_path_and_cones(c)
+        self._plant = S.PlantSetup(model=c.plant, vehicle=c.vehicle, tire=tire, tire_rear=tire_rear)
+        self._faults = self._make_faults(c)
+        self._observer = None
+        if c.observer is not None:
+            from pathfollow.observers.sideslip import make_observer
+
+            self._observer = make_observer(c.observer)
+        self.action_kind = action
+        self._weights = check_weights(weights)
+        nominal = c.nominal_vehicle
+        self.norm_error = float(c.sim.max_lateral_error if norm_error is None else norm_error)
+        self.norm_steer = float(nominal.max_steer_angle if norm_steer is None else norm_steer)
+        self.failure_penalty = float(failure_penalty)
+        self.initial_offset_range = float(initial_offset_range)
+        self.initial_heading_range = float(initial_heading_range)
+        for name in ("norm_error", "norm_steer"):
+            if not (math.isfinite(getattr(self, name)) and getattr(self, name) > 0):
+                raise ValidationError(name, getattr(self, name), "must be a finite number > 0")
+        for name in ("failure_penalty", "initial_offset_range", "initial_heading_range"):
+            if not (math.isfinite(getattr(self, name)) and getattr(self, name) >= 0):
+                raise ValidationError(name, getattr(self, name), "must be a finite number >= 0")
+        mean_speed = float(np.mean(self.path.speed))
+        self.reference_duration = c.sim.duration if c.sim.duration > 0 else self.path.length / max(mean_speed, 1e-3)
+        self._limit = nominal.max_steer_angle
+        bound = nominal.max_steer_rate if action == "steer-rate" else nominal.max_steer_angle
+        self.action_space = gym.spaces.Box(-bound, bound, shape=(1,), dtype=np.float64)
+        self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(len(MEASUREMENT_FIELDS),), dtype=np.float64)
+        self._run = None
+
+    @staticmethod
+    def _make_faults(c) -> tuple:
+        if not c.faults:
+            return ()
+        from pathfollow.sim.faults import parse_fault
+
+        faults = tuple(parse_fault(spec) for spec in c.faults)
+        for fault in faults:
+            fault.check_plant(c.vehicle)
+        return faults
+
+    # ------------------------------------------------------------------ gymnasium API
+    def reset(self, *, seed: int | None = None, options: dict | None = None):
+        super().reset(seed=seed)
+        c = self.case
+        sim = c.sim
+        offset = sim.initial_offset + (self.np_random.uniform(-1.0, 1.0) * self.initial_offset_range if self.initial_offset_range else 0.0)
+        heading = sim.initial_heading + (self.np_random.uniform(-1.0, 1.0) * self.initial_heading_range if self.initial_heading_range else 0.0)
+        run_seed = seed if seed is not None else int(self.np_random.integers(2**31))
+        self.config = sim.replace(initial_offset=offset, initial_heading=heading, seed=run_seed)
+        self._run = S._set_up(self.path, _NoController(), self._plant, self.config, self._observer, c.nominal_vehicle, self._faults)
+        self._ends = S._end_conditions(self.path, self.config, self._run.speed0)
+        self._use_true_beta = self.config.use_true_beta or self._observer is None
+        self._t0 = float(self._run.obs[K.O_T])
+        self._progress = 0.0
+        self._command = 0.0
+        self._k = 0
+        o = self._run.obs.tolist()
+        self._s_prev = o[K.O_S]
+        self._o = o
+        self._g = self._integrand(o)
+        return self._measure(o), {"status": "running"}
+
+    def _measure(self, o: list) -> np.ndarray:
+        m = Measurement._make(o[: K.N_MEASUREMENT])
+        for f in self._faults:
+            m = f.measurement(m)
+        if self._observer is not None:
+            beta_est = self._observer.update(m)
+            if not self._use_true_beta:
+                m = m._replace(beta=beta_est)
+        self._m = m
+        return np.array(m, dtype=np.float64)
+
+    def _integrand(self, o: list) -> float:
+        """The IWPEI integrand at a sample (eq. 50 with the integrands of eqs. 47-49)."""
+        w1, w2, w3 = self._weights
+        big_t = self.reference_duration
+        c = abs(o[K.O_E]) + abs(o[K.O_YAW_RATE] - o[K.O_VX] * o[K.O_KAPPA])
+        return (w1 + w2 * (o[K.O_T] - self._t0) / big_t) * c / (self.norm_error * big_t) + w3 * abs(o[K.O_STEER]) / (self.norm_steer * big_t)
+
+    def step(self, action):
+        if self._run is None:
+            raise RuntimeError("PathFollowEnv: step() called before reset()")
+        a = float(np.asarray(action, dtype=np.float64).reshape(-1)[0])
+        run, o = self._run, self._o
+        cmd = self._command + a * self.config.control_dt if self.action_kind == "steer-rate" else a
+        if math.isfinite(cmd):
+            cmd = min(max(cmd, -self._limit), self._limit)
+            self._command = cmd
+        for f in self._faults:
+            cmd = float(f.command(o[K.O_T], cmd, o[K.O_STEER]))
+        if not math.isfinite(cmd):
+            return self._finish("command", o, -self.failure_penalty)
+        for f in self._faults:
+            f.plant(o[K.O_T], o[K.O_S], run.p, run.actuator)
+        cfg = run.cfg
+        cfg[K.C_MAX_ANGLE], cfg[K.C_MAX_RATE], cfg[K.C_TAU] = run.actuator
+        cfg[K.C_STEER_CMD] = cmd
+        if not run.step(run.x, run.p, run.path2d, cfg, run.obs):
+            return self._finish("plant", run.obs.tolist(), -self.failure_penalty)
+        o = run.obs.tolist()
+        self._k += 1
+        g = self._integrand(o)
+        reward = -0.5 * (self._g + g) * (o[K.O_T] - self._o[K.O_T])
+        self._g, self._o = g, o
+        obs = self._measure(o)
+        end = self._end(o)
+        if end is None:
+            return obs, reward, False, False, {"status": "running"}
+        status, message = S._end_status(end, o, self._ends, self._progress)
+        if status in ("off-path", "spun", "diverged"):
+            reward -= self.failure_penalty
+        truncated = end in ("duration", "timeout")
+        self._run = None
+        return obs, reward, not truncated, truncated, {"status": status, "message": message}
+
+    def _end(self, o: list) -> str | None:
+        """The simulator's end conditions on the sample just observed (simulator._loop's order)."""
+        e = self._ends
+        ds_step = o[K.O_S] - self._s_prev
+        if e.closed:
+            ds_step = (ds_step + 0.5 * e.length) % e.length - 0.5 * e.length
+        self._progress += ds_step
+        self._s_prev = o[K.O_S]
+        if abs(o[K.O_E]) > e.max_e:
+            return "off-path"
+        if abs(o[K.O_BETA]) > e.max_beta:
+            return "spun"
+        if e.duration > 0:
+            if o[K.O_T] >= e.duration - 1e-9:
+                return "duration"
+        elif self._progress >= e.end_s or (not e.closed and o[K.O_S] >= e.end_s):
+            return "end"
+        elif e.stops_at_end and o[K.O_S] >= e.length - S.STOP_ZONE and abs(o[K.O_VX]) < S.STOP_SPEED:
+            return "stopped"
+        if o[K.O_T] >= e.max_time - 1e-9 or self._k + 1 >= e.n_max:
+            return "timeout"
+        return None
+
+    def _finish(self, end: str, o: list, reward: float):
+        status, message = S._end_status(end, o, self._ends, self._progress)
+        self._run = None
+        return np.array(self._m, dtype=np.float64), reward, True, False, {"status": status, "message": message}
+
+    @property
+    def measurement(self) -> Measurement:
+        """The last observation as a :class:`Measurement` (named fields)."""
+        return self._m
+
+
+def observation_index(name: str) -> int:
+    """Position of a Measurement field in the observation vector."""
+    if name not in MEASUREMENT_FIELDS:
+        raise ValidationError("observation field", name, f"known: {', '.join(MEASUREMENT_FIELDS)}")
+    return MEASUREMENT_FIELDS.index(name)
+
+
+__all__ = ["PathFollowEnv", "MEASUREMENT_FIELDS", "observation_index", "env_case"]

@@ -1,0 +1,150 @@
+"""The Gymnasium environment: checker, seeding, sameness with the simulator, reward = -IWPEI, ends."""
+
+from __future__ import annotations
+
+import dataclasses
+import subprocess
+import sys
+import warnings
+
+import gymnasium
+import numpy as np
+import pytest
+
+import pathfollow.envs  # noqa: F401 - registers the environment
+from pathfollow.controllers.policy import register_policy
+from pathfollow.controllers.registry import CONTROLLERS
+from pathfollow.envs.path_follow import observation_index
+from pathfollow.errors import ValidationError
+from pathfollow.experiments.case import Case, resolve
+from pathfollow.metrics.iwpei import iape, iasa, iate, iwpei
+from pathfollow.sim.simulator import simulate
+
+E_FRONT, PSI_FRONT = observation_index("lateral_error_front"), observation_index("heading_error_front")
+
+
+def p_law(obs: np.ndarray) -> float:
+    """A proportional law on the front-axle lateral and heading errors (a hand-written policy)."""
+    return -0.5 * obs[E_FRONT] - 1.0 * obs[PSI_FRONT]
+
+
+@pytest.fixture
+def p_controller():
+    register_policy("p-law", p_law)
+    yield "p-law"
+    CONTROLLERS.unregister("p-law")
+
+
+def episode(env, policy, seed=0):
+    obs, info = env.reset(seed=seed)
+    observations, actions, rewards = [obs], [], []
+    while True:
+        a = np.array([policy(obs)])
+        obs, r, terminated, truncated, info = env.step(a)
+        actions.append(a[0])
+        observations.append(obs)
+        rewards.append(r)
+        if terminated or truncated:
+            return np.array(observations), np.array(actions), np.array(rewards), terminated, truncated, info
+
+
+def test_import_pathfollow_does_not_import_gymnasium():
+    code = "import sys, pathfollow; print('gymnasium' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"
+
+
+def test_check_env_passes_and_spaces():
+    env = gymnasium.make("pathfollow/PathFollow-v0", scenario="iso3888-1", plant="dual-track", reading="eq14")
+    from gymnasium.utils.env_checker import check_env
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        check_env(env.unwrapped)
+    # the only advice the checker gives is on the unbounded observation box (poses, time)
+    assert all("infinity" in str(w.message) for w in caught), [str(w.message) for w in caught]
+    assert env.observation_space.shape == (19,)
+    assert env.action_space.high[0] == pytest.approx(np.radians(20.0))
+    rate_env = gymnasium.make("pathfollow/PathFollow-v0", action="steer-rate", reading="no-rate-limit")
+    assert rate_env.action_space.high[0] == pytest.approx(np.radians(1000.0))
+
+
+def test_same_seed_same_episode_and_random_start():
+    env = gymnasium.make("pathfollow/PathFollow-v0", scenario="iso3888-1", initial_offset_range=0.5, initial_heading_range=0.05)
+    obs_a, act_a, rew_a, *_ = episode(env, p_law, seed=7)
+    obs_b, act_b, rew_b, *_ = episode(env, p_law, seed=7)
+    obs_c, *_ = episode(env, p_law, seed=8)
+    np.testing.assert_array_equal(obs_a, obs_b)
+    np.testing.assert_array_equal(rew_a, rew_b)
+    e0 = observation_index("lateral_error")
+    assert abs(obs_a[0, e0]) <= 0.5 + 1e-9 and obs_a[0, e0] != obs_c[0, e0]
+
+
+def test_env_is_the_simulator_and_return_is_minus_iwpei(p_controller):
+    """A policy run in the env and the same policy as a controller in simulate(): same commands, same end;
+    the return is minus eq. 50 computed from the simulator's trace with the env's T, E and D."""
+    env = gymnasium.make("pathfollow/PathFollow-v0", scenario="iso3888-1", reading="eq14").unwrapped
+    observations, actions, rewards, terminated, truncated, info = episode(env, p_law)
+    assert (terminated, truncated, info["status"]) == (True, False, "completed")
+    r = resolve(dataclasses.replace(env.case, controller=p_controller))
+    result = simulate(r.path, r.controller, r.plant, r.case.sim, observer=r.observer, nominal_vehicle=r.case.nominal_vehicle)
+    assert result.status == "completed"
+    c = result.columns
+    # the simulator computes one more command, on the final sample, which it never applies
+    assert len(c["steer_cmd"]) == len(actions) + 1
+    np.testing.assert_array_equal(c["steer_cmd"][:-1], np.clip(actions, -env._limit, env._limit))
+    np.testing.assert_array_equal(c["lateral_error"], observations[:, observation_index("lateral_error")])
+    e_yaw = c["yaw_rate"] - c["yaw_rate_ref"]
+    expected = iwpei(iate(c["t"], c["lateral_error"], e_yaw), iape(c["t"], c["lateral_error"], e_yaw), iasa(c["t"], c["steer"]),
+                     env.reference_duration, env.norm_error, env.norm_steer)
+    assert rewards.sum() == pytest.approx(-expected, rel=1e-12)
+    assert env.reference_duration == pytest.approx(env.path.length / np.mean(env.path.speed))
+
+
+def test_failure_terminates_with_penalty_and_duration_truncates():
+    env = gymnasium.make("pathfollow/PathFollow-v0", scenario="iso3888-1", failure_penalty=3.0).unwrapped
+    _, _, rewards, terminated, truncated, info = episode(env, lambda o: 0.2)
+    assert (terminated, truncated, info["status"]) == (True, False, "off-path")
+    assert -3.1 < rewards[-1] < -3.0
+    env = gymnasium.make("pathfollow/PathFollow-v0", scenario="iso3888-1", sim={"duration": 1.0}).unwrapped
+    _, actions, _, terminated, truncated, info = episode(env, p_law)
+    assert (terminated, truncated, info["status"]) == (False, True, "completed")
+    assert len(actions) == 100
+    _, _, _, terminated, _, info = episode(env, lambda o: float("nan"))
+    assert terminated and info["status"] == "diverged"
+
+
+def test_steer_rate_action_integrates():
+    env = gymnasium.make("pathfollow/PathFollow-v0", action="steer-rate", sim={"duration": 0.5}).unwrapped
+    env.reset(seed=0)
+    for _ in range(10):
+        env.step(np.array([0.1]))
+    # 10 samples of 0.1 rad/s over 0.01 s: the command is 0.01 rad, within the 25 deg/s actuator (no lag by default)
+    assert env._command == pytest.approx(0.01, rel=1e-12)
+    assert env.measurement.steer == pytest.approx(0.01, rel=1e-9)
+
+
+def test_bad_arguments_are_validation_errors():
+    with pytest.raises(ValidationError, match="action"):
+        gymnasium.make("pathfollow/PathFollow-v0", action="throttle")
+    with pytest.raises(ValidationError, match="reading"):
+        gymnasium.make("pathfollow/PathFollow-v0", reading="nope")
+    with pytest.raises(ValidationError, match="plant"):
+        gymnasium.make("pathfollow/PathFollow-v0", plant="bicycle").reset()
+
+
+def test_policy_scored_by_compare_and_stability(p_controller, tmp_path):
+    from pathfollow.experiments.compare import compare
+    from pathfollow.experiments.stability import StabilityGrid, run_stability
+
+    comp = compare(Case(scenario="iso3888-1", controller="stanley"), ["stanley", p_controller], workers=2)
+    rows = {r["controller"]: r for r in comp.rows}
+    assert rows[p_controller]["status"] == "completed" and rows["stanley"]["status"] == "completed"
+    assert 0.0 < rows[p_controller]["iwpei"] < 1.0 and rows[p_controller]["iwpei"] != rows["stanley"]["iwpei"]
+    grid = StabilityGrid(offsets_m=(0.5,), headings_deg=(2.0,), speeds_kmh=(60.0,), duration_s=4.0, green_within_s=3.0)
+    res = run_stability(tmp_path, [p_controller], grid, reading="no-rate-limit")
+    cells = {(row["grid"], row["road"]): row for row in res.table}
+    assert len(cells) == 4 and all(row["controller"] == p_controller and row["status"] == "completed" for row in res.table)
+    # settles on the straight; a proportional law without curvature feed-forward keeps a steady error on the circle
+    assert cells[("offset", "straight")]["green"] and cells[("heading", "straight")]["green"]
+    assert not cells[("offset", "circle")]["settled"] and not cells[("heading", "circle")]["settled"]
