@@ -274,6 +274,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_scenario)
 
     _add_experiment_commands(sub)
+    from pathfollow.cli_fmu import add_commands as add_fmu_commands
+    add_fmu_commands(sub, _parse_assignment)
     return parser
 
 

@@ -1,0 +1,46 @@
+"""``pathfollow fmu export``: argument parsing only (the work is in pathfollow.fmi_export)."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+
+def add_commands(sub, parse_assignment) -> None:
+    p = sub.add_parser("fmu", help="FMI 2.0 co-simulation: export a controller as an FMU")
+    fsub = p.add_subparsers(dest="fmu_command", required=True, parser_class=type(p))
+    q = fsub.add_parser("export", help="write a co-simulation FMU of a registered controller (needs pathfollow in the host Python)")
+    q.add_argument("--controller", required=True, help="controller name (see `pathfollow controllers`)")
+    q.add_argument("--out", required=True, help="the .fmu file to write")
+    q.add_argument("--gain", action="append", default=[], metavar="NAME=VALUE", help="default of a controller parameter in the FMU (repeatable)")
+    src = q.add_mutually_exclusive_group()
+    src.add_argument("--scenario", default=None, help="scenario whose reference path the FMU carries (default iso3888-1)")
+    src.add_argument("--path", dest="path_file", help="reference path CSV (x, y, optional v in km/h) the FMU carries")
+    q.add_argument("--speed-kmh", type=float, help="constant speed of the carried path (km/h)")
+    q.add_argument("--control-dt", type=float, default=0.01, help="controller sample period (s): the FMU's default step size")
+    q.add_argument("--reading", default="eq14", help="reading of the paper's set-up for the nominal car (eq14, no-rate-limit, matched-tyres)")
+    q.set_defaults(func=lambda args: cmd_fmu_export(args, parse_assignment))
+
+
+def cmd_fmu_export(args: argparse.Namespace, parse_assignment) -> int:
+    from pathfollow.errors import ValidationError
+    from pathfollow.experiments.case import case_from_user
+    from pathfollow.experiments.readings import apply_reading
+    from pathfollow.fmi_export.controller_fmu import export_controller_fmu
+    from pathfollow.params import base as checks
+
+    checks.positive("--control-dt", args.control_dt)
+    if args.speed_kmh is not None:
+        checks.positive("--speed-kmh", args.speed_kmh)
+    if args.path_file is not None and not Path(args.path_file).is_file():
+        raise ValidationError("--path", args.path_file, "file does not exist")
+    data = {"controller": args.controller, "gains": dict(parse_assignment(g, "--gain") for g in args.gain),
+            "sim": {"control_dt": args.control_dt, "plant_dt": args.control_dt}, "speed_kmh": args.speed_kmh}
+    if args.path_file is not None:
+        data["path_file"] = args.path_file
+    else:
+        data["scenario"] = args.scenario or "iso3888-1"
+    case = apply_reading(case_from_user({k: v for k, v in data.items() if v is not None}), args.reading)
+    out = export_controller_fmu(case, Path(args.out))
+    print(f"wrote {out} ({case.controller}, step {args.control_dt:g} s); run it where `import pathfollow` works")
+    return 0
