@@ -48,6 +48,7 @@ def _add_case_options(p: argparse.ArgumentParser, *, controller: bool = True) ->
     if controller:
         src.add_argument("--spec", help="TOML case spec (SI units; unknown keys are errors); other options may not be given with it")
     p.add_argument("--speed-kmh", type=float, help="constant speed (km/h): overrides the scenario's or the CSV's")
+    p.add_argument("--lanelet", help="with --path scenario.xml: CommonRoad lanelet IDs ID[,ID...] whose centre line to follow")
     if controller:
         p.add_argument("--controller", help="controller name (see `pathfollow controllers`); required unless --spec")
         p.add_argument("--gain", action="append", default=[], metavar="NAME=VALUE", help="change a controller parameter (repeatable)")
@@ -102,6 +103,7 @@ def _case_from_args(args: argparse.Namespace, controller: str | None = None):
     data = {
         "scenario": args.scenario,
         "path_file": args.path_file,
+        "lanelets": _lanelet_ids(args.lanelet),
         "speed_kmh": args.speed_kmh,
         "controller": controller or args.controller,
         "gains": dict(_parse_assignment(g, "--gain") for g in getattr(args, "gain", [])),
@@ -113,6 +115,13 @@ def _case_from_args(args: argparse.Namespace, controller: str | None = None):
         "faults": list(args.fault),
     }
     return case_from_user(data)
+
+
+def _lanelet_ids(text: str | None) -> list[int]:
+    ids = [t.strip() for t in (text or "").split(",") if t.strip()]
+    if text is not None and (not ids or not all(t.lstrip("-").isdigit() for t in ids)):
+        raise ValidationError("--lanelet", text, "must be lanelet IDs ID[,ID...] (integers)")
+    return [int(t) for t in ids]
 
 
 def _fmt(value: Any, digits: int = 4) -> str:
@@ -276,6 +285,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_experiment_commands(sub)
     from pathfollow.cli_fmu import add_commands as add_fmu_commands
     add_fmu_commands(sub, _parse_assignment)
+    from pathfollow.cli_commonroad import add_commands as add_commonroad_commands
+    add_commonroad_commands(sub)
     return parser
 
 

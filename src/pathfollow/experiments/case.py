@@ -56,7 +56,8 @@ def _field(default: Any = dataclasses.MISSING, *, kind: Kind, doc: str, unit: st
 class Case:
     scenario: str | None = _field("iso3888-1", kind=NAME, doc="built-in scenario (None with a path file)")
     scenario_params: dict[str, Any] = _field(kind=MAPPING, factory=dict, doc="scenario parameters by the preset's names (speed_kmh, radius_m...)")
-    path_file: str | None = _field(None, kind=NAME, doc="reference path CSV: x, y and optional v (km/h)")
+    path_file: str | None = _field(None, kind=NAME, doc="reference path CSV: x, y and optional v (km/h); or a CommonRoad scenario XML with lanelets")
+    lanelets: tuple[int, ...] = _field(kind=SPECS, factory=tuple, doc="CommonRoad lanelet IDs whose centre line the path follows (path_file a scenario XML)")
     speed: float | None = _field(None, kind=NUMBER, unit="m/s", doc="constant speed replacing the path file's profile", spec_key="speed_kmh")
     controller: str = _field("sta", kind=NAME, doc="registered controller")
     gains: dict[str, Any] = _field(kind=MAPPING, factory=dict, doc="controller parameters changed from their defaults")
@@ -142,6 +143,12 @@ def build_path_and_cones(case: Case):
     """The reference path (with speed profile) and cones of a case."""
     from pathfollow.paths.reference_path import ReferencePath
 
+    if case.lanelets and case.path_file is None:
+        raise ValidationError("--lanelet", ",".join(map(str, case.lanelets)), "needs --path with a CommonRoad scenario XML")
+    if case.path_file is not None and (case.lanelets or str(case.path_file).lower().endswith(".xml")):
+        from pathfollow.paths.commonroad import lanelet_path
+
+        return lanelet_path(case.path_file, case.lanelets, case.speed), None
     if case.path_file is not None:
         path = ReferencePath.from_csv(case.path_file, None if case.speed is None else case.speed * KMH)
         return path, None

@@ -1,0 +1,120 @@
+"""Reference paths from CommonRoad scenarios: the centre line of a sequence of lanelets (commonroad-io).
+
+``--path scenario.xml --lanelet 100,101,102`` follows the lanelets' centre vertices in
+order, each lanelet a successor of the one before (checked: an error names the two IDs).
+The vertices are joined (a successor's first vertex, within ``JOIN_TOL`` of its
+predecessor's last, is the same point) and a curvature-continuous cubic spline is laid
+through all of them (:meth:`ReferencePath.from_waypoints`), so the path passes through
+every centre vertex.
+
+Speed profile: a lanelet's limit is the lowest ``MAX_SPEED`` element (any country's
+``TrafficSignID*.MAX_SPEED``; CommonRoad stores it in m/s) of the traffic signs the lanelet
+references; a lanelet without one keeps the limit of the lanelet before it (a limit holds
+until the next sign), and lanelets before the first sign take the first limit after them.
+A joint between two lanelets gets the lower of their limits, so the profile (linear between
+vertices) slows down on the faster lanelet, within its last vertex spacing, and never exceeds
+the limit of the lanelet it is on (but by the path's resampling, one ``ds``). Without any sign, or with an
+explicit constant speed, the constant speed is the profile; with neither it is an error.
+"""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from pathfollow.errors import ValidationError
+
+JOIN_TOL = 0.01  # m: consecutive vertices closer than this are one point (files round to 1e-4 m)
+
+
+def read_lanelet_network(filename):
+    """The lanelet network of a CommonRoad file; a file commonroad-io cannot read is a ValidationError."""
+    from commonroad.common.file_reader import CommonRoadFileReader
+
+    if not Path(filename).is_file():
+        raise ValidationError("--path", str(filename), "file does not exist")
+    try:
+        return CommonRoadFileReader(str(filename)).open_lanelet_network()
+    except Exception as exc:  # the reader raises many kinds for a malformed file
+        raise ValidationError("--path", str(filename), f"not a CommonRoad scenario commonroad-io can read ({type(exc).__name__}: {exc})") from None
+
+
+def lanelet_sequence(network, lanelet_ids: Sequence[int], filename: str = "scenario") -> list:
+    """The lanelets of ``lanelet_ids`` in order, each a successor of the one before."""
+    if not lanelet_ids:
+        raise ValidationError("--lanelet", "", f"give the lanelet IDs to follow in {filename}")
+    lanelets = []
+    for lid in lanelet_ids:
+        lanelet = network.find_lanelet_by_id(int(lid))
+        if lanelet is None:
+            known = ", ".join(str(la.lanelet_id) for la in network.lanelets)
+            raise ValidationError("--lanelet", lid, f"no such lanelet in {filename}; known: {known}")
+        if lanelets and lanelet.lanelet_id not in lanelets[-1].successor:
+            prev = lanelets[-1]
+            raise ValidationError("--lanelet", f"{prev.lanelet_id},{lanelet.lanelet_id}",
+                                  f"lanelet {lanelet.lanelet_id} is not a successor of lanelet {prev.lanelet_id} (its successors: {list(prev.successor) or 'none'})")
+        lanelets.append(lanelet)
+    return lanelets
+
+
+def lanelet_speed_limit(network, lanelet) -> float | None:
+    """Lowest MAX_SPEED (m/s) of the traffic signs a lanelet references, None without one."""
+    limits = []
+    for sign_id in lanelet.traffic_signs:
+        sign = network.find_traffic_sign_by_id(sign_id)
+        for element in sign.traffic_sign_elements if sign is not None else ():
+            if getattr(element.traffic_sign_element_id, "name", "") == "MAX_SPEED" and element.additional_values:
+                try:
+                    value = float(element.additional_values[0])
+                except ValueError:
+                    raise ValidationError(f"traffic sign {sign_id}", element.additional_values[0], "MAX_SPEED value must be a number (m/s)") from None
+                if not (math.isfinite(value) and value > 0):
+                    raise ValidationError(f"traffic sign {sign_id}", value, "MAX_SPEED must be > 0 m/s")
+                limits.append(value)
+    return min(limits) if limits else None
+
+
+def sequence_limits(network, lanelets: Sequence) -> list[float] | None:
+    """Per-lanelet limits (m/s) after carrying them forward (and back before the first sign); None if no sign."""
+    raw = [lanelet_speed_limit(network, la) for la in lanelets]
+    first = next((v for v in raw if v is not None), None)
+    if first is None:
+        return None
+    out, current = [], first
+    for v in raw:
+        current = v if v is not None else current
+        out.append(current)
+    return out
+
+
+def centre_line(lanelets: Sequence, limits: Sequence[float] | None) -> tuple[np.ndarray, np.ndarray, np.ndarray | None]:
+    """The joined centre vertices (x, y) and the speed at each (None without limits)."""
+    xs, ys, vs = [], [], []
+    for i, lanelet in enumerate(lanelets):
+        vertices = np.asarray(lanelet.center_vertices, dtype=float)
+        limit = limits[i] if limits is not None else 0.0
+        for k, (x, y) in enumerate(vertices):
+            if xs and math.hypot(x - xs[-1], y - ys[-1]) < JOIN_TOL:
+                vs[-1] = min(vs[-1], limit)  # the joint: the lower of the two limits
+                continue
+            xs.append(float(x))
+            ys.append(float(y))
+            vs.append(limit)
+    return np.array(xs), np.array(ys), (np.array(vs) if limits is not None else None)
+
+
+def lanelet_path(filename, lanelet_ids: Sequence[int], speed: float | None = None, *, ds: float | None = None):
+    """The reference path along the lanelets' centre line; ``speed`` (m/s) replaces the limits."""
+    from pathfollow.paths.reference_path import DEFAULT_DS, ReferencePath
+
+    network = read_lanelet_network(filename)
+    lanelets = lanelet_sequence(network, lanelet_ids, str(filename))
+    limits = sequence_limits(network, lanelets)
+    x, y, v = centre_line(lanelets, limits)
+    if speed is None and v is None:
+        raise ValidationError("--speed-kmh", None, f"lanelets {','.join(str(i) for i in lanelet_ids)} of {filename} carry no speed limit: give a constant speed")
+    name = f"{Path(filename).stem}:{','.join(str(i) for i in lanelet_ids)}"
+    return ReferencePath.from_waypoints(x, y, speed if speed is not None else v, ds=ds or DEFAULT_DS, name=name)

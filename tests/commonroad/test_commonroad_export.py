@@ -1,0 +1,67 @@
+"""A run exported as a CommonRoad trajectory, read back by commonroad-io."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+pytest.importorskip("commonroad")
+from commonroad.common.file_reader import CommonRoadFileReader  # noqa: E402
+
+from pathfollow.cli import main  # noqa: E402
+from pathfollow.params.vehicle import C_CLASS  # noqa: E402
+
+SCENARIO = Path(__file__).resolve().parents[2] / "tests" / "data" / "commonroad_lanelets.xml"
+
+
+@pytest.fixture(scope="module")
+def exported(tmp_path_factory):
+    root = tmp_path_factory.mktemp("cr")
+    assert main(["run", "--path", str(SCENARIO), "--lanelet", "100,101,102", "--controller", "stanley", "--initial-offset-m", "0.4",
+                 "--out", str(root / "run")]) == 0
+    assert main(["export", str(root / "run"), "--commonroad", str(root / "run.xml")]) == 0
+    return pd.read_csv(root / "run" / "trace.csv"), CommonRoadFileReader(str(root / "run.xml")).open()[0]
+
+
+def test_round_trip_positions_orientation_velocity_time(exported):
+    trace, scenario = exported
+    assert scenario.dt == pytest.approx(0.01)
+    (car,) = scenario.dynamic_obstacles
+    states = [car.initial_state, *car.prediction.trajectory.state_list]
+    assert len(states) == len(trace)
+    steps = np.array([st.time_step for st in states])
+    np.testing.assert_array_equal(steps, np.arange(len(trace)))
+    np.testing.assert_allclose(steps * scenario.dt, trace["t"], atol=1e-9)
+    pos = np.array([st.position for st in states])
+    np.testing.assert_allclose(pos[:, 0], trace["x"], atol=1e-7)
+    np.testing.assert_allclose(pos[:, 1], trace["y"], atol=1e-7)
+    np.testing.assert_allclose([st.orientation for st in states], trace["yaw"], atol=1e-7)
+    np.testing.assert_allclose([st.velocity for st in states], np.hypot(trace["vx"], trace["vy"]), atol=1e-7)
+    np.testing.assert_allclose([st.slip_angle for st in states], trace["beta"], atol=1e-7)
+    np.testing.assert_allclose([st.yaw_rate for st in states[1:]], trace["yaw_rate"][1:], atol=1e-7)
+    assert abs(pos[0, 1] - 0.4) < 1e-6  # the initial offset, to the left of the first lanelet
+
+
+def test_shape_is_the_car_body_and_map_is_kept(exported):
+    _, scenario = exported
+    (car,) = scenario.dynamic_obstacles
+    shape = car.obstacle_shape
+    assert (shape.length, shape.width) == (C_CLASS.length, C_CLASS.width)
+    # body from 1.915 m ahead of the CG to 2.345 m behind it: centre 0.215 m behind the CG
+    occ = shape.compute_occupancy_for_state(car.initial_state)
+    cx, cy = occ.rect_center.x, occ.rect_center.y
+    front = C_CLASS.cg_to_front_axle + C_CLASS.front_overhang
+    assert math.hypot(cx - (car.initial_state.position[0] + front - 0.5 * C_CLASS.length), cy - car.initial_state.position[1]) < 1e-9
+    assert sorted(la.lanelet_id for la in scenario.lanelet_network.lanelets) == [100, 101, 102, 103]
+
+
+def test_export_bad_input(tmp_path, capsys):
+    assert main(["export", str(tmp_path / "nope"), "--commonroad", str(tmp_path / "a.xml")]) == 2
+    (tmp_path / "empty").mkdir()
+    assert main(["export", str(tmp_path / "empty"), "--commonroad", str(tmp_path / "a.xml")]) == 2
+    assert "metrics.json" in capsys.readouterr().err
+    assert not (tmp_path / "a.xml").exists()
