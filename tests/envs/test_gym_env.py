@@ -54,6 +54,12 @@ def test_import_pathfollow_does_not_import_gymnasium():
     assert out.stdout.strip() == "False"
 
 
+def test_make_imports_the_module_itself():
+    code = "import gymnasium; env = gymnasium.make('pathfollow.envs:pathfollow/PathFollow-v0'); print(env.spec.id, env.observation_space.shape)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "pathfollow/PathFollow-v0 (19,)"
+
+
 def test_check_env_passes_and_spaces():
     env = gymnasium.make("pathfollow/PathFollow-v0", scenario="iso3888-1", plant="dual-track", reading="eq14")
     from gymnasium.utils.env_checker import check_env
@@ -110,8 +116,10 @@ def test_failure_terminates_with_penalty_and_duration_truncates():
     _, actions, _, terminated, truncated, info = episode(env, p_law)
     assert (terminated, truncated, info["status"]) == (False, True, "completed")
     assert len(actions) == 100
-    _, _, _, terminated, _, info = episode(env, lambda o: float("nan"))
-    assert terminated and info["status"] == "diverged"
+    # a NaN action holds the wheels straight, as a built-in law's NaN command does
+    _, _, _, terminated, truncated, info = episode(env, lambda o: float("nan"))
+    assert (terminated, truncated, info["status"]) == (False, True, "completed")
+    assert env.measurement.steer == 0.0
 
 
 def test_steer_rate_action_integrates():
@@ -148,3 +156,34 @@ def test_policy_scored_by_compare_and_stability(p_controller, tmp_path):
     # settles on the straight; a proportional law without curvature feed-forward keeps a steady error on the circle
     assert cells[("offset", "straight")]["green"] and cells[("heading", "straight")]["green"]
     assert not cells[("offset", "circle")]["settled"] and not cells[("heading", "circle")]["settled"]
+
+
+def test_policy_controllers_pass_the_shared_conformance_checks():
+    from pathfollow.testing import check_controller
+
+    beta = observation_index("beta")
+    # registered: a policy controller pickles as its registered name (the class is made at run time)
+    classes = [register_policy("p-law-check", p_law, needs_beta=False),
+               register_policy("p-beta-check", lambda o: p_law(o) - 0.5 * o[beta], action="steer-rate")]
+    try:
+        for cls in classes:
+            check_controller(cls)
+    finally:
+        for cls in classes:
+            CONTROLLERS.unregister(cls.name)
+
+
+def test_action_gain_scales_the_policy():
+    from pathfollow.controllers.policy import policy_controller
+    from pathfollow.controllers.base import ControlContext
+    from pathfollow.params.vehicle import C_CLASS
+    from pathfollow.testing import measurement
+
+    cls = policy_controller(lambda o: 0.1, name="const")
+    c = cls(cls.params_type(action_gain=0.5))
+    c.reset(ControlContext(path=None, vehicle=C_CLASS, control_dt=0.01))
+    assert c.compute(measurement()) == pytest.approx(0.05)
+    assert c.diagnostics() == (pytest.approx(0.05), 0.0)
+    c = cls(cls.params_type(action_gain=10.0))
+    c.reset(ControlContext(path=None, vehicle=C_CLASS, control_dt=0.01))
+    assert c.compute(measurement()) == pytest.approx(C_CLASS.max_steer_angle) and c.diagnostics()[1] == 1.0

@@ -10,7 +10,8 @@ the simulator's own functions); only the controller is replaced by the agent.
   ``sim={"use_true_beta": True}`` or ``observer=None``).
 - Action: the front road-wheel steer command (rad, ``action="steer"``) or its rate
   (rad/s, ``action="steer-rate"``, integrated over the control period), clipped to
-  +-max_steer_angle of the nominal car, as :class:`PolicyController` does.
+  +-max_steer_angle of the nominal car, as :class:`PolicyController` does (a NaN action
+  is 0, the wheels held straight, as every built-in law does with a NaN command).
 - Reward: minus the IWPEI integrand (paper eq. 50) by the trapezoidal rule,
   ``-(w1*c/(E*T) + w2*(t-t0)*c/(E*T^2) + w3*|delta|/(D*T)) dt`` with
   c = |e_trc| + |r - vx*kappa| and delta the applied steer: an episode's return is
@@ -34,7 +35,7 @@ from typing import Any
 import gymnasium as gym
 import numpy as np
 
-from pathfollow.controllers.base import Measurement
+from pathfollow.controllers.base import Measurement, clip_steer
 from pathfollow.errors import ValidationError
 from pathfollow.metrics.iwpei import DEFAULT_WEIGHTS, check_weights
 from pathfollow.sim import kernel as K
@@ -167,9 +168,7 @@ class PathFollowEnv(gym.Env):
         a = float(np.asarray(action, dtype=np.float64).reshape(-1)[0])
         run, o = self._run, self._o
         cmd = self._command + a * self.config.control_dt if self.action_kind == "steer-rate" else a
-        if math.isfinite(cmd):
-            cmd = min(max(cmd, -self._limit), self._limit)
-            self._command = cmd
+        cmd = self._command = clip_steer(cmd, self._limit)[0]  # as PolicyController: NaN holds the wheels straight
         for f in self._faults:
             cmd = float(f.command(o[K.O_T], cmd, o[K.O_STEER]))
         if not math.isfinite(cmd):
