@@ -187,3 +187,16 @@ def test_action_gain_scales_the_policy():
     c = cls(cls.params_type(action_gain=10.0))
     c.reset(ControlContext(path=None, vehicle=C_CLASS, control_dt=0.01))
     assert c.compute(measurement()) == pytest.approx(C_CLASS.max_steer_angle) and c.diagnostics()[1] == 1.0
+
+
+def test_env_with_faults_is_the_simulator_with_faults(p_controller):
+    """Seeded sensor noise, a delay and a crosswind: the env and simulate() with the same seed take the same commands."""
+    faults = ["sensor-noise", "delay:latency=0.03", "crosswind:start=1.0,force=1000"]
+    env = gymnasium.make("pathfollow/PathFollow-v0", scenario="iso3888-1", reading="no-rate-limit", faults=faults, sim={"duration": 3.0, "seed": 5}).unwrapped
+    _, actions, _, _, truncated, info = episode(env, p_law, seed=5)
+    assert truncated and info["status"] == "completed"
+    r = resolve(dataclasses.replace(env.case, controller=p_controller))
+    result = simulate(r.path, r.controller, r.plant, r.case.sim, observer=r.observer, nominal_vehicle=r.case.nominal_vehicle, faults=list(r.faults))
+    np.testing.assert_array_equal(result["steer_cmd"][:-1], np.clip(actions, -env._limit, env._limit))
+    _, other, *_ = episode(env, p_law, seed=6)  # another seed, other noise
+    assert np.max(np.abs(other - actions)) > 1e-4

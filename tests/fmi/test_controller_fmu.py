@@ -114,3 +114,17 @@ def test_path_aware_controller_fmu_carries_the_path(tmp_path):
     ref = native(env, "pure-pursuit", {})
     assert status == ref.status == "completed"
     assert np.max(np.abs(commands - ref["steer_cmd"])) <= 1e-9 and np.max(np.abs(ref["steer_cmd"])) > 0.01
+
+
+def test_every_registered_controller_has_a_valid_fmu_interface():
+    """Inputs, outputs and parameters of every controller's FMU have distinct names (FMI requires it)."""
+    from pathfollow.controllers.registry import controller_names
+    from pathfollow.experiments.case import Case
+    from pathfollow.fmi_export.controller_fmu import fmu_spec
+    from pathfollow.fmi_export.runtime import INPUTS
+
+    for name in controller_names():
+        spec = fmu_spec(resolve(Case(scenario="iso3888-1", controller=name)))
+        names = [*INPUTS, "steer_cmd", *controller_class(name).diagnostic_names, *(p["name"] for p in spec["parameters"])]
+        assert len(names) == len(set(names)), (name, sorted(n for n in names if names.count(n) > 1))
+        assert spec["model_name"].isidentifier()
