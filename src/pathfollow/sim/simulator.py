@@ -5,7 +5,12 @@ into a :class:`Measurement`, the sideslip observer updates, faults may corrupt
 the measurement, the controller computes a steer command (timed), and one
 compiled call advances the plant through the steering actuator to the next
 sample. A run ends with a status, never with a traceback for a physical
-failure: ``completed``, ``off-path``, ``spun``, ``diverged`` or ``timeout``.
+failure: ``completed``, ``off-path``, ``spun``, ``diverged``, ``timeout``, or
+``plant-limit`` (an external plant left the range its equations hold in).
+
+An external plant (:mod:`pathfollow.models.external`: CommonRoad's multi-body
+model, an FMU) runs through the same loop with a Python kernel of the same
+signature (:mod:`pathfollow.sim.external`); the compiled path is untouched.
 """
 
 from __future__ import annotations
@@ -18,6 +23,7 @@ from typing import Any, NamedTuple, Sequence
 import numpy as np
 
 from pathfollow.controllers.base import ControlContext, Controller, Measurement
+from pathfollow.models.external import is_external
 from pathfollow.models.registry import get_model
 from pathfollow.params.vehicle import C_CLASS, VehicleParams
 from pathfollow.sim import kernel as K
@@ -30,7 +36,7 @@ SPEED_PREVIEW_S = 0.5
 STOP_SPEED = 0.05  # m/s: a car this slow within STOP_ZONE of the end of a profile ending at 0 has arrived
 STOP_ZONE = 5.0  # m
 
-STATUSES = ("completed", "off-path", "spun", "diverged", "timeout")
+STATUSES = ("completed", "off-path", "spun", "diverged", "timeout", "plant-limit")
 
 TRACE_COLUMNS = (
     "t", "s", "x", "y", "yaw", "vx", "vy", "yaw_rate", "beta", "beta_est", "steer_cmd", "steer",
@@ -109,7 +115,7 @@ def default_max_time(path, speed: float) -> float:
 class _Run:
     """What the loop works on: the compiled kernel, its arrays and the actuator limits."""
 
-    __slots__ = ("observe", "step", "x", "p", "path2d", "cfg", "obs", "actuator", "speed0")
+    __slots__ = ("observe", "step", "x", "p", "path2d", "cfg", "obs", "actuator", "speed0", "external")
 
 
 class _Ends(NamedTuple):
@@ -131,7 +137,14 @@ def _set_up(path, controller, plant: PlantSetup, config: SimConfig, observer, no
     run = _Run()
     model = get_model(plant.model)
     run.p = plant.pack()
-    run.observe, run.step = K.make_kernel(model)
+    run.external = None
+    if is_external(model):
+        from pathfollow.sim.external import ExternalKernel
+
+        run.external = ExternalKernel(model.build(plant))
+        run.observe, run.step = run.external.observe, run.external.step
+    else:
+        run.observe, run.step = K.make_kernel(model)
     rng = np.random.default_rng(config.seed)
     context = ControlContext(path=path, vehicle=nominal_vehicle, control_dt=config.control_dt)
     controller.reset(context)
@@ -145,7 +158,10 @@ def _set_up(path, controller, plant: PlantSetup, config: SimConfig, observer, no
     run.speed0 = float(path.speed[0]) if config.initial_speed < 0 else config.initial_speed
     x0, y0 = path.position(0.0, config.initial_offset)
     yaw0 = path.heading_at(0.0) + config.initial_heading
-    run.x = model.initial_state(float(x0), float(y0), float(yaw0), run.speed0, run.p).astype(float)
+    if run.external is not None:
+        run.x = run.external.start(float(x0), float(y0), float(yaw0), run.speed0)
+    else:
+        run.x = model.initial_state(float(x0), float(y0), float(yaw0), run.speed0, run.p).astype(float)
     _initial_observation(run, path, config, float(x0), float(y0), yaw0, vehicle.cg_to_front_axle)
     return run
 
@@ -205,7 +221,19 @@ def simulate(
     run = _set_up(path, controller, plant, config, observer, nominal_vehicle, faults)
     ends = _end_conditions(path, config, run.speed0)
     use_true_beta = config.use_true_beta or observer is None
-    status, message, obs_rows, extra_rows, wall = _loop(run, ends, controller, observer, tuple(faults), use_true_beta)
+    if run.external is None:
+        status, message, obs_rows, extra_rows, wall = _loop(run, ends, controller, observer, tuple(faults), use_true_beta)
+        return _result(status, message, obs_rows, extra_rows, wall, controller, faults)
+    try:
+        if run.external.failure is not None:  # failed at the start: one sample, the initial one
+            status, message = run.external.failure
+            obs_rows, extra_rows, wall = [run.obs.tolist()], [(math.nan, math.nan, 0.0) + (math.nan,) * len(controller.diagnostic_names)], 0.0
+        else:
+            status, message, obs_rows, extra_rows, wall = _loop(run, ends, controller, observer, tuple(faults), use_true_beta)
+            if status == "diverged" and run.external.failure is not None:
+                status, message = run.external.failure
+    finally:
+        run.external.close()
     return _result(status, message, obs_rows, extra_rows, wall, controller, faults)
 
 
