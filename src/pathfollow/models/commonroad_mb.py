@@ -199,7 +199,7 @@ class CommonRoadMBPlant(ExternalPlant):
         ay_g = abs(vx * r) / COMMONROAD_GRAVITY
         for name, fz in zip(("front left", "front right", "rear left", "rear right"), loads):
             if fz <= 0.0:
-                raise PlantLimit("wheel-lift", f"{name} wheel unloaded (Fz = {fz:.0f} N) at |ay| ~ {ay_g:.2f} g; commonroad-mb has no lift-off")
+                raise PlantLimit("wheel-lift", f"{name} wheel unloaded (Fz = {fz:.0f} N) at V*r = {ay_g:.2f} g; commonroad-mb has no lift-off")
         cos_d, sin_d = math.cos(state[2]), math.sin(state[2])
         speeds = (
             (vx + 0.5 * p.T_f * r) * cos_d + (vy + p.a * r) * sin_d,
@@ -212,7 +212,7 @@ class CommonRoadMBPlant(ExternalPlant):
                 raise PlantLimit("standstill", f"wheel-centre speed {u_w:.2f} m/s < {MIN_SPEED} m/s (the slip ratio divides by it)")
             slip = 1.0 - p.R_w * state[23 + k] / u_w
             if abs(slip) > MAX_SLIP_RATIO:
-                raise PlantLimit("wheel-spin", f"wheel {k + 1} slip ratio {slip:.2f} at |ay| ~ {ay_g:.2f} g (unloaded, driven wheel spun up)")
+                raise PlantLimit("wheel-spin", f"wheel {k + 1} slip ratio {slip:.2f} at V*r = {ay_g:.2f} g (an unloaded wheel spun up or locked)")
 
 
 def _wheel_loads(state, p) -> tuple[float, float, float, float]:
