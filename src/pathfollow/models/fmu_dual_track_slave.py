@@ -18,7 +18,7 @@ import json
 import os
 
 import numpy as np
-from pythonfmu import Fmi2Causality, Fmi2Slave, Fmi2Variability, Real
+from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Real
 
 OUTPUTS = ("x", "y", "yaw", "vx", "vy", "yaw_rate", "beta", "ay", "ax")
 PARAMETERS = {"x0": 0.0, "y0": 0.0, "yaw0": 0.0, "speed0": 20.0, "internal_step": 0.001}
@@ -42,7 +42,9 @@ class DualTrackPlant(Fmi2Slave):
         self.register_variable(Real("speed_target", causality=Fmi2Causality.input))
         for name in OUTPUTS:
             setattr(self, name, 0.0)
-            self.register_variable(Real(name, causality=Fmi2Causality.output))
+            # initial "exact" (start 0 until initialisation): pythonfmu writes no InitialUnknowns,
+            # which FMI 2.0 requires for outputs that are "calculated"
+            self.register_variable(Real(name, causality=Fmi2Causality.output, initial=Fmi2Initial.exact))
         self.state = None
 
     def exit_initialization_mode(self):
