@@ -51,7 +51,7 @@ def _add_case_options(p: argparse.ArgumentParser, *, controller: bool = True) ->
     if controller:
         p.add_argument("--controller", help="controller name (see `pathfollow controllers`); required unless --spec")
         p.add_argument("--gain", action="append", default=[], metavar="NAME=VALUE", help="change a controller parameter (repeatable)")
-    p.add_argument("--plant", default="dual-track", help="plant model: dual-track (default), nonlinear-single-track, linear-single-track")
+    p.add_argument("--plant", default="dual-track", help="plant: dual-track (default), nonlinear-single-track, linear-single-track, commonroad-mb[-vehicle1|2|3], fmu:FILE.fmu (see `pathfollow plants`)")
     p.add_argument("--mass", type=float, help="true vehicle mass (kg); the controller keeps the nominal 1270 kg")
     p.add_argument("--tire", default="A", help="plant tyre: A (215/55 R17, default) or B (185/65 R15)")
     p.add_argument("--mu", type=float, help="road friction coefficient (default 0.85)")
@@ -274,6 +274,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_scenario)
 
     _add_experiment_commands(sub)
+    __import__("pathfollow.cli_plants", fromlist=["add_commands"]).add_commands(sub)
     return parser
 
 

@@ -128,3 +128,13 @@ def test_unknown_plant_lists_the_external_ones():
     with pytest.raises(ValidationError) as err:
         get_model("no-such-plant")
     assert "commonroad-mb" in str(err.value) and "fmu:FILE.fmu" in str(err.value)
+
+
+def test_parameter_faults_are_refused_for_external_plants():
+    from pathfollow.errors import ValidationError
+    from pathfollow.experiments.case import Case, resolve
+
+    with pytest.raises(ValidationError) as err:
+        resolve(Case(scenario="straight", controller="stanley", plant="commonroad-mb", faults=("mu-step",)))
+    assert err.value.field == "--fault" and err.value.value == "mu-step"
+    resolve(Case(scenario="straight", controller="stanley", plant="commonroad-mb", faults=("stuck",)))  # an actuator fault is fine

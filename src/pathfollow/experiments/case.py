@@ -202,7 +202,7 @@ def resolve(case: Case) -> ResolvedCase:
     from pathfollow.models.registry import get_model
     from pathfollow.sim.simulator import PlantSetup
 
-    get_model(case.plant)
+    model = get_model(case.plant)
     tire, tire_rear = plant_tires(case)
     controller = make_controller(case.controller, case.gains)
     observer = None
@@ -219,6 +219,10 @@ def resolve(case: Case) -> ResolvedCase:
         faults = tuple(parse_fault(spec) for spec in case.faults)
         for fault in faults:
             fault.check_plant(case.vehicle)
+        if getattr(model, "external", False):
+            from pathfollow.sim.external import check_faults
+
+            check_faults(case.plant, faults)
     path, cones = build_path_and_cones(case)
     plant = PlantSetup(model=case.plant, vehicle=case.vehicle, tire=tire, tire_rear=tire_rear)
     return ResolvedCase(case, path, cones, controller, observer, faults, plant)

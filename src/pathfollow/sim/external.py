@@ -35,6 +35,18 @@ from pathfollow.sim.jitcache import bind
 
 # the pose vector the observation is made from: x, y, yaw, then the model outputs
 N_POSE = 9
+# faults that change the plant's parameter vector, which an external plant does not read
+PARAMETER_FAULTS = ("mu-step", "mass-step", "split-mu")
+
+
+def check_faults(plant: str, faults) -> None:
+    """ValidationError for a fault an external plant cannot take (before any work starts)."""
+    from pathfollow.errors import ValidationError
+
+    for fault in faults:
+        if fault.name in PARAMETER_FAULTS:
+            raise ValidationError("--fault", fault.name, f"changes the plant's parameters during the run; the external plant {plant} takes none "
+                                  "(sensor, command and steering-actuator faults apply)")
 
 
 @njit(cache=True)

@@ -1,0 +1,60 @@
+"""CLI commands ``plants`` (every name ``--plant`` takes) and ``plant-fmu`` (our dual-track as an FMU)."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+from pathlib import Path
+
+from pathfollow.errors import ValidationError
+
+
+def cmd_plants(args: argparse.Namespace) -> int:
+    from pathfollow.models.registry import EXTERNAL_MODELS, FMU_PREFIX, MODELS
+
+    rows = [{"name": n, "kind": "native", "description": MODELS[n].description} for n in MODELS.names()]
+    rows += [{"name": n, "kind": "external", "description": EXTERNAL_MODELS[n].description} for n in EXTERNAL_MODELS.names()]
+    rows.append({"name": FMU_PREFIX + "FILE.fmu", "kind": "external", "description": "an FMI 2.0 co-simulation vehicle FMU, driven with fmpy (mapping: FILE.toml or FILE.json beside it)"})
+    if args.json:
+        print(json.dumps(rows, indent=2))
+        return 0
+    width = max(len(r["name"]) for r in rows)
+    for r in rows:
+        print(f"{r['name']:<{width}}  {r['kind']:<8}  {r['description']}")
+    return 0
+
+
+def cmd_plant_fmu(args: argparse.Namespace) -> int:
+    import dataclasses
+
+    from pathfollow.models.fmu_plant import build_dual_track_fmu
+    from pathfollow.params.tyres import tire_preset
+    from pathfollow.params.vehicle import C_CLASS
+
+    changes = {}
+    for option, field, value in (("--mass", "mass", args.mass), ("--mu", "friction", args.mu)):
+        if value is not None:
+            if not math.isfinite(value) or value <= 0:
+                raise ValidationError(option, value, "must be a positive number")
+            changes[field] = value
+    if not math.isfinite(args.internal_step) or args.internal_step <= 0:
+        raise ValidationError("--internal-step", args.internal_step, "must be a positive number of seconds")
+    vehicle = dataclasses.replace(C_CLASS, **changes)
+    out = build_dual_track_fmu(Path(args.out), vehicle, tire_preset(str(args.tire).upper()), internal_step=args.internal_step)
+    print(f"wrote {out} (dual-track, c-class{''.join(f', {k}={v:g}' for k, v in changes.items())}, tyre {str(args.tire).upper()}, RK4 step {args.internal_step:g} s)")
+    return 0
+
+
+def add_commands(sub) -> None:
+    p = sub.add_parser("plants", help="list every plant --plant takes: native models, external plants, fmu:FILE.fmu")
+    p.add_argument("--json", action="store_true")
+    p.set_defaults(func=cmd_plants)
+
+    p = sub.add_parser("plant-fmu", help="build a co-simulation FMU of our dual-track plant (pythonfmu), for --plant fmu:FILE.fmu or other tools")
+    p.add_argument("--out", required=True, help="FMU file to write (FILE.fmu)")
+    p.add_argument("--mass", type=float, help="vehicle mass (kg; default the c-class preset's 1270)")
+    p.add_argument("--mu", type=float, help="road friction coefficient (default 0.85)")
+    p.add_argument("--tire", default="A", help="tyre preset A (default) or B")
+    p.add_argument("--internal-step", type=float, default=0.001, help="the FMU's RK4 step (s); the run's --plant-dt reproduces the native plant")
+    p.set_defaults(func=cmd_plant_fmu)
