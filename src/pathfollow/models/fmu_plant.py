@@ -11,7 +11,7 @@ native model uses gives that model's trace (see the round-trip test).
 
 Variable mapping: a TOML or JSON file beside the FMU with its stem
 (``car.fmu`` -> ``car.toml`` or ``car.json``), else the defaults below by name.
-Keys (every value an FMU variable name; docs/commonroad.md has an example)::
+Keys (every value an FMU variable name; docs/fmu-plant.md has an example)::
 
     drive = "speed_target"          # or "acceleration": which drive input the FMU takes
     [inputs]   steer, drive         # road-wheel angle (rad) and speed (m/s) or acceleration (m/s^2)
