@@ -138,3 +138,14 @@ def test_parameter_faults_are_refused_for_external_plants():
         resolve(Case(scenario="straight", controller="stanley", plant="commonroad-mb", faults=("mu-step",)))
     assert err.value.field == "--fault" and err.value.value == "mu-step"
     resolve(Case(scenario="straight", controller="stanley", plant="commonroad-mb", faults=("stuck",)))  # an actuator fault is fine
+
+
+def test_batch_of_external_plant_cases_runs_in_workers():
+    """run_cases precompiles each case's plant first: an external one has nothing to compile."""
+    from pathfollow.experiments.case import Case
+    from pathfollow.experiments.executor import run_cases
+    from pathfollow.sim.config import SimConfig as Sim
+
+    cases = [Case(scenario="straight", controller="stanley", plant=p, sim=Sim(duration=0.5)) for p in ("commonroad-mb", "dual-track")]
+    out = run_cases(cases, workers=2)
+    assert [o.result.status for o in out] == ["completed", "completed"]

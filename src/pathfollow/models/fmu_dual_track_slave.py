@@ -49,10 +49,13 @@ class DualTrackPlant(Fmi2Slave):
 
     def exit_initialization_mode(self):
         from pathfollow.models import dual_track
-        from pathfollow.sim.integrators import make_rk4_into
+        from pathfollow.sim import integrators
+        from pathfollow.sim.jitcache import bind
 
         self._model = dual_track
-        self._step = make_rk4_into(dual_track.derivative_into)
+        # the simulator's RK4 step under a label of its own: compiled (and disk-cached) on its own,
+        # it must not become the cached callee that the native kernel links instead of inlining
+        self._step = bind(integrators._rk4_step_into, "fmu_plant_dual_track", derivative_into=dual_track.derivative_into)
         self.state = dual_track.initial_state(self.x0, self.y0, self.yaw0, self.speed0, self.p).astype(float)
         n = self.state.shape[0]
         self._buffers = tuple(np.empty(n) for _ in range(5))

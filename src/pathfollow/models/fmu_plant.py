@@ -108,6 +108,7 @@ def fmu_model(file: str) -> ExternalModel:
     variables = {v.name: v for v in description.modelVariables}
     mapping = resolve_mapping(path, variables)
     unzipped = extract(str(path))
+    _remove_at_exit(unzipped)
     refs = {n: v.valueReference for n, v in variables.items()}
 
     def build(setup) -> FMUPlant:
@@ -116,6 +117,20 @@ def fmu_model(file: str) -> ExternalModel:
     model = ExternalModel(name, f"FMI 2.0 co-simulation FMU {path.name} ({description.modelName})", REQUIRED_OUTPUTS + OPTIONAL_OUTPUTS, build, uses_tire=False)
     _MODELS[key] = model
     return model
+
+
+def _remove_at_exit(directory: str) -> None:
+    """Delete fmpy's unpacked copy when this process ends (not a forked worker's: it shares it)."""
+    import atexit
+    import shutil
+
+    owner = os.getpid()
+
+    def remove() -> None:
+        if os.getpid() == owner:
+            shutil.rmtree(directory, ignore_errors=True)
+
+    atexit.register(remove)
 
 
 class FMUPlant(ExternalPlant):

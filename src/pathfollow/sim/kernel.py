@@ -178,6 +178,8 @@ def precompile(model, integrator: str = "rk4") -> None:
     taking no step: a process that forks workers afterwards hands them ready code."""
     from numba import types
 
+    if getattr(model, "external", False):  # stepped in Python (sim/external.py): nothing to compile
+        return
     vector, matrix = types.float64[::1], types.float64[:, ::1]
     observe, step = make_kernel(model, integrator)
     observe.compile((vector, vector, matrix, vector, vector))
