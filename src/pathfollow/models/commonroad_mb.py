@@ -236,7 +236,7 @@ def _builder(vehicle_id: int):
     return build
 
 
-_DESCRIPTION = "CommonRoad multi-body model (vehiclemodels 3.0.2, pure Python, ~60x dual-track's cost)"
+_DESCRIPTION = "CommonRoad multi-body model (vehiclemodels 3.0.2, pure Python, ~50x the dual-track's cost)"
 MODELS = {
     "commonroad-mb": ExternalModel("commonroad-mb", _DESCRIPTION + ", adapted to the run's vehicle and tyre", STATE_NAMES, _build_adapted),
 }

@@ -15,8 +15,8 @@ fresh :class:`ExternalPlant` for one run from the run's
 
 - a *derivative plant* (``derivative`` set): ``derivative(t, x, steer, drive) -> dx``
   in pure Python, integrated by the simulator with RK4 at ``plant_dt``;
-- a *stepping plant* (``do_step`` set): ``do_step(t, dt, steer, drive)`` advances
-  the plant's own state by ``dt`` (an FMU's ``doStep``).
+- a *stepping plant* (``do_step`` set): ``do_step(t, dt, steer, drive, state)`` advances
+  the plant's own state by ``dt`` (an FMU's ``doStep``) and writes its outputs into ``state``.
 
 ``drive`` is the speed target (m/s) for ``drive_input == "speed_target"`` (the
 plant has its own speed controller) or our speed loop's acceleration command

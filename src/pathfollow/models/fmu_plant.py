@@ -200,33 +200,3 @@ class FMUPlant(ExternalPlant):
                 self.fmu.terminate()
             finally:
                 self.fmu.freeInstance()
-
-
-def build_dual_track_fmu(out: str | os.PathLike, vehicle=None, tire=None, *, internal_step: float = 0.001) -> Path:
-    """Build a co-simulation FMU of our ``dual-track`` plant (pythonfmu) at ``out``; returns its path.
-
-    The car is ``vehicle`` (default the c-class preset) on ``tire`` (default tyre A),
-    packed into the FMU; ``internal_step`` is its RK4 step (set it to the run's
-    ``plant_dt`` to reproduce the native plant).
-    """
-    import tempfile
-
-    from pythonfmu.builder import FmuBuilder
-
-    from pathfollow.models import dual_track
-    from pathfollow.params.tyres import TIRE_A
-    from pathfollow.params.vehicle import C_CLASS
-
-    if not (isinstance(internal_step, (int, float)) and math.isfinite(internal_step) and internal_step > 0):
-        raise ValidationError("internal_step", internal_step, "must be a positive number of seconds")
-    out = Path(out)
-    if out.suffix != ".fmu":
-        raise ValidationError("out", str(out), "must end in .fmu")
-    p = dual_track.pack(vehicle or C_CLASS, tire or TIRE_A)
-    script = Path(__file__).with_name("fmu_dual_track_slave.py")
-    with tempfile.TemporaryDirectory(prefix="pathfollow_fmu_") as tmp:
-        resource = Path(tmp) / "dual_track_plant.json"
-        resource.write_text(json.dumps({"p": p.tolist(), "internal_step": float(internal_step)}))
-        out.parent.mkdir(parents=True, exist_ok=True)
-        FmuBuilder.build_FMU(script, dest=out, project_files=[resource], needsExecutionTool="false", canGetAndSetFMUstate="false")
-    return out

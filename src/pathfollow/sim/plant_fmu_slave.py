@@ -1,6 +1,6 @@
 """pythonfmu slave: our ``dual-track`` plant as an FMI 2.0 co-simulation FMU.
 
-Built by :func:`pathfollow.models.fmu_plant.build_dual_track_fmu` (this file is
+Built by :func:`pathfollow.sim.plant_fmu.build_dual_track_fmu` (this file is
 the FMU's script; the packed parameter vector travels as the resource
 ``dual_track_plant.json``). The FMU runs the package's compiled right-hand
 side, so it needs ``pathfollow`` importable by the Python that loads it.
