@@ -56,4 +56,4 @@ def get_model(name: str):
         from pathfollow.models.fmu_plant import fmu_model
 
         return fmu_model(name[len(FMU_PREFIX):])
-    raise ValidationError("plant", name, f"unknown plant; known: {', '.join(plant_names())}")
+    raise ValidationError("plant", name, f"unknown model; known: {', '.join(plant_names())}")
