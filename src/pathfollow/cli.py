@@ -282,6 +282,9 @@ def _add_experiment_commands(sub) -> None:
     from pathfollow.cli_experiments import add_commands
 
     add_commands(sub, _add_case_options, _case_from_args, _print_table)
+    from pathfollow.cli_sweep import add_commands as add_sweep_commands  # sweep, sweep-plot
+
+    add_sweep_commands(sub, _add_case_options, _case_from_args)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

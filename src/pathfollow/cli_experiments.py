@@ -1,4 +1,4 @@
-"""CLI commands for experiments: compare, robustness, reproduce (argument parsing only)."""
+"""CLI commands for experiments: compare, robustness, reproduce, faults (argument parsing only; sweep: cli_sweep)."""
 
 from __future__ import annotations
 
@@ -30,7 +30,10 @@ class Progress:
         import sys
 
         self.done += 1
-        status = getattr(result, "metrics", {}).get("status", "error") if not isinstance(result, BaseException) else f"error: {result}"
+        if isinstance(result, BaseException):
+            status = f"error: {result}"
+        else:  # a run's output, or a sweep's record of one
+            status = result.get("status", "error") if isinstance(result, dict) else getattr(result, "metrics", {}).get("status", "error")
         total = f"/{self.total}" if self.total else ""
         name = case.label or case.controller
         print(f"[{time.perf_counter() - self.t0:6.1f} s] {self.done}{total} {name} on {case.scenario or case.path_file}: {status}", file=sys.stderr, flush=True)
@@ -143,22 +146,6 @@ def cmd_faults(args: argparse.Namespace, h: CliHelpers) -> int:
         print(f"  crashed: {r['controller']} x {r['fault']}: {r.get('error')}")
     return 1 if crashed else 0
 
-def cmd_sweep(args: argparse.Namespace, h: CliHelpers) -> int:
-    from pathfollow.experiments.case import validate_case
-    from pathfollow.experiments.sweep import parse_axis, run_sweep, sweep_cases
-
-    base = h.case_from_args(args)
-    axes = dict(parse_axis(a) for a in args.param)
-    if not axes:
-        raise ValidationError("--param", None, "give at least one axis NAME=values")
-    cases = sweep_cases(base, axes, zip_axes=args.zip)
-    for c in cases:  # every case is valid before the first one runs
-        validate_case(c)
-    rows = run_sweep(Path(args.out), cases, workers=_workers(args.workers), on_done=Progress(len(cases)))
-    print(f"wrote {Path(args.out) / 'results.csv'}: {len(cases)} cases, {len(rows)} rows (finished cases are kept in cases/ and skipped on a re-run)")
-    return 0
-
-
 def add_commands(sub, add_case_options: Callable, case_from_args: Callable, print_table: Callable) -> None:
     h = CliHelpers(case_from_args, print_table)
     p = sub.add_parser("compare", help="compare controllers on one scenario (table, runs, figures)")
@@ -174,14 +161,6 @@ def add_commands(sub, add_case_options: Callable, case_from_args: Callable, prin
     p.add_argument("--out", required=True)
     p.add_argument("--workers", type=int)
     p.set_defaults(func=functools.partial(cmd_robustness, h=h))
-
-    p = sub.add_parser("sweep", help="run a case over a grid of parameters by dotted name (resumable)")
-    add_case_options(p)
-    p.add_argument("--param", action="append", default=[], metavar="NAME=v1,v2|start:stop:count", help="axis by dotted name: plant.mass, controller.k1, sim.control_dt, scenario.speed_kmh (repeatable)")
-    p.add_argument("--zip", action="store_true", help="zip the axes instead of taking their product")
-    p.add_argument("--out", required=True)
-    p.add_argument("--workers", type=int)
-    p.set_defaults(func=functools.partial(cmd_sweep, h=h))
 
     p = sub.add_parser("faults", help="list faults, or run every controller x every fault")
     fsub = p.add_subparsers(dest="faults_command", required=True)

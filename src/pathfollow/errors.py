@@ -17,3 +17,6 @@ class ValidationError(ValueError):
         self.value = value
         self.allowed = allowed
         super().__init__(f"invalid {field}={value!r}: {allowed}")
+
+    def __reduce__(self):  # picklable (process pools, Dask): rebuilt from its three fields
+        return (type(self), (self.field, self.value, self.allowed))

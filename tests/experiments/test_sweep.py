@@ -53,9 +53,9 @@ def test_sweep_resumes_without_rerunning(tmp_path):
 
     def done(i, c, r):
         calls.append(c.label)
-        seen[c.label] = _stanley_gain_seen(r.result, offset)
+        seen[c.label] = r["k_seen"]
 
-    rows = run_sweep(tmp_path, cases, on_done=done)
+    rows = run_sweep(tmp_path, cases, on_done=done, metrics_of=lambda out: {"k_seen": _stanley_gain_seen(out.result, offset)}, extra_metrics=("k_seen",))
     assert len(calls) == 2
     # the swept gain reached the controller (not just the case's record)
     assert seen == {"controller.k=3": pytest.approx(3.0, rel=1e-9), "controller.k=9": pytest.approx(9.0, rel=1e-9)}

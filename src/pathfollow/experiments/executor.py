@@ -1,67 +1,152 @@
-"""Run many cases, in this process or across a pool of worker processes.
+"""Run many cases: in this process, on a pool of worker processes, or on a Dask cluster.
 
-Cases are plain picklable configurations, so a worker rebuilds each run from
-its case alone. Results come back in the order of the cases; ``on_done`` is
-called as each finishes (for a progress display). A case that raises inside a
-worker becomes a result with status ``error`` rather than stopping the batch.
+Cases are plain picklable configurations, so a worker rebuilds each run from its case
+alone. :func:`iter_cases` yields each :class:`Outcome` as it finishes; :func:`run_cases`
+collects them in the order of the cases and calls ``on_done`` as each finishes.
 
-Before starting workers, the parent loads (or compiles once, into numba's disk
-cache) the plant kernels the cases need, so no worker compiles anything: forked
-workers inherit them, spawned ones load them from the cache.
+What comes back: the case's :class:`RunOutput` (physical failures are a status inside it),
+or ``reduce(output)`` where one is given (a sweep keeps only its metrics and never ships a
+trace between processes), or an exception where the case raised. An exception always
+comes back: one that cannot be pickled travels as a :class:`CaseError` carrying its type,
+message and traceback. A worker process that dies is replaced and its case retried once
+on a fresh worker; a second death is a :class:`WorkerDied` result.
+
+Compiled code is built once per worker, never per case: the parent loads (or compiles
+once, into numba's disk cache) the plant kernels before forking, forked workers inherit
+them, and each worker keeps its kernels and MPC solver libraries for every case it runs
+(:func:`worker_stats` reports what a process holds).
 """
 
 from __future__ import annotations
 
 import os
-from concurrent.futures import ProcessPoolExecutor, as_completed
-from typing import Callable, Sequence
+import pickle
+import time
+import traceback
+from typing import Any, Callable, Iterator, NamedTuple, Sequence
 
 from pathfollow.experiments.case import Case, RunOutput, run_case
+
+Reduce = Callable[[RunOutput], Any]
+
+
+class CaseError(RuntimeError):
+    """An exception raised by a case whose own object could not be pickled."""
+
+    def __init__(self, kind: str, message: str, trace: str = "") -> None:
+        self.kind, self.message, self.trace = kind, message, trace
+        super().__init__(f"{kind}: {message}")
+
+    def __reduce__(self):
+        return (type(self), (self.kind, self.message, self.trace))
+
+
+class WorkerDied(RuntimeError):
+    """The process running a case died (killed, out of memory, crashed) on every attempt."""
+
+    def __init__(self, attempts: int, detail: str = "") -> None:
+        self.attempts, self.detail = attempts, detail
+        super().__init__(f"worker process died on {attempts} attempt(s){': ' + detail if detail else ''}")
+
+    def __reduce__(self):
+        return (type(self), (self.attempts, self.detail))
+
+
+INFRASTRUCTURE_ERRORS = (WorkerDied,)  # never a property of the case: a re-run tries again
+
+
+class Outcome(NamedTuple):
+    index: int  # position of the case in the list given
+    result: Any  # RunOutput, reduce(output), or an exception
+    wall_s: float  # wall time of the case in its worker
+    attempts: int  # 1, or 2 where the first worker died
 
 
 def default_workers() -> int:
     return max(1, min(2, os.cpu_count() or 1))
 
 
-def _run(case: Case) -> RunOutput | BaseException:
+def transportable(exc: BaseException) -> BaseException:
+    """``exc`` if it survives pickling, else a :class:`CaseError` with its type, message and traceback."""
     try:
-        return run_case(case)
-    except Exception as exc:  # reported per case; the batch goes on
+        pickle.loads(pickle.dumps(exc))
         return exc
+    except Exception:
+        trace = "".join(traceback.format_exception(type(exc), exc, exc.__traceback__))
+        return CaseError(type(exc).__name__, str(exc), trace)
 
 
-def _precompile(cases: Sequence[Case]) -> None:
+def run_one(case: Case, reduce: Reduce | None = None) -> tuple[Any, float]:
+    """(result, wall seconds) of one case; an exception raised by the case is its result."""
+    t0 = time.perf_counter()
+    try:
+        out = run_case(case)
+        result = reduce(out) if reduce is not None else out
+    except Exception as exc:  # reported per case; the batch goes on
+        result = exc
+    return result, time.perf_counter() - t0
+
+
+def worker_stats() -> dict[str, Any]:
+    """What this process has built: compiled plant kernels and loaded MPC solver libraries."""
+    from pathfollow.controllers import mpc_codegen
+    from pathfollow.sim import kernel
+
+    return {"pid": os.getpid(), "kernels": sorted("/".join(k) for k in kernel._KERNELS), "solvers": sorted(mpc_codegen._LOADED)}
+
+
+def precompile(cases: Sequence[Case]) -> None:
+    """Build (or load from the disk cache) the plant kernels ``cases`` need, in this process."""
     from pathfollow.errors import ValidationError
     from pathfollow.models.registry import get_model
-    from pathfollow.sim.kernel import precompile
+    from pathfollow.sim.kernel import precompile as compile_kernel
 
     for plant in dict.fromkeys(c.plant for c in cases):
         try:
-            precompile(get_model(plant))
+            compile_kernel(get_model(plant))
         except ValidationError:  # an unknown plant is that case's error, reported by its worker
             pass
 
 
-def run_cases(cases: Sequence[Case], *, workers: int = 1, on_done: Callable[[int, Case, object], None] | None = None) -> list[RunOutput | BaseException]:
-    results: list[RunOutput | BaseException | None] = [None] * len(cases)
+_precompile = precompile  # the name other modules used
+
+
+def iter_cases(cases: Sequence[Case], *, workers: int = 1, reduce: Reduce | None = None, scheduler: str | None = None,
+               dask_local: int | None = None) -> Iterator[Outcome]:
+    """Yield one :class:`Outcome` per case as each finishes (any order).
+
+    ``scheduler`` (``tcp://HOST:PORT``) runs on that Dask cluster, ``dask_local`` on a new
+    ``LocalCluster`` of that many worker processes; otherwise ``workers`` local processes
+    (1: in this process). Stopping the iteration (or Ctrl-C) stops the workers.
+    """
+    cases = list(cases)
+    if scheduler is not None or dask_local is not None:
+        from pathfollow.experiments.executor_dask import iter_dask
+
+        yield from iter_dask(cases, reduce=reduce, scheduler=scheduler, n_workers=dask_local)
+        return
     if workers <= 1 or len(cases) <= 1:
         for i, case in enumerate(cases):
-            results[i] = _run(case)
-            if on_done:
-                on_done(i, case, results[i])
-        return results  # type: ignore[return-value]
-    import multiprocessing as mp
+            result, wall = run_one(case, reduce)
+            yield Outcome(i, result, wall, 1)
+        return
+    from pathfollow.experiments.executor_pool import iter_pool
 
-    ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else mp.get_context("spawn")
-    _precompile(cases)  # forked workers inherit the code, spawned ones find it in the disk cache
-    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
-        futures = {pool.submit(_run, case): i for i, case in enumerate(cases)}
-        for fut in as_completed(futures):
-            i = futures[fut]
-            try:
-                results[i] = fut.result()
-            except Exception as exc:  # a worker died
-                results[i] = exc
-            if on_done:
-                on_done(i, cases[i], results[i])
-    return results  # type: ignore[return-value]
+    precompile(cases)  # forked workers inherit the code, spawned ones find it in the disk cache
+    yield from iter_pool(cases, workers=workers, reduce=reduce)
+
+
+def run_cases(cases: Sequence[Case], *, workers: int = 1, on_done: Callable[[int, Case, object], None] | None = None,
+              reduce: Reduce | None = None, scheduler: str | None = None, dask_local: int | None = None) -> list[Any]:
+    """Every case's result, in the order of ``cases``; ``on_done(i, case, result)`` as each finishes.
+
+    The one entry point for batches of cases (compare, robustness, sweeps, tuning): same
+    arguments as :func:`iter_cases`.
+    """
+    cases = list(cases)
+    results: list[Any] = [None] * len(cases)
+    for outcome in iter_cases(cases, workers=workers, reduce=reduce, scheduler=scheduler, dask_local=dask_local):
+        results[outcome.index] = outcome.result
+        if on_done:
+            on_done(outcome.index, cases[outcome.index], outcome.result)
+    return results

@@ -1,10 +1,13 @@
-"""Parameter sweeps by dotted name, resumable.
+"""Parameter sweeps by dotted name: axes, their combination, and the cases they make.
 
-A sweep is a base :class:`Case` and axes ``{dotted name: values}`` combined as a
-product (default) or zipped. Every case is a plain configuration with a stable
-key; its metrics are written to ``DIR/cases/<key>.json`` atomically as soon as
-it finishes, so an interrupted sweep loses nothing finished and a re-run skips
-what is done. ``results.csv`` is tidy: one row per case and metric.
+A sweep is a base :class:`Case` and axes ``{dotted name: values}`` combined as a product
+(``grid``, the default), element by element (``zip``) or drawn at random (``random``, seeded).
+An axis is any dotted name :meth:`Case.with_value` knows (``plant.mass``, ``plant.tire``,
+``controller.k1``, ``sim.seed``, ``scenario.speed_kmh``...), a Case field (``controller``,
+``observer``), ``reading`` (one of experiments.readings), ``faults`` (a fault spec, a list of
+them, or ``none``) or ``fault.NAME.PARAM`` (one parameter of fault NAME, added if absent).
+Every case is built, and so validated, before any runs; running them lives in
+:mod:`pathfollow.experiments.sweep_run`.
 """
 
 from __future__ import annotations
@@ -12,15 +15,37 @@ from __future__ import annotations
 import dataclasses
 import itertools
 import json
-from pathlib import Path
-from typing import Any, Callable, Sequence
+import re
+from typing import Any, NamedTuple, Sequence
 
 from pathfollow.errors import ValidationError
-from pathfollow.experiments.case import Case, RunOutput, run_record
-from pathfollow.experiments.executor import run_cases
-from pathfollow.metrics.registry import view
+from pathfollow.experiments.case import Case
+from pathfollow.experiments.sweep_run import SCALAR_METRICS, execute_sweep, run_sweep  # noqa: F401 - the sweep API
 
-SCALAR_METRICS = view("sweep")  # the metrics of results.csv, declared in metrics/registry.py
+MODES = ("grid", "zip", "random")
+MAX_CASES = 1_000_000
+_INT = re.compile(r"[+-]?\d+")
+
+
+class Point(NamedTuple):
+    """One case of a sweep and the axis values that made it."""
+
+    case: Case
+    values: dict[str, Any]
+
+
+def parse_value(raw: str) -> Any:
+    """A command-line axis value: integer, number, true/false or text."""
+    if _INT.fullmatch(raw):
+        return int(raw)
+    try:
+        return float(raw)
+    except ValueError:
+        pass
+    low = raw.lower()
+    if low in ("true", "false"):
+        return low == "true"
+    return raw
 
 
 def parse_axis(text: str) -> tuple[str, list[Any]]:
@@ -29,10 +54,10 @@ def parse_axis(text: str) -> tuple[str, list[Any]]:
         raise ValidationError("--param", text, "must be NAME=v1,v2,... or NAME=start:stop:count")
     name, _, spec = text.partition("=")
     name = name.strip()
-    if "." not in name:
-        raise ValidationError("--param", name, "use a dotted name such as plant.mass, controller.k1, sim.control_dt")
+    if "." not in name and name not in BARE_AXES:
+        raise ValidationError("--param", name, f"use a dotted name such as plant.mass, controller.k1, sim.seed, or one of {', '.join(BARE_AXES)}")
     spec = spec.strip()
-    if spec.count(":") == 2:
+    if spec.count(":") == 2 and not name.startswith("fault"):
         a, b, n = spec.split(":")
         try:
             start, stop, count = float(a), float(b), int(n)
@@ -41,71 +66,181 @@ def parse_axis(text: str) -> tuple[str, list[Any]]:
         if count < 1 or count > 100000:
             raise ValidationError(f"--param {name}", spec, "count must be in [1, 100000]")
         values = [start + (stop - start) * i / max(count - 1, 1) for i in range(count)]
-        return name, values
+        return name, check_axis(name, values)
     values = []
     for raw in spec.split(","):
         raw = raw.strip()
         if not raw:
             raise ValidationError(f"--param {name}", spec, "empty value")
-        try:
-            values.append(float(raw))
-        except ValueError:
-            values.append(raw)
-    return name, values
+        values.append(parse_value(raw))
+    return name, check_axis(name, values)
+
+
+def axes_from_params(texts: Sequence[str]) -> dict[str, list[Any]]:
+    """The axes of repeated ``--param`` options; a name given twice is an error."""
+    axes: dict[str, list[Any]] = {}
+    for text in texts:
+        name, values = parse_axis(text)
+        if name in axes:
+            raise ValidationError("--param", name, "given twice; put every value of an axis in one --param NAME=v1,v2,...")
+        axes[name] = values
+    return axes
+
+
+def _identity(value: Any) -> str:
+    return json.dumps(value, sort_keys=True, default=str) if not isinstance(value, (int, float)) or isinstance(value, bool) else repr(float(value))
+
+
+def check_axis(name: str, values: Sequence[Any]) -> list[Any]:
+    """An axis's values as a list; empty or repeated values are errors naming the axis and value."""
+    values = list(values)
+    if not values:
+        raise ValidationError(f"axis {name}", values, "give at least one value")
+    seen: set[str] = set()
+    for v in values:
+        ident = _identity(v)
+        if ident in seen:
+            raise ValidationError(f"axis {name}", v, "value given twice (each value of an axis runs once)")
+        seen.add(ident)
+    return values
+
+
+BARE_AXES = ("reading", "controller", "observer", "faults", "tire", "plant", "scenario", "path_file")
+
+
+def _fault_specs(name: str, value: Any) -> tuple[str, ...]:
+    if isinstance(value, str):
+        return () if value.strip().lower() in ("", "none") else (value.strip(),)
+    if isinstance(value, (list, tuple)) and all(isinstance(v, str) for v in value):
+        return tuple(v.strip() for v in value if v.strip().lower() not in ("", "none"))
+    raise ValidationError(f"axis {name}", value, "must be a fault spec NAME[:PARAM=VALUE,...], a list of them, or none")
+
+
+def _with_fault_param(case: Case, dotted: str, value: Any) -> Case:
+    parts = dotted.split(".")
+    if len(parts) != 3 or not parts[1] or not parts[2]:
+        raise ValidationError(f"axis {dotted}", value, "a fault parameter axis is fault.NAME.PARAM (e.g. fault.delay.latency)")
+    fault, param = parts[1], parts[2]
+    text = f"{param}={value:g}" if isinstance(value, float) else f"{param}={value}"
+    faults = list(case.faults)
+    for k, spec in enumerate(faults):
+        name, _, rest = spec.partition(":")
+        if name.strip() == fault:
+            items = [item for item in rest.split(",") if item.strip() and item.partition("=")[0].strip().replace("-", "_") != param.replace("-", "_")]
+            faults[k] = f"{fault}:{','.join(items + [text])}"
+            break
+    else:
+        faults.append(f"{fault}:{text}")
+    return dataclasses.replace(case, faults=tuple(faults))
+
+
+def apply_axis(case: Case, name: str, value: Any) -> Case:
+    """``case`` with axis ``name`` at ``value`` (``reading`` is applied by :func:`make_point`, last)."""
+    if name in ("faults", "fault"):
+        return dataclasses.replace(case, faults=_fault_specs(name, value))
+    if name.startswith("fault."):
+        return _with_fault_param(case, name, value)
+    if name == "scenario" and isinstance(value, str):
+        return dataclasses.replace(case, scenario=value, path_file=None)
+    return case.with_value(name, value)
+
+
+def _label(values: dict[str, Any]) -> str:
+    return ",".join(f"{n}={v:g}" if isinstance(v, float) else f"{n}={v}" for n, v in values.items())
+
+
+def make_point(base: Case, values: dict[str, Any], *, reading: str | None = None) -> Point:
+    """The case of one combination of axis values (the reading, from an axis or the base, applied last)."""
+    from pathfollow.experiments.readings import apply_reading
+
+    case = base
+    for name, value in values.items():
+        if name != "reading":
+            try:
+                case = apply_axis(case, name, value)
+            except (TypeError, ValueError) as exc:
+                if isinstance(exc, ValidationError):
+                    raise
+                raise ValidationError(f"axis {name}", value, str(exc)) from None
+    reading = values.get("reading", reading)
+    if reading is not None:
+        if not isinstance(reading, str):
+            raise ValidationError("axis reading", reading, "must be a reading name")
+        case = apply_reading(case, reading)
+    return Point(dataclasses.replace(case, label=_label(values)), dict(values))
+
+
+def _draw(axes: dict[str, Any], samples: int, seed: int) -> list[tuple[Any, ...]]:
+    """``samples`` distinct combinations: lists are drawn from, ``{low, high}`` tables uniformly."""
+    import numpy as np
+
+    rng = np.random.default_rng(seed)
+    if all(isinstance(v, list) for v in axes.values()):
+        sizes = [len(v) for v in axes.values()]
+        total = 1
+        for s in sizes:
+            total *= s
+        if samples > total:
+            raise ValidationError("sweep.samples", samples, f"more than the {total} distinct combinations of the axes")
+        picks = rng.choice(total, size=samples, replace=False)
+        return [tuple(v[j] for v, j in zip(axes.values(), np.unravel_index(int(p), sizes))) for p in picks]
+    combos = []
+    for _ in range(samples):
+        combo = []
+        for v in axes.values():
+            if isinstance(v, list):
+                combo.append(v[int(rng.integers(len(v)))])
+            elif v.get("integer", False):
+                combo.append(int(rng.integers(int(v["low"]), int(v["high"]) + 1)))
+            else:
+                combo.append(float(rng.uniform(v["low"], v["high"])))
+        combos.append(tuple(combo))
+    return combos
+
+
+def combinations(axes: dict[str, Any], mode: str = "grid", *, samples: int | None = None, seed: int = 0) -> list[tuple[Any, ...]]:
+    if mode not in MODES:
+        raise ValidationError("sweep.mode", mode, f"must be one of {', '.join(MODES)}")
+    ranges = [n for n, v in axes.items() if not isinstance(v, list)]
+    if ranges and mode != "random":
+        raise ValidationError(f"axis {ranges[0]}", axes[ranges[0]], "a {low, high} range needs mode = \"random\"; give a list of values")
+    if mode == "zip":
+        lengths = {n: len(v) for n, v in axes.items()}
+        if len(set(lengths.values())) > 1:
+            raise ValidationError("--zip" if samples is None else "sweep.mode", lengths, "zipped axes must have the same number of values")
+        return list(zip(*axes.values()))
+    if mode == "random":
+        if samples is None:
+            raise ValidationError("sweep.samples", None, "mode = \"random\" needs samples = N")
+        return _draw(axes, samples, seed)
+    total = 1
+    for v in axes.values():
+        total *= len(v)
+    if total > MAX_CASES:
+        raise ValidationError("axes", total, f"the grid has more than {MAX_CASES} cases")
+    return list(itertools.product(*axes.values()))
+
+
+def sweep_points(base: Case, axes: dict[str, Any], mode: str = "grid", *, samples: int | None = None, seed: int = 0,
+                 reading: str | None = None) -> list[Point]:
+    """Every case of the sweep, built (so validated field by field) in order; identical cases are an error."""
+    if not axes:
+        raise ValidationError("axes", axes, "give at least one axis")
+    for name, values in axes.items():
+        if isinstance(values, list):
+            check_axis(name, values)
+    names = list(axes)
+    points, seen = [], {}
+    for combo in combinations(axes, mode, samples=samples, seed=seed):
+        point = make_point(base, dict(zip(names, combo)), reading=reading)
+        same = dataclasses.replace(point.case, label="").key()
+        if same in seen:
+            raise ValidationError("axes", point.case.label, f"gives the same case as {seen[same]}")
+        seen[same] = point.case.label
+        points.append(point)
+    return points
 
 
 def sweep_cases(base: Case, axes: dict[str, Sequence[Any]], *, zip_axes: bool = False) -> list[Case]:
-    names = list(axes)
-    if zip_axes:
-        lengths = {len(v) for v in axes.values()}
-        if len(lengths) > 1:
-            raise ValidationError("--zip", {n: len(v) for n, v in axes.items()}, "zipped axes must have the same number of values")
-        combos = list(zip(*axes.values()))
-    else:
-        combos = list(itertools.product(*axes.values()))
-    cases = []
-    for combo in combos:
-        case = base
-        for name, value in zip(names, combo):
-            case = case.with_value(name, value)
-        label = ",".join(f"{n}={v:g}" if isinstance(v, float) else f"{n}={v}" for n, v in zip(names, combo))
-        cases.append(dataclasses.replace(case, label=label))
-    return cases
-
-
-def _record(case: Case, res, metrics_of: Callable | None) -> dict[str, Any]:
-    if isinstance(res, RunOutput):
-        record = {"label": case.label, "key": case.key(), "status": res.metrics["status"], **{m: res.metrics.get(m) for m in SCALAR_METRICS}}
-        if metrics_of is not None:  # figures beyond SCALAR_METRICS, computed from the run (e.g. settling)
-            record.update(metrics_of(res))
-        return record
-    return {"label": case.label, "key": case.key(), "status": "error", "error": f"{type(res).__name__}: {res}"}
-
-
-def run_sweep(out_dir: Path, cases: Sequence[Case], *, workers: int = 1, on_done: Callable | None = None, chunk: int = 64,
-              metrics_of: Callable[[RunOutput], dict[str, Any]] | None = None, extra_metrics: Sequence[str] = ()) -> list[dict[str, Any]]:
-    """Run what is not done yet; ``metrics_of(output)`` adds figures named in ``extra_metrics`` to each record."""
-    from pathfollow.io import write_frame_csv, write_json
-
-    out_dir = Path(out_dir)
-    done_dir = out_dir / "cases"
-    done_dir.mkdir(parents=True, exist_ok=True)
-    todo = list({c.key(): c for c in cases if not (done_dir / f"{c.key()}.json").is_file()}.values())
-
-    def commit(i, case, res):  # each case is written as soon as it finishes, not per batch
-        write_json(done_dir / f"{case.key()}.json", {**_record(case, res, metrics_of), **run_record(case)})
-        if on_done:
-            on_done(i, case, res)
-
-    for start in range(0, len(todo), chunk):
-        run_cases(todo[start:start + chunk], workers=workers, on_done=commit)
-    rows = []
-    for case in cases:
-        rec = json.loads((done_dir / f"{case.key()}.json").read_text())
-        for metric in ("status",) + SCALAR_METRICS + tuple(extra_metrics):
-            if metric in rec:
-                rows.append({"case": rec["label"], "key": rec["key"], "metric": metric, "value": rec[metric]})
-    import pandas as pd
-
-    write_frame_csv(out_dir / "results.csv", pd.DataFrame(rows, columns=["case", "key", "metric", "value"]))
-    return rows
+    """The cases of a grid (or, with ``zip_axes``, zipped) sweep over ``axes``."""
+    return [p.case for p in sweep_points(base, {n: list(v) for n, v in axes.items()}, "zip" if zip_axes else "grid")]

@@ -1,0 +1,153 @@
+"""CLI commands `sweep` and `sweep-plot` (argument parsing and display only)."""
+
+from __future__ import annotations
+
+import argparse
+import functools
+import sys
+import time
+from pathlib import Path
+from typing import Any, Callable
+
+from pathfollow.errors import ValidationError
+
+
+class SweepProgress:
+    """Cases done, rate and ETA on stderr: a rich bar on a terminal, one line per case otherwise."""
+
+    def __init__(self, total: int, *, bar: bool | None = None) -> None:
+        self.total, self.done, self.todo = total, 0, total
+        self.t0 = time.perf_counter()
+        self.bar = sys.stderr.isatty() if bar is None else bar
+        self._progress = None
+
+    def start(self, todo: int, done: int) -> None:
+        self.todo = todo
+        print(f"sweep: {self.total} cases, {done} done before, {todo} to run", file=sys.stderr, flush=True)
+        self.t0 = time.perf_counter()
+        if self.bar and todo:
+            from rich.console import Console
+            from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn, TimeRemainingColumn
+
+            self._progress = Progress(TextColumn("sweep"), BarColumn(), MofNCompleteColumn(), TextColumn("{task.fields[rate]}"),
+                                      TimeElapsedColumn(), TextColumn("ETA"), TimeRemainingColumn(), console=Console(stderr=True), transient=False)
+            self._progress.start()
+            self._task = self._progress.add_task("sweep", total=todo, rate="")
+
+    def __call__(self, i: int, case, result) -> None:
+        self.done += 1
+        elapsed = time.perf_counter() - self.t0
+        rate = self.done / elapsed if elapsed > 0 else 0.0
+        eta = (self.todo - self.done) / rate if rate > 0 else float("nan")
+        if self._progress is not None:
+            self._progress.update(self._task, advance=1, rate=f"{rate:.1f} cases/s")
+            return
+        status = f"error: {result}" if isinstance(result, BaseException) else result.get("status", "?")
+        print(f"[{elapsed:6.1f} s] {self.done}/{self.todo} done ({rate:.1f}/s, ETA {eta:.0f} s) {case.label}: {status}", file=sys.stderr, flush=True)
+
+    def stop(self) -> None:
+        if self._progress is not None:
+            self._progress.stop()
+            self._progress = None
+
+
+def _points(args: argparse.Namespace, case_from_args: Callable, case_defaults: dict[str, Any]):
+    from pathfollow.experiments.sweep import axes_from_params, sweep_points
+    from pathfollow.experiments.sweep_plan import load_plan, validated_points
+
+    if args.plan is not None:
+        given = [d for d, default in case_defaults.items() if getattr(args, d) != default] + (["param"] if args.param else []) + (["zip"] if args.zip else [])
+        if given:
+            option = "--" + given[0].replace("_file", "").replace("_", "-")
+            raise ValidationError(option, getattr(args, given[0]), "a plan file holds the base case and the axes: put it in the plan's [base] or [axes]")
+        plan = load_plan(args.plan)
+        return validated_points(plan.points()), plan.to_dict()
+    if not (args.scenario or args.path_file or args.spec):
+        raise ValidationError("PLAN", None, "give a plan file, or --scenario/--path/--spec with --param axes")
+    base = case_from_args(args)
+    axes = axes_from_params(args.param)
+    if not axes:
+        raise ValidationError("--param", None, "give at least one axis NAME=values")
+    mode = "zip" if args.zip else "grid"
+    return validated_points(sweep_points(base, axes, mode)), {"base": base.to_dict(), "axes": axes, "mode": mode}
+
+
+def _backend(args: argparse.Namespace, workers: Callable) -> dict[str, Any]:
+    if args.scheduler is not None and args.dask_local is not None:
+        raise ValidationError("--scheduler", args.scheduler, "give --scheduler or --dask-local, not both")
+    if args.scheduler is not None:
+        from pathfollow.experiments.executor_dask import check_scheduler
+
+        return {"scheduler": check_scheduler(args.scheduler)}
+    if args.dask_local is not None:
+        if not 1 <= args.dask_local <= 256:
+            raise ValidationError("--dask-local", args.dask_local, "must be in [1, 256]")
+        return {"dask_local": args.dask_local}
+    return {"workers": workers(args.workers)}
+
+
+def cmd_sweep(args: argparse.Namespace, case_from_args: Callable, workers: Callable, case_defaults: dict[str, Any]) -> int:
+    from pathfollow import __version__
+    from pathfollow.experiments.sweep import execute_sweep
+    from pathfollow.io import write_json
+
+    points, plan = _points(args, case_from_args, case_defaults)  # every case is valid before the first one runs
+    backend = _backend(args, workers)
+    out = Path(args.out)
+    write_json(out / "sweep.json", {**plan, "n_cases": len(points), "version": __version__})
+    prog = SweepProgress(len(points))
+    resume = f"pathfollow {' '.join(sys.argv[1:])}" if sys.argv[1:2] == ["sweep"] else f"the same sweep command with --out {out}"
+    try:
+        report = execute_sweep(out, [p.case for p in points], values=[p.values for p in points], on_done=prog, on_start=prog.start, **backend)
+    except KeyboardInterrupt:
+        prog.stop()
+        print(f"pathfollow: interrupted: {prog.done} more case(s) finished and kept in {out / 'cases'}; resume with: {resume}", file=sys.stderr)
+        return 130
+    prog.stop()
+    _summary(report)
+    return 0
+
+
+def _summary(report) -> None:
+    counts = ", ".join(f"{n} {s}" for s, n in sorted(report.status_counts().items()))
+    print(f"{report.n_cases} cases ({report.computed} run now, {report.skipped} done before): {counts}")
+    slow = report.slowest(3)
+    if slow:
+        print("slowest: " + "; ".join(f"{label} {wall:.2f} s" for label, wall in slow))
+    if report.errors:
+        print(f"{report.errors} case(s) ended in an error (see the error column; a re-run tries them again)")
+    print(f"wrote {report.out_dir / 'results.parquet'} and results.csv (finished cases are kept in cases/ and skipped on a re-run)")
+
+
+def cmd_sweep_plot(args: argparse.Namespace) -> int:
+    from pathfollow.reports.sweep_plot import plot_sweep
+
+    written = plot_sweep(Path(args.dir), args.metric, x=args.x, y=args.y, out_dir=Path(args.out) if args.out else None)
+    print("wrote " + ", ".join(str(w) for w in written))
+    return 0
+
+
+def add_commands(sub, add_case_options: Callable, case_from_args: Callable) -> None:
+    from pathfollow.cli_experiments import _workers as workers
+
+    p = sub.add_parser("sweep", help="run a case over axes of parameters by dotted name, from a plan file or --param (resumable)")
+    p.add_argument("plan", nargs="?", metavar="PLAN.toml", help="sweep plan: [base] case, [axes], [sweep] mode (see README)")
+    add_case_options(p)
+    case_defaults = {a.dest: a.default for a in p._actions if a.dest not in ("help", "plan")}
+    for group in p._mutually_exclusive_groups:  # the base case may come from the plan instead
+        group.required = False
+    p.add_argument("--param", action="append", default=[], metavar="NAME=v1,v2|start:stop:count", help="axis by dotted name: plant.mass, controller.k1, sim.seed, scenario.speed_kmh, reading (repeatable)")
+    p.add_argument("--zip", action="store_true", help="zip the axes instead of taking their product")
+    p.add_argument("--out", required=True, help="output directory (results.parquet, results.csv, cases/)")
+    p.add_argument("--workers", type=int, help="local worker processes (default: up to 2)")
+    p.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="run on this Dask distributed scheduler")
+    p.add_argument("--dask-local", type=int, metavar="N", help="start a Dask LocalCluster of N worker processes and run on it")
+    p.set_defaults(func=functools.partial(cmd_sweep, case_from_args=case_from_args, workers=workers, case_defaults=case_defaults))
+
+    p = sub.add_parser("sweep-plot", help="figures of a sweep: a metric against each axis per controller, a heat map over two axes")
+    p.add_argument("dir", metavar="DIR", help="a sweep's output directory (holding results.parquet)")
+    p.add_argument("--metric", required=True, help="metric to plot (see `pathfollow metrics`)")
+    p.add_argument("--x", help="axis along x (default: every axis, one figure each)")
+    p.add_argument("--y", help="second axis: a heat map of the metric over --x and --y")
+    p.add_argument("--out", help="folder for the figures (default DIR/figures)")
+    p.set_defaults(func=cmd_sweep_plot)

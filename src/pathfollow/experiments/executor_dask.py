@@ -1,0 +1,79 @@
+"""Run cases on a Dask distributed cluster (``--scheduler tcp://HOST:PORT``) or a new LocalCluster.
+
+Every case is one task. The task returns its result with any exception raised by the
+case converted to a picklable one, so a task only fails for the infrastructure: a worker
+that dies while running it. The scheduler then retries the task on another worker
+(``distributed.scheduler.allowed-failures``; a LocalCluster started here allows one retry),
+and a task that still fails is a :class:`WorkerDied` result. Worker processes live for the
+whole sweep, so each compiles its kernels and loads its MPC solvers once, on its first case.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any, Iterator, Sequence
+
+from pathfollow.errors import ValidationError
+from pathfollow.experiments.case import Case
+from pathfollow.experiments.executor import Outcome, Reduce, WorkerDied, run_one, transportable
+
+RETRIES_ON_DEATH = 1  # allowed-failures of a LocalCluster started here: a dying case is retried once
+
+
+def _task(case: Case, reduce: Reduce | None) -> tuple[Any, float]:
+    result, wall = run_one(case, reduce)
+    if isinstance(result, BaseException):
+        result = transportable(result)
+    return result, wall
+
+
+def check_scheduler(address: str) -> str:
+    if not isinstance(address, str) or "://" not in address or not address.split("://", 1)[1]:
+        raise ValidationError("--scheduler", address, "must be a Dask scheduler address such as tcp://HOST:PORT")
+    return address
+
+
+def _connect(scheduler: str | None, n_workers: int | None):
+    try:
+        import dask
+        from distributed import Client, LocalCluster
+    except ImportError:
+        raise ValidationError("--scheduler" if scheduler else "--dask-local", scheduler or n_workers,
+                              "needs Dask distributed (pip install 'pathfollow[dask]')") from None
+    if scheduler is not None:
+        check_scheduler(scheduler)
+        try:
+            return Client(scheduler, timeout="10s"), None
+        except (OSError, TimeoutError) as exc:
+            raise ValidationError("--scheduler", scheduler, f"no Dask scheduler answers there ({exc})") from None
+    if not isinstance(n_workers, int) or isinstance(n_workers, bool) or not 1 <= n_workers <= 256:
+        raise ValidationError("--dask-local", n_workers, "must be an integer in [1, 256]")
+    with dask.config.set({"distributed.scheduler.allowed-failures": RETRIES_ON_DEATH, "distributed.worker.daemon": False}):
+        cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True, dashboard_address=None)
+        return Client(cluster), cluster
+
+
+def iter_dask(cases: Sequence[Case], *, reduce: Reduce | None = None, scheduler: str | None = None,
+              n_workers: int | None = None) -> Iterator[Outcome]:
+    from distributed import as_completed
+
+    client, cluster = _connect(scheduler, n_workers)
+    futures: dict[Any, int] = {}
+    try:
+        stamp = time.time_ns()
+        for i, case in enumerate(cases):  # unique keys: a second sweep never reuses a finished task
+            futures[client.submit(_task, case, reduce, key=f"pathfollow-case-{stamp}-{i}", pure=False)] = i
+        for fut in as_completed(list(futures)):
+            i = futures.pop(fut)
+            try:
+                result, wall = fut.result()
+            except Exception as exc:  # KilledWorker, lost connection: the infrastructure, not the case
+                yield Outcome(i, WorkerDied(RETRIES_ON_DEATH + 1, f"{type(exc).__name__}: {exc}"), 0.0, RETRIES_ON_DEATH + 1)
+                continue
+            yield Outcome(i, result, wall, 1)
+    finally:
+        if futures:
+            client.cancel(list(futures), force=True)
+        client.close(timeout=2)
+        if cluster is not None:
+            cluster.close(timeout=5)

@@ -1,0 +1,122 @@
+"""A pool of worker processes that loses no case: one case per worker at a time.
+
+Each worker holds one pipe to the parent and runs one case at a time, so when a worker
+dies the parent knows exactly which case it was running: that case is retried once on a
+fresh worker and, if that one dies too, its result is a :class:`WorkerDied`; no other
+case is touched. Workers ignore SIGINT: on Ctrl-C (or when the consumer stops iterating)
+the parent kills them at once instead of waiting for their cases to finish.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import signal
+from collections import deque
+from multiprocessing.connection import wait
+from typing import Any, Iterator, Sequence
+
+from pathfollow.experiments.case import Case
+from pathfollow.experiments.executor import Outcome, Reduce, WorkerDied, run_one, transportable
+
+MAX_ATTEMPTS = 2  # a case whose worker dies is retried once
+
+
+def _serve(conn, reduce: Reduce | None) -> None:
+    """Worker loop: receive (index, case), send back (index, result, wall seconds); None ends it."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent decides when to stop
+    while True:
+        try:
+            msg = conn.recv()
+        except (EOFError, OSError):  # the parent is gone
+            return
+        if msg is None:
+            return
+        index, case = msg
+        result, wall = run_one(case, reduce)
+        if isinstance(result, BaseException):
+            result = transportable(result)
+        try:
+            conn.send((index, result, wall))
+        except (BrokenPipeError, EOFError, OSError):
+            return
+        except Exception as exc:  # the result itself does not pickle: say so as the case's error
+            conn.send((index, transportable(TypeError(f"result of the case cannot be pickled: {exc}")), wall))
+
+
+class _Worker:
+    def __init__(self, ctx, reduce: Reduce | None) -> None:
+        self.conn, child = ctx.Pipe()
+        self.process = ctx.Process(target=_serve, args=(child, reduce), daemon=True)
+        self.process.start()
+        child.close()
+        self.task: tuple[int, Case] | None = None
+
+    def stop(self, *, now: bool) -> None:
+        if now:
+            self.process.kill()
+        else:
+            try:
+                self.conn.send(None)
+            except OSError:
+                pass
+        self.process.join(timeout=2.0)
+        if self.process.is_alive():
+            self.process.kill()
+            self.process.join(timeout=1.0)
+        self.conn.close()
+
+
+def _context():
+    methods = mp.get_all_start_methods()
+    return mp.get_context("fork" if "fork" in methods else "spawn")
+
+
+def iter_pool(cases: Sequence[Case], *, workers: int, reduce: Reduce | None = None) -> Iterator[Outcome]:
+    ctx = _context()
+    queue: deque[int] = deque(range(len(cases)))
+    attempts = [0] * len(cases)
+    pending = len(cases)
+    pool = [_Worker(ctx, reduce) for _ in range(min(workers, len(cases)))]
+    clean = False
+    try:
+        while pending:
+            for w in pool:  # keep every idle worker busy
+                if w.task is None and queue:
+                    i = queue.popleft()
+                    attempts[i] += 1
+                    w.task = (i, cases[i])
+                    try:
+                        w.conn.send(w.task)
+                    except OSError:  # died between cases: found dead below
+                        pass
+            busy = [w for w in pool if w.task is not None]
+            ready = set(wait([w.conn for w in busy] + [w.process.sentinel for w in busy]))
+            for k, w in enumerate(pool):
+                if w.task is None or (w.conn not in ready and w.process.sentinel not in ready):
+                    continue
+                i = w.task[0]
+                message = None
+                if w.conn in ready:
+                    try:
+                        message = w.conn.recv()
+                    except (EOFError, OSError):
+                        message = None
+                if message is not None:
+                    w.task = None
+                    pending -= 1
+                    yield Outcome(i, message[1], message[2], attempts[i])
+                    continue
+                # the worker died with case i: replace it, retry the case once
+                code = w.process.exitcode
+                w.task = None
+                w.stop(now=True)
+                pool[k] = _Worker(ctx, reduce)
+                if attempts[i] < MAX_ATTEMPTS:
+                    queue.appendleft(i)
+                else:
+                    pending -= 1
+                    yield Outcome(i, WorkerDied(attempts[i], f"exit code {code}"), 0.0, attempts[i])
+        clean = True
+    finally:  # normal end: ask workers to leave; Ctrl-C or an abandoned iteration: kill them now
+        for w in pool:
+            w.stop(now=not clean)

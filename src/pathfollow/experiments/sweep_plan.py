@@ -1,0 +1,151 @@
+"""Sweep plans: a TOML file with a base case, axes and how to combine them, strictly read.
+
+    [base]                      # a case spec (experiments/spec.py keys), plus reading
+    scenario = "dlc-120"
+    controller = "sta-rate"
+    [axes]                      # any dotted name (see experiments/sweep.py), a list of values
+    "plant.mass" = [1270, 1470, 1670]
+    "plant.tire" = ["A", "B"]
+    reading = ["eq14", "no-rate-limit"]
+    "fault.delay.latency" = [0.0, 0.05]
+    [sweep]
+    mode = "grid"               # or "zip", or "random" with samples = N and seed = S
+
+In random mode an axis may also be a range ``{low = 0.6, high = 1.0}`` (uniform; add
+``integer = true`` for whole numbers). Unknown keys, bad values and every case are checked
+by :func:`load_plan` before anything runs.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import tomllib
+from pathlib import Path
+from typing import Any
+
+from pathfollow.errors import ValidationError
+from pathfollow.experiments.case import Case, validate_case
+from pathfollow.experiments.spec import case_from_mapping
+from pathfollow.experiments.sweep import MODES, Point, sweep_points
+
+SECTIONS = ("base", "axes", "sweep")
+SWEEP_KEYS = ("mode", "samples", "seed")
+RANGE_KEYS = ("low", "high", "integer")
+
+
+@dataclasses.dataclass(frozen=True)
+class SweepPlan:
+    base: Case
+    axes: dict[str, Any]
+    mode: str = "grid"
+    samples: int | None = None
+    seed: int = 0
+    reading: str | None = None
+
+    def points(self) -> list[Point]:
+        return sweep_points(self.base, self.axes, self.mode, samples=self.samples, seed=self.seed, reading=self.reading)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {"base": self.base.to_dict(), "axes": self.axes, "mode": self.mode, "samples": self.samples, "seed": self.seed, "reading": self.reading}
+
+
+def _is_range(value: Any) -> bool:
+    return isinstance(value, dict) and "low" in value and set(value) <= set(RANGE_KEYS)
+
+
+def _flatten(table: dict[str, Any], prefix: str, source: str) -> dict[str, Any]:
+    """``[axes] plant.mass = [...]`` (a TOML dotted key, so a nested table) and ``"plant.mass"`` alike."""
+    out: dict[str, Any] = {}
+    for key, value in table.items():
+        name = f"{prefix}{key}"
+        if isinstance(value, dict) and not _is_range(value):
+            out.update(_flatten(value, f"{name}.", source))
+        else:
+            if name in out:
+                raise ValidationError(f"{source}: axes.{name}", value, "axis given twice")
+            out[name] = value
+    return out
+
+
+def _check_range(name: str, value: dict[str, Any], source: str) -> None:
+    from pathfollow.params.base import finite
+
+    low = finite(f"{source}: axes.{name}.low", value.get("low"))
+    high = finite(f"{source}: axes.{name}.high", value.get("high"))
+    if not high > low:
+        raise ValidationError(f"{source}: axes.{name}", value, "needs high > low")
+    if not isinstance(value.get("integer", False), bool):
+        raise ValidationError(f"{source}: axes.{name}.integer", value["integer"], "must be true or false")
+
+
+def _sweep_section(data: Any, source: str) -> tuple[str, int | None, int]:
+    if not isinstance(data, dict):
+        raise ValidationError(f"{source}: sweep", data, "must be a table")
+    for key in data:
+        if key not in SWEEP_KEYS:
+            raise ValidationError(f"{source}: sweep.{key}", data[key], f"unknown key; known: {', '.join(SWEEP_KEYS)}")
+    mode = data.get("mode", "grid")
+    if mode not in MODES:
+        raise ValidationError(f"{source}: sweep.mode", mode, f"must be one of {', '.join(MODES)}")
+    samples, seed = data.get("samples"), data.get("seed", 0)
+    for key, value, low in (("samples", samples, 1), ("seed", seed, 0)):
+        if value is not None and (isinstance(value, bool) or not isinstance(value, int) or value < low or value > 2**63 - 1):
+            raise ValidationError(f"{source}: sweep.{key}", value, f"must be an integer >= {low}")
+    if mode != "random" and ("samples" in data or "seed" in data):
+        key = "samples" if "samples" in data else "seed"
+        raise ValidationError(f"{source}: sweep.{key}", data[key], "only for mode = \"random\"")
+    if mode == "random" and samples is None:
+        raise ValidationError(f"{source}: sweep.samples", None, "mode = \"random\" needs samples = N")
+    return mode, samples, seed
+
+
+def plan_from_mapping(data: dict[str, Any], source: str = "plan") -> SweepPlan:
+    for key in data:
+        if key not in SECTIONS:
+            raise ValidationError(f"{source}: {key}", data[key], f"unknown section; known: {', '.join(SECTIONS)}")
+    for key in ("base", "axes"):
+        if not isinstance(data.get(key), dict):
+            raise ValidationError(f"{source}: {key}", data.get(key), "a table is required")
+    base_data = dict(data["base"])
+    reading = base_data.pop("reading", None)
+    if reading is not None:
+        from pathfollow.experiments.readings import check_reading
+
+        if not isinstance(reading, str):
+            raise ValidationError(f"{source}: base.reading", reading, "must be a reading name")
+        check_reading(reading)
+    base = case_from_mapping(base_data, source=f"{source}: base")
+    axes = _flatten(data["axes"], "", source)
+    if not axes:
+        raise ValidationError(f"{source}: axes", {}, "give at least one axis")
+    mode, samples, seed = _sweep_section(data.get("sweep", {}), source)
+    for name, value in axes.items():
+        if _is_range(value):
+            _check_range(name, value, source)
+        elif not isinstance(value, list):
+            raise ValidationError(f"{source}: axes.{name}", value, "must be a list of values" + (" or a {low, high} range" if mode == "random" else ""))
+    return SweepPlan(base, axes, mode, samples, seed, reading)
+
+
+def load_plan(filename: str | Path) -> SweepPlan:
+    path = Path(filename)
+    if not path.is_file():
+        raise ValidationError("PLAN", str(filename), "is a directory" if path.is_dir() else "file does not exist")
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8-sig"))
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError, RecursionError) as exc:
+        raise ValidationError("PLAN", str(filename), f"is not valid TOML ({exc})") from None
+    plan = plan_from_mapping(data, source=path.name)
+    if plan.base.path_file is not None and not Path(plan.base.path_file).is_absolute():
+        plan = dataclasses.replace(plan, base=dataclasses.replace(plan.base, path_file=str((path.parent / plan.base.path_file).resolve())))
+    return plan
+
+
+def validated_points(points: list[Point]) -> list[Point]:
+    """Every case resolved (names, values, scenario, path) before any runs; the first bad one names its case."""
+    for point in points:
+        try:
+            validate_case(point.case)
+        except ValidationError as exc:
+            raise ValidationError(f"case {point.case.label}: {exc.field}", exc.value, exc.allowed) from None
+    return points

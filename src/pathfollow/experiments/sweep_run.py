@@ -1,0 +1,176 @@
+"""Running a sweep so that nothing is lost, and its tidy tables.
+
+Each case's record is committed atomically to ``DIR/cases/<key>.json`` the moment it
+finishes (in the parent, before the case is reported done), so a kill -9 loses only the
+cases still running, and a re-run skips every committed case. A physical failure (off
+path, spun, timeout...) is a committed result with its status. An error (the case raised,
+or its worker process died on both attempts) is written to ``DIR/cases/<key>.error.json``:
+it appears in the tables with status ``error`` but is never a result a re-run skips, so a
+re-run tries it again.
+
+``DIR/results.parquet``: one row per case and metric, columns ``case_id`` (the case's key),
+one per axis, ``metric``, ``value`` (float), ``status``, then ``controller``, ``case``
+(the label), ``error`` and ``wall_s``. ``DIR/results.csv``: ``case, key, metric, value``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import json
+import math
+from pathlib import Path
+from typing import Any, Callable, Sequence
+
+from pathfollow.experiments.case import Case, RunOutput, run_record
+from pathfollow.experiments.executor import INFRASTRUCTURE_ERRORS, iter_cases
+from pathfollow.metrics.registry import view
+
+SCALAR_METRICS = view("sweep")  # the metrics of the tables, declared in metrics/registry.py
+TIMING_METRICS = ("step_time_median_us", "step_time_p99_us")  # wall-clock figures: differ between runs
+FIXED_COLUMNS = ("case_id", "metric", "value", "status", "controller", "case", "error", "wall_s")
+
+
+def case_record(output: RunOutput, metrics_of: Callable[[RunOutput], dict[str, Any]] | None = None) -> dict[str, Any]:
+    """What a sweep keeps of a run (computed in the worker: no trace travels)."""
+    m = output.metrics
+    record = {"status": m["status"], **{name: m.get(name) for name in SCALAR_METRICS}}
+    if metrics_of is not None:  # figures beyond SCALAR_METRICS, computed from the run (e.g. settling)
+        record.update(metrics_of(output))
+    return record
+
+
+@dataclasses.dataclass
+class SweepReport:
+    rows: list[dict[str, Any]]  # results.csv rows
+    table: Any  # results.parquet as a pandas DataFrame
+    n_cases: int
+    computed: int  # cases run now
+    skipped: int  # cases found done
+    errors: int  # cases that ended in an error (retried on the next run)
+    out_dir: Path
+
+    def status_counts(self) -> dict[str, int]:
+        per_case = self.table.drop_duplicates("case_id")
+        return {str(k): int(v) for k, v in per_case["status"].value_counts().items()}
+
+    def slowest(self, n: int = 5) -> list[tuple[str, float]]:
+        per_case = self.table.drop_duplicates("case_id").sort_values("wall_s", ascending=False).head(n)
+        return [(str(r.case), float(r.wall_s)) for r in per_case.itertuples()]
+
+
+def _done_path(done_dir: Path, case: Case) -> Path:
+    return done_dir / f"{case.key()}.json"
+
+
+def _error_path(done_dir: Path, case: Case) -> Path:
+    return done_dir / f"{case.key()}.error.json"
+
+
+def _remove_stale_temporaries(done_dir: Path) -> None:
+    for tmp in done_dir.glob(".*.tmp"):  # left by a kill during a write (io._atomic_write)
+        try:
+            tmp.unlink()
+        except OSError:
+            pass
+
+
+def execute_sweep(out_dir: Path, cases: Sequence[Case], *, values: Sequence[dict[str, Any]] | None = None, workers: int = 1,
+                  scheduler: str | None = None, dask_local: int | None = None, on_done: Callable | None = None,
+                  on_start: Callable[[int, int], None] | None = None, metrics_of: Callable[[RunOutput], dict[str, Any]] | None = None,
+                  extra_metrics: Sequence[str] = ()) -> SweepReport:
+    """Run what is not done yet of ``cases`` (``values[i]``: case i's axis values), then write the tables.
+
+    ``on_start(n_todo, n_done)`` before the first case; ``on_done(i, case, record)`` after each
+    is committed (record: the metrics and status, or an exception). Ctrl-C stops the workers
+    at once and raises KeyboardInterrupt: what finished is kept.
+    """
+    from pathfollow.io import write_json
+
+    out_dir = Path(out_dir)
+    done_dir = out_dir / "cases"
+    done_dir.mkdir(parents=True, exist_ok=True)
+    _remove_stale_temporaries(done_dir)
+    cases = list(cases)
+    unique = list({c.key(): c for c in cases}.values())
+    todo = [c for c in unique if not _done_path(done_dir, c).is_file()]
+    if on_start:
+        on_start(len(todo), len(unique) - len(todo))
+    reduce = functools.partial(case_record, metrics_of=metrics_of)
+    errors = 0
+    for outcome in iter_cases(todo, workers=workers, reduce=reduce, scheduler=scheduler, dask_local=dask_local):
+        case, result = todo[outcome.index], outcome.result
+        base = {"label": case.label, "key": case.key(), "wall_s": outcome.wall_s, "attempts": outcome.attempts, **run_record(case)}
+        if isinstance(result, BaseException):
+            errors += 1
+            kind = "infrastructure" if isinstance(result, INFRASTRUCTURE_ERRORS) else "case"
+            write_json(_error_path(done_dir, case), {**base, "status": "error", "error": f"{type(result).__name__}: {result}", "error_kind": kind})
+        else:
+            write_json(_done_path(done_dir, case), {**base, **result})
+            _error_path(done_dir, case).unlink(missing_ok=True)
+        if on_done:
+            on_done(outcome.index, case, result)
+    rows, table = write_tables(out_dir, cases, values, extra_metrics)
+    return SweepReport(rows, table, len(unique), len(todo), len(unique) - len(todo), errors, out_dir)
+
+
+def run_sweep(out_dir: Path, cases: Sequence[Case], *, workers: int = 1, on_done: Callable | None = None,
+              metrics_of: Callable[[RunOutput], dict[str, Any]] | None = None, extra_metrics: Sequence[str] = ()) -> list[dict[str, Any]]:
+    """Run what is not done yet; ``metrics_of(output)`` adds figures named in ``extra_metrics`` to each record.
+    Returns the rows of ``results.csv``."""
+    return execute_sweep(out_dir, cases, workers=workers, on_done=on_done, metrics_of=metrics_of, extra_metrics=extra_metrics).rows
+
+
+def _float(value: Any) -> float:
+    if value is None:
+        return math.nan
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        return math.nan
+
+
+def _load(done_dir: Path, case: Case) -> dict[str, Any] | None:
+    for path in (_done_path(done_dir, case), _error_path(done_dir, case)):
+        if path.is_file():
+            return json.loads(path.read_text())
+    return None
+
+
+def _column(values: list[Any]) -> list[Any]:
+    """An axis column of one type (Parquet needs it): mixed values become text."""
+    kinds = {type(v) for v in values if v is not None}
+    if kinds <= {int, float} or len(kinds) <= 1 and not (kinds & {list, tuple, dict}):
+        return values
+    return [None if v is None else (json.dumps(v) if isinstance(v, (list, tuple, dict)) else str(v)) for v in values]
+
+
+def write_tables(out_dir: Path, cases: Sequence[Case], values: Sequence[dict[str, Any]] | None, extra_metrics: Sequence[str] = ()):
+    """``results.csv`` and ``results.parquet`` from the committed records of ``cases`` (those not run yet are left out)."""
+    import pandas as pd
+
+    from pathfollow.io import write_frame_csv, write_frame_parquet
+
+    done_dir = Path(out_dir) / "cases"
+    metrics = tuple(SCALAR_METRICS) + tuple(m for m in extra_metrics if m not in SCALAR_METRICS)
+    axis_names = list(values[0]) if values else []
+    rows, tidy = [], []
+    for k, case in enumerate(cases):
+        rec = _load(done_dir, case)
+        if rec is None:
+            continue
+        for metric in ("status",) + metrics:
+            if metric in rec:
+                rows.append({"case": rec["label"], "key": rec["key"], "metric": metric, "value": rec[metric]})
+        axes = values[k] if values else {}
+        for metric in metrics:
+            tidy.append({"case_id": rec["key"], **axes, "metric": metric, "value": _float(rec.get(metric)), "status": rec["status"],
+                         "controller": case.controller, "case": rec["label"], "error": rec.get("error", ""), "wall_s": float(rec.get("wall_s", math.nan))})
+    columns = ["case_id", *axis_names, "metric", "value", "status", *(c for c in FIXED_COLUMNS[4:] if c not in axis_names)]
+    table = pd.DataFrame(tidy, columns=columns)
+    for name in axis_names:
+        table[name] = _column(table[name].tolist())
+    table["value"] = table["value"].astype("float64")
+    write_frame_parquet(Path(out_dir) / "results.parquet", table)
+    write_frame_csv(Path(out_dir) / "results.csv", pd.DataFrame(rows, columns=["case", "key", "metric", "value"]))
+    return rows, table

@@ -1,0 +1,117 @@
+"""Figures of a sweep's results.parquet: a metric against each axis per controller, a heat map over two.
+
+Against one axis, each controller's line is the mean of the metric over every other axis
+at that value, with the band from its minimum to its maximum (the spread the other axes
+cause). The heat map shows the mean over any further axes, one panel per controller, with
+each cell's value printed; a cell with no finite value (every run there failed) is grey.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+from typing import Any
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+from pathfollow.errors import ValidationError  # noqa: E402
+from pathfollow.reports.figures import _color, _save  # noqa: E402
+
+FIXED = ("case_id", "metric", "value", "status", "controller", "case", "error", "wall_s")
+
+
+def load_results(sweep_dir: Path):
+    import pandas as pd
+
+    path = Path(sweep_dir) / "results.parquet"
+    if not path.is_file():
+        raise ValidationError("DIR", str(sweep_dir), "holds no results.parquet (run `pathfollow sweep ... --out DIR` first)")
+    table = pd.read_parquet(path)
+    axes = [c for c in table.columns if c not in FIXED]
+    plan = Path(sweep_dir) / "sweep.json"
+    if plan.is_file():  # the plan's own list (it may sweep the controller)
+        named = list(json.loads(plan.read_text()).get("axes", {}))
+        axes = [a for a in named if a in table.columns] or axes
+    return table, axes
+
+
+def _positions(values: list[Any]) -> tuple[np.ndarray, list[str] | None]:
+    """Numbers stay on a numeric axis; anything else is placed in order, labelled."""
+    if all(isinstance(v, (int, float, np.integer, np.floating)) and not isinstance(v, bool) for v in values):
+        return np.asarray(values, dtype=float), None
+    return np.arange(len(values), dtype=float), [str(v) for v in values]
+
+
+def _sorted_unique(series) -> list[Any]:
+    values = list(dict.fromkeys(series.tolist()))
+    try:
+        return sorted(values)
+    except TypeError:
+        return values
+
+
+def _against(table, metric: str, axis: str, path: Path) -> Path:
+    fig, ax = plt.subplots(figsize=(6.4, 4.0))
+    xs = _sorted_unique(table[axis])
+    pos, labels = _positions(xs)
+    for controller, part in table.groupby("controller", sort=False):
+        stats = part.groupby(axis)["value"].agg(["mean", "min", "max"]).reindex(xs)
+        ax.plot(pos, stats["mean"].to_numpy(), marker="o", color=_color(str(controller)), label=str(controller))
+        ax.fill_between(pos, stats["min"].to_numpy(), stats["max"].to_numpy(), color=_color(str(controller)), alpha=0.15, linewidth=0)
+    if labels is not None:
+        ax.set_xticks(pos, labels)
+    ax.set_xlabel(axis)
+    ax.set_ylabel(metric)
+    others = [c for c in table.columns if c not in FIXED and c != axis]
+    ax.set_title(f"{metric} vs {axis}" + (" (mean; band: min-max over the other axes)" if others else ""), fontsize=9)
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    return _save(fig, path)
+
+
+def _heat(table, metric: str, x: str, y: str, path: Path) -> Path:
+    controllers = list(dict.fromkeys(table["controller"].tolist()))
+    xs, ys = _sorted_unique(table[x]), _sorted_unique(table[y])
+    fig, axs = plt.subplots(1, len(controllers), figsize=(4.8 * len(controllers), 4.0), squeeze=False)
+    for ax, controller in zip(axs[0], controllers):
+        part = table[table["controller"] == controller]
+        grid = part.groupby([y, x])["value"].mean().unstack(x).reindex(index=ys, columns=xs).to_numpy(dtype=float)
+        masked = np.ma.masked_invalid(grid)
+        cmap = plt.get_cmap("viridis").copy()
+        cmap.set_bad("#bbbbbb")
+        im = ax.imshow(masked, origin="lower", aspect="auto", cmap=cmap)
+        for (r, c), v in np.ndenumerate(grid):
+            ax.text(c, r, "-" if not math.isfinite(v) else f"{v:.3g}", ha="center", va="center", fontsize=7, color="white")
+        ax.set_xticks(range(len(xs)), [f"{v:g}" if isinstance(v, float) else str(v) for v in xs], fontsize=8)
+        ax.set_yticks(range(len(ys)), [f"{v:g}" if isinstance(v, float) else str(v) for v in ys], fontsize=8)
+        ax.set_xlabel(x)
+        ax.set_ylabel(y)
+        ax.set_title(f"{controller}: {metric}", fontsize=9)
+        fig.colorbar(im, ax=ax)
+    return _save(fig, path)
+
+
+def _slug(text: str) -> str:
+    return "".join(ch if ch.isalnum() or ch in "-_" else "_" for ch in text)
+
+
+def plot_sweep(sweep_dir: Path, metric: str, *, x: str | None = None, y: str | None = None, out_dir: Path | None = None) -> list[Path]:
+    table, axes = load_results(sweep_dir)
+    metrics = list(dict.fromkeys(table["metric"].tolist()))
+    if metric not in metrics:
+        raise ValidationError("--metric", metric, f"not in this sweep; known: {', '.join(metrics)}")
+    for option, name in (("--x", x), ("--y", y)):
+        if name is not None and name not in axes:
+            raise ValidationError(option, name, f"not an axis of this sweep; axes: {', '.join(axes)}")
+    if y is not None and (x is None or x == y):
+        raise ValidationError("--y", y, "a heat map needs --x and a different --y")
+    part = table[table["metric"] == metric]
+    out_dir = Path(out_dir) if out_dir is not None else Path(sweep_dir) / "figures"
+    if y is not None:
+        return [_heat(part, metric, x, y, out_dir / f"sweep_{_slug(metric)}_{_slug(x)}_x_{_slug(y)}.png")]
+    return [_against(part, metric, axis, out_dir / f"sweep_{_slug(metric)}_vs_{_slug(axis)}.png") for axis in ([x] if x else axes)]
