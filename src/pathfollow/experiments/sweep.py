@@ -158,9 +158,10 @@ def make_point(base: Case, values: dict[str, Any], *, reading: str | None = None
         if name != "reading":
             try:
                 case = apply_axis(case, name, value)
+            except ValidationError as exc:  # name the axis as the user wrote it
+                field = exc.field if exc.field.startswith("axis ") else f"axis {name}: {exc.field}"
+                raise ValidationError(field, exc.value, exc.allowed) from None
             except (TypeError, ValueError) as exc:
-                if isinstance(exc, ValidationError):
-                    raise
                 raise ValidationError(f"axis {name}", value, str(exc)) from None
     reading = values.get("reading", reading)
     if reading is not None:
