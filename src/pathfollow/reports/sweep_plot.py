@@ -82,8 +82,7 @@ def _heat(table, metric: str, x: str, y: str, path: Path) -> Path:
         part = table[table["controller"] == controller]
         grid = part.groupby([y, x])["value"].mean().unstack(x).reindex(index=ys, columns=xs).to_numpy(dtype=float)
         masked = np.ma.masked_invalid(grid)
-        cmap = plt.get_cmap("viridis").copy()
-        cmap.set_bad("#bbbbbb")
+        cmap = plt.get_cmap("viridis").with_extremes(bad="#bbbbbb")
         im = ax.imshow(masked, origin="lower", aspect="auto", cmap=cmap)
         for (r, c), v in np.ndenumerate(grid):
             ax.text(c, r, "-" if not math.isfinite(v) else f"{v:.3g}", ha="center", va="center", fontsize=7, color="white")
