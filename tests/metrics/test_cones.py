@@ -51,3 +51,22 @@ def test_far_cones_and_yaw():
     front = C_CLASS.cg_to_front_axle + C_CLASS.front_overhang
     assert count_cone_hits(np.zeros(1), np.zeros(1), np.array([np.pi / 2]), np.array([0.0]), np.array([front - 0.05]), C_CLASS) == 1
     assert count_cone_hits(np.zeros(1), np.zeros(1), np.array([np.pi / 2]), np.array([0.0]), np.array([front + 0.05]), C_CLASS) == 0
+
+
+def test_resampling_is_the_loop_it_replaced():
+    """resample_poses builds its parameter vectorised: bit-identical to i + arange(k)/k per interval."""
+    import numpy as np
+
+    from pathfollow.metrics.cones import MAX_STEP, resample_poses
+
+    rng = np.random.default_rng(7)
+    x = np.cumsum(rng.uniform(0.0, 0.45, 400))
+    y = rng.normal(size=400) * 0.2
+    yaw = rng.normal(size=400)
+    n_sub = np.maximum(1, np.ceil(np.hypot(np.diff(x), np.diff(y)) / MAX_STEP).astype(int))
+    u = np.concatenate([i + np.arange(k) / k for i, k in enumerate(n_sub)] + [np.array([x.size - 1.0])])
+    idx = np.arange(x.size, dtype=float)
+    px, py, pyaw = resample_poses(x, y, yaw)
+    assert px.size == n_sub.sum() + 1 > 2 * x.size
+    assert np.array_equal(px, np.interp(u, idx, x)) and np.array_equal(py, np.interp(u, idx, y))
+    assert np.array_equal(pyaw, np.interp(u, idx, np.unwrap(yaw)))

@@ -28,7 +28,11 @@ def resample_poses(x, y, yaw, max_step: float = MAX_STEP) -> tuple[np.ndarray, n
     step = np.hypot(np.diff(x), np.diff(y))
     n_sub = np.maximum(1, np.ceil(step / max_step).astype(int))
     # parameter u: sample index plus fractions inside each interval
-    u = np.concatenate([i + np.arange(k) / k for i, k in enumerate(n_sub)] + [np.array([x.size - 1.0])])
+    # (vectorised: i + j/k for j < k in interval i, the same floating-point operations as a loop)
+    start = np.repeat(np.arange(n_sub.size, dtype=float), n_sub)
+    k = np.repeat(n_sub, n_sub)
+    j = np.arange(k.size) - np.repeat(np.cumsum(n_sub) - n_sub, n_sub)
+    u = np.concatenate([start + j / k, np.array([x.size - 1.0])])
     idx = np.arange(x.size, dtype=float)
     return np.interp(u, idx, x), np.interp(u, idx, y), np.interp(u, idx, yaw)
 

@@ -1,0 +1,81 @@
+"""A 1,000-case sweep of dlc-120 with sta-rate on the dual-track plant: wall time and overhead.
+
+Axes: mass (5) x tyre (2) x friction (10) x speed (10) = 1,000 cases, run through the
+same code as `pathfollow sweep` (execute_sweep: a fresh output folder, every case
+committed as it finishes, results.parquet at the end) on the local process pool.
+
+Printed: the sweep's wall time from the call to the written tables; the cases' own
+simulation time (the simulator's wall time per case, summed); the time the workers spent
+per case (building the case, simulating, scoring); and the overhead,
+    overhead = (workers x wall time - simulation time) / simulation time,
+i.e. everything that is not simulating, on every core, against the simulation itself.
+Targets (issue 12): 1,000 cases in <= 15 s, overhead <= 10 %.
+
+    PYTHONPATH=src nice python benchmarks/bench_sweep.py [--workers 2] [--cases 1000]
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from pathfollow.experiments.case import Case
+from pathfollow.experiments.executor import precompile
+from pathfollow.experiments.sweep import sweep_points
+from pathfollow.experiments.sweep_plan import validated_points
+from pathfollow.experiments.sweep_run import execute_sweep
+
+
+def sim_wall(output) -> dict[str, float]:
+    return {"sim_wall_s": output.metrics["wall_time_s"]}
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--workers", type=int, default=2)
+    parser.add_argument("--cases", type=int, default=1000, help="1000, or fewer for a quick look (the speed axis is cut)")
+    args = parser.parse_args()
+    axes = {
+        "plant.mass": [1270.0, 1370.0, 1470.0, 1570.0, 1670.0],
+        "plant.tire": ["A", "B"],
+        "plant.friction": [float(v) for v in np.round(np.linspace(0.6, 1.0, 10), 4)],
+        "scenario.speed_kmh": [float(v) for v in np.linspace(80.0, 125.0, 10)],
+    }
+    per_speed = 100
+    axes["scenario.speed_kmh"] = axes["scenario.speed_kmh"][: max(1, args.cases // per_speed)]
+    base = Case(scenario="dlc-120", controller="sta-rate", plant="dual-track")
+    load = os.getloadavg()
+    t0 = time.perf_counter()
+    points = validated_points(sweep_points(base, axes))
+    t_plan = time.perf_counter() - t0
+    precompile([base])  # from numba's disk cache: a first run on a new install compiles once (~3 s) here
+    with tempfile.TemporaryDirectory() as tmp:
+        t1 = time.perf_counter()
+        report = execute_sweep(Path(tmp), [p.case for p in points], values=[p.values for p in points], workers=args.workers,
+                               metrics_of=sim_wall, extra_metrics=("sim_wall_s",))
+        wall = time.perf_counter() - t1
+        table = report.table
+    per_case = table.drop_duplicates("case_id")
+    sim = float(table[table["metric"] == "sim_wall_s"]["value"].sum())
+    worker = float(per_case["wall_s"].sum())
+    n = len(points)
+    overhead = (args.workers * wall - sim) / sim
+    print(f"cases: {n} (dlc-120, sta-rate, dual-track; mass x tyre x friction x speed), workers: {args.workers}, cpus: {os.cpu_count()}")
+    print(f"load average before: {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}; after: {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
+    print(f"statuses: {report.status_counts()}")
+    print(f"plan and validation of every case: {t_plan:.2f} s")
+    print(f"sweep wall time: {wall:.2f} s ({n / wall:.1f} cases/s; target 1,000 cases <= 15 s)")
+    print(f"simulation time (sum over cases): {sim:.2f} s = {1e3 * sim / n:.1f} ms per case")
+    print(f"worker time per case (build + simulate + score): {1e3 * worker / n:.1f} ms; outside the simulator {1e3 * (worker - sim) / n:.1f} ms")
+    print(f"dispatch and commit (workers x wall - worker time): {1e3 * (args.workers * wall - worker) / n:.1f} ms per case")
+    print(f"overhead: (workers x wall - simulation) / simulation = {100 * overhead:.1f} % (target <= 10 %)")
+    print(f"best possible wall time at zero overhead: {sim / args.workers:.2f} s")
+
+
+if __name__ == "__main__":
+    main()
