@@ -101,8 +101,23 @@ def test_kernels_and_mpc_solvers_are_built_once_per_worker(backend):
         assert s["status"] == "completed"
         by_pid.setdefault(s["pid"], []).append(s)
     for runs in by_pid.values():
-        # one kernel (the plant's) and one solver library per worker, the same on every case it ran
-        assert all(r["kernels"] == ["linear-single-track/rk4"] and len(r["solvers"]) == 1 and r["solvers"] == runs[0]["solvers"] for r in runs)
-        # the solver is loaded (from the disk cache) at most once per worker: every later case finds it in memory
-        assert sum(r["solver_source"] != "memory" for r in runs) <= 1
+        # what the worker holds after its first case (its plant's kernel, the MPC solver library; a forked
+        # worker may also hold what the parent had) never grows: nothing is built for a later case
+        assert "linear-single-track/rk4" in runs[0]["kernels"] and runs[0]["solvers"]
+        assert all(r["kernels"] == runs[0]["kernels"] and r["solvers"] == runs[0]["solvers"] for r in runs)
+        # the solver is loaded (from the disk cache) at most once per worker, on its first case: later ones find it in memory
         assert [r["solver_source"] for r in runs[1:]] == ["memory"] * (len(runs) - 1)
+
+
+@pytest.mark.slow
+def test_an_existing_cluster_by_its_scheduler_address(tmp_path):
+    distributed = pytest.importorskip("distributed")
+    points = _points(4)
+    cases, values = [p.case for p in points], [p.values for p in points]
+    local = comparable(execute_sweep(tmp_path / "local", cases, values=values, workers=1).table)
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=True, dashboard_address=None) as cluster:
+        remote = comparable(execute_sweep(tmp_path / "remote", cases, values=values, scheduler=cluster.scheduler_address).table)
+        assert len(cluster.scheduler.workers) == 1  # the sweep used the cluster it was given and left it running
+    pd.testing.assert_frame_equal(local, remote)
+    with pytest.raises(ValidationError, match="--scheduler"):
+        execute_sweep(tmp_path / "x", cases, scheduler="localhost:8786")
