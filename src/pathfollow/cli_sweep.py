@@ -76,9 +76,9 @@ def _backend(args: argparse.Namespace, workers: Callable) -> dict[str, Any]:
     if args.scheduler is not None and args.dask_local is not None:
         raise ValidationError("--scheduler", args.scheduler, "give --scheduler or --dask-local, not both")
     if args.scheduler is not None:
-        from pathfollow.experiments.executor_dask import check_scheduler
+        from pathfollow.experiments.executor_dask import probe_scheduler
 
-        return {"scheduler": check_scheduler(args.scheduler)}
+        return {"scheduler": probe_scheduler(args.scheduler)}
     if args.dask_local is not None:
         if not 1 <= args.dask_local <= 256:
             raise ValidationError("--dask-local", args.dask_local, "must be in [1, 256]")

@@ -33,6 +33,13 @@ def check_scheduler(address: str) -> str:
     return address
 
 
+def probe_scheduler(address: str) -> str:
+    """``address`` if a Dask scheduler answers there (checked before a sweep writes anything)."""
+    client, _ = _connect(address, None)
+    client.close(timeout=2)
+    return address
+
+
 def _connect(scheduler: str | None, n_workers: int | None):
     try:
         import dask
