@@ -70,3 +70,25 @@ def test_resampling_is_the_loop_it_replaced():
     assert px.size == n_sub.sum() + 1 > 2 * x.size
     assert np.array_equal(px, np.interp(u, idx, x)) and np.array_equal(py, np.interp(u, idx, y))
     assert np.array_equal(pyaw, np.interp(u, idx, np.unwrap(yaw)))
+
+
+def test_cone_hits_equal_a_brute_force_check_of_every_pose():
+    """The pruned search (poses sorted by x, within reach) finds exactly the cones a check of every pose finds."""
+    import numpy as np
+
+    from pathfollow.metrics.cones import cones_hit, resample_poses
+
+    rng = np.random.default_rng(3)
+    cx, cy = rng.uniform(0.0, 60.0, 40), rng.uniform(-3.0, 3.0, 40)
+    x = np.linspace(-5.0, 65.0, 300)
+    y = np.cumsum(rng.normal(0.0, 0.15, 300))
+    yaw = np.arctan2(np.gradient(y), np.gradient(x))
+    length, width, front = 4.5, 1.8, 1.9
+    px, py, pyaw = resample_poses(x, y, yaw)
+    truth = np.zeros(cx.size, dtype=bool)
+    for j in range(cx.size):
+        lon = np.cos(pyaw) * (cx[j] - px) + np.sin(pyaw) * (cy[j] - py)
+        lat = -np.sin(pyaw) * (cx[j] - px) + np.cos(pyaw) * (cy[j] - py)
+        truth[j] = np.any((lon <= front) & (lon >= front - length) & (np.abs(lat) <= 0.5 * width))
+    hit = cones_hit(x, y, yaw, cx, cy, length=length, width=width, front_from_cg=front)
+    assert 3 <= truth.sum() < cx.size and np.array_equal(hit, truth)

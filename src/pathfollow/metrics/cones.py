@@ -46,13 +46,19 @@ def cones_hit(x, y, yaw, cone_x, cone_y, *, length: float, width: float, front_f
         return hit
     px, py, pyaw = resample_poses(x, y, yaw, max_step)
     reach = math.hypot(max(front_from_cg, length - front_from_cg), 0.5 * width)
+    order = np.argsort(px, kind="stable")  # poses by x: each cone looks only at those within reach in x
+    sorted_x = px[order]
     for j in range(cx.size):
-        dx = cx[j] - px
-        dy = cy[j] - py
+        lo, hi = np.searchsorted(sorted_x, cx[j] - reach, "left"), np.searchsorted(sorted_x, cx[j] + reach, "right")
+        if lo >= hi:
+            continue
+        sel = order[lo:hi]
+        dx = cx[j] - px[sel]
+        dy = cy[j] - py[sel]
         near = dx * dx + dy * dy <= reach * reach
         if not np.any(near):
             continue
-        c, s = np.cos(pyaw[near]), np.sin(pyaw[near])
+        c, s = np.cos(pyaw[sel][near]), np.sin(pyaw[sel][near])
         lon = c * dx[near] + s * dy[near]  # cone in body axes
         lat = -s * dx[near] + c * dy[near]
         inside = (lon <= front_from_cg) & (lon >= front_from_cg - length) & (np.abs(lat) <= 0.5 * width)
