@@ -121,3 +121,11 @@ def test_an_existing_cluster_by_its_scheduler_address(tmp_path):
     pd.testing.assert_frame_equal(local, remote)
     with pytest.raises(ValidationError, match="--scheduler"):
         execute_sweep(tmp_path / "x", cases, scheduler="localhost:8786")
+
+
+def test_the_api_validates_every_case_before_dispatch(tmp_path):
+    points = sweep_points(BASE, {"scenario.speed_kmh": [60, 300]})
+    ran = []
+    with pytest.raises(ValidationError, match="scenario.speed_kmh=300"):
+        execute_sweep(tmp_path / "s", [p.case for p in points], workers=2, on_done=lambda i, c, r: ran.append(c))
+    assert ran == [] and not (tmp_path / "s").exists()

@@ -24,9 +24,10 @@ from pathlib import Path
 from typing import Any
 
 from pathfollow.errors import ValidationError
-from pathfollow.experiments.case import Case, validate_case
+from pathfollow.experiments.case import Case
 from pathfollow.experiments.spec import case_from_mapping
 from pathfollow.experiments.sweep import MODES, Point, sweep_points
+from pathfollow.experiments.sweep_run import validate_all
 
 SECTIONS = ("base", "axes", "sweep")
 SWEEP_KEYS = ("mode", "samples", "seed")
@@ -143,9 +144,5 @@ def load_plan(filename: str | Path) -> SweepPlan:
 
 def validated_points(points: list[Point]) -> list[Point]:
     """Every case resolved (names, values, scenario, path) before any runs; the first bad one names its case."""
-    for point in points:
-        try:
-            validate_case(point.case)
-        except ValidationError as exc:
-            raise ValidationError(f"case {point.case.label}: {exc.field}", exc.value, exc.allowed) from None
+    validate_all([p.case for p in points])
     return points

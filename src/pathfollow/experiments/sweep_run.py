@@ -59,6 +59,18 @@ class SweepReport:
         return [(str(r.case), float(r.wall_s)) for r in per_case.itertuples()]
 
 
+def validate_all(cases: Sequence[Case]) -> None:
+    """Resolve every case (names, values, scenario, path) before any runs; the first bad one names its case."""
+    from pathfollow.errors import ValidationError
+    from pathfollow.experiments.case import validate_case
+
+    for case in cases:
+        try:
+            validate_case(case)
+        except ValidationError as exc:
+            raise ValidationError(f"case {case.label}: {exc.field}" if case.label else exc.field, exc.value, exc.allowed) from None
+
+
 def _done_path(done_dir: Path, case: Case) -> Path:
     return done_dir / f"{case.key()}.json"
 
@@ -87,13 +99,14 @@ def execute_sweep(out_dir: Path, cases: Sequence[Case], *, values: Sequence[dict
     """
     from pathfollow.io import write_json
 
-    out_dir = Path(out_dir)
-    done_dir = out_dir / "cases"
-    done_dir.mkdir(parents=True, exist_ok=True)
-    _remove_stale_temporaries(done_dir)
     cases = list(cases)
     unique = list({c.key(): c for c in cases}.values())
+    out_dir = Path(out_dir)
+    done_dir = out_dir / "cases"
     todo = [c for c in unique if not _done_path(done_dir, c).is_file()]
+    validate_all(todo)  # nothing is dispatched (or written) unless every case to run is valid
+    done_dir.mkdir(parents=True, exist_ok=True)
+    _remove_stale_temporaries(done_dir)
     if on_start:
         on_start(len(todo), len(unique) - len(todo))
     reduce = functools.partial(case_record, metrics_of=metrics_of)
