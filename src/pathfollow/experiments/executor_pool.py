@@ -13,7 +13,7 @@ import multiprocessing as mp
 import signal
 from collections import deque
 from multiprocessing.connection import wait
-from typing import Any, Iterator, Sequence
+from typing import Iterator, Sequence
 
 from pathfollow.experiments.case import Case
 from pathfollow.experiments.executor import Outcome, Reduce, WorkerDied, run_one, transportable
