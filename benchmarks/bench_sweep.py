@@ -11,6 +11,12 @@ per case (building the case, simulating, scoring); and the overhead,
 i.e. everything that is not simulating, on every core, against the simulation itself.
 Targets (issue 12): 1,000 cases in <= 15 s, overhead <= 10 %.
 
+On a shared machine wall times stretch with the load (printed), so the same overhead is also
+given in CPU time, which the load hardly changes: the CPU time of the whole sweep (this
+process and its workers) against the simulator's CPU time per case, measured on every 25th
+case run again alone in this process (workers = the case's building, simulating, scoring and
+transfer; parent = dispatch, commits and the tables).
+
     PYTHONPATH=src nice python benchmarks/bench_sweep.py [--workers 2] [--cases 1000]
 """
 
@@ -18,13 +24,14 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
 import tempfile
 import time
 from pathlib import Path
 
 import numpy as np
 
-from pathfollow.experiments.case import Case
+from pathfollow.experiments.case import Case, resolve
 from pathfollow.experiments.executor import precompile
 from pathfollow.experiments.sweep import sweep_points
 from pathfollow.experiments.sweep_plan import validated_points
@@ -33,6 +40,25 @@ from pathfollow.experiments.sweep_run import execute_sweep
 
 def sim_wall(output) -> dict[str, float]:
     return {"sim_wall_s": output.metrics["wall_time_s"]}
+
+
+def _cpu() -> tuple[float, float]:
+    """CPU seconds of (this process, its finished workers)."""
+    own, children = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime, children.ru_utime + children.ru_stime
+
+
+def simulation_cpu(cases) -> float:
+    """Mean CPU seconds of the simulator alone per case (no building, no scoring)."""
+    from pathfollow.sim.simulator import simulate
+
+    spent = []
+    for case in cases:
+        r = resolve(case)
+        t0 = time.process_time()
+        simulate(r.path, r.controller, r.plant, case.sim, observer=r.observer, nominal_vehicle=case.nominal_vehicle, faults=list(r.faults))
+        spent.append(time.process_time() - t0)
+    return float(np.mean(spent))
 
 
 def main() -> None:
@@ -55,11 +81,14 @@ def main() -> None:
     t_plan = time.perf_counter() - t0
     precompile([base])  # from numba's disk cache: a first run on a new install compiles once (~3 s) here
     with tempfile.TemporaryDirectory() as tmp:
-        t1 = time.perf_counter()
+        c0, t1 = _cpu(), time.perf_counter()
         report = execute_sweep(Path(tmp), [p.case for p in points], values=[p.values for p in points], workers=args.workers,
                                metrics_of=sim_wall, extra_metrics=("sim_wall_s",))
-        wall = time.perf_counter() - t1
+        wall, c1 = time.perf_counter() - t1, _cpu()
         table = report.table
+    parent_cpu, worker_cpu = c1[0] - c0[0], c1[1] - c0[1]
+    cpu = parent_cpu + worker_cpu
+    sim_cpu = simulation_cpu([p.case for p in points[::10]]) * len(points)
     per_case = table.drop_duplicates("case_id")
     sim = float(table[table["metric"] == "sim_wall_s"]["value"].sum())
     worker = float(per_case["wall_s"].sum())
@@ -75,6 +104,11 @@ def main() -> None:
     print(f"dispatch and commit (workers x wall - worker time): {1e3 * (args.workers * wall - worker) / n:.1f} ms per case")
     print(f"overhead: (workers x wall - simulation) / simulation = {100 * overhead:.1f} % (target <= 10 %)")
     print(f"best possible wall time at zero overhead: {sim / args.workers:.2f} s")
+    print(f"CPU time of the sweep: {cpu:.2f} s (workers {worker_cpu:.2f} s, parent: dispatch, commits, tables {parent_cpu:.2f} s)")
+    print(f"simulator CPU time (every 10th case again alone, x {len(points)}): {sim_cpu:.2f} s = {1e3 * sim_cpu / len(points):.1f} ms per case")
+    print(f"per case: workers outside the simulator (build, score, transfer) {1e3 * (worker_cpu - sim_cpu) / n:.1f} ms CPU, parent {1e3 * parent_cpu / n:.1f} ms CPU")
+    print(f"overhead in CPU time: (sweep CPU - simulator CPU) / simulator CPU = {100 * (cpu - sim_cpu) / sim_cpu:.1f} %;"
+          f" the sweep machinery alone (parent) {100 * parent_cpu / sim_cpu:.1f} %")
 
 
 if __name__ == "__main__":

@@ -129,3 +129,17 @@ def test_the_api_validates_every_case_before_dispatch(tmp_path):
     with pytest.raises(ValidationError, match="scenario.speed_kmh=300"):
         execute_sweep(tmp_path / "s", [p.case for p in points], workers=2, on_done=lambda i, c, r: ran.append(c))
     assert ran == [] and not (tmp_path / "s").exists()
+
+
+def test_a_record_cut_short_is_not_done(tmp_path):
+    points = _points(3)
+    cases = [p.case for p in points]
+    first = execute_sweep(tmp_path, cases, values=[p.values for p in points])
+    record = tmp_path / "cases" / f"{cases[1].key()}.json"
+    record.write_text(record.read_text()[:40])  # what an OS crash may leave of a file never synced
+    (tmp_path / "cases" / ".stale.json.x.tmp").write_text("{")
+    ran = []
+    again = execute_sweep(tmp_path, cases, values=[p.values for p in points], on_done=lambda i, c, r: ran.append(c.key()))
+    assert ran == [cases[1].key()] and (again.computed, again.skipped) == (1, 2)
+    pd.testing.assert_frame_equal(comparable(first.table), comparable(again.table))
+    assert not list((tmp_path / "cases").glob(".*.tmp"))

@@ -71,6 +71,19 @@ def _context():
     return mp.get_context("fork" if "fork" in methods else "spawn")
 
 
+def _dispatch(pool: list[_Worker], queue: deque[int], cases: Sequence[Case], attempts: list[int]) -> None:
+    """Give every idle worker its next case."""
+    for w in pool:
+        if w.task is None and queue:
+            i = queue.popleft()
+            attempts[i] += 1
+            w.task = (i, cases[i])
+            try:
+                w.conn.send(w.task)
+            except OSError:  # died between cases: found dead by the next wait
+                pass
+
+
 def iter_pool(cases: Sequence[Case], *, workers: int, reduce: Reduce | None = None) -> Iterator[Outcome]:
     ctx = _context()
     queue: deque[int] = deque(range(len(cases)))
@@ -80,17 +93,10 @@ def iter_pool(cases: Sequence[Case], *, workers: int, reduce: Reduce | None = No
     clean = False
     try:
         while pending:
-            for w in pool:  # keep every idle worker busy
-                if w.task is None and queue:
-                    i = queue.popleft()
-                    attempts[i] += 1
-                    w.task = (i, cases[i])
-                    try:
-                        w.conn.send(w.task)
-                    except OSError:  # died between cases: found dead below
-                        pass
+            _dispatch(pool, queue, cases, attempts)
             busy = [w for w in pool if w.task is not None]
             ready = set(wait([w.conn for w in busy] + [w.process.sentinel for w in busy]))
+            finished = []
             for k, w in enumerate(pool):
                 if w.task is None or (w.conn not in ready and w.process.sentinel not in ready):
                     continue
@@ -101,21 +107,22 @@ def iter_pool(cases: Sequence[Case], *, workers: int, reduce: Reduce | None = No
                         message = w.conn.recv()
                     except (EOFError, OSError):
                         message = None
+                w.task = None
                 if message is not None:
-                    w.task = None
-                    pending -= 1
-                    yield Outcome(i, message[1], message[2], attempts[i])
+                    finished.append(Outcome(i, message[1], message[2], attempts[i]))
                     continue
                 # the worker died with case i: replace it, retry the case once
                 code = w.process.exitcode
-                w.task = None
                 w.stop(now=True)
                 pool[k] = _Worker(ctx, reduce)
                 if attempts[i] < MAX_ATTEMPTS:
                     queue.appendleft(i)
                 else:
-                    pending -= 1
-                    yield Outcome(i, WorkerDied(attempts[i], f"exit code {code}"), 0.0, attempts[i])
+                    finished.append(Outcome(i, WorkerDied(attempts[i], f"exit code {code}"), 0.0, attempts[i]))
+            _dispatch(pool, queue, cases, attempts)  # workers compute while the consumer commits what finished
+            for outcome in finished:
+                pending -= 1
+                yield outcome
         clean = True
     finally:  # normal end: ask workers to leave; Ctrl-C or an abandoned iteration: kill them now
         for w in pool:

@@ -19,6 +19,8 @@ import dataclasses
 import functools
 import json
 import math
+import os
+import tempfile
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
@@ -28,6 +30,8 @@ from pathfollow.metrics.registry import view
 
 SCALAR_METRICS = view("sweep")  # the metrics of the tables, declared in metrics/registry.py
 TIMING_METRICS = ("step_time_median_us", "step_time_p99_us")  # wall-clock figures: differ between runs
+_UMASK = os.umask(0)
+os.umask(_UMASK)
 FIXED_COLUMNS = ("case_id", "metric", "value", "status", "controller", "case", "error", "wall_s")
 
 
@@ -71,20 +75,40 @@ def validate_all(cases: Sequence[Case]) -> None:
             raise ValidationError(f"case {case.label}: {exc.field}" if case.label else exc.field, exc.value, exc.allowed) from None
 
 
-def _done_path(done_dir: Path, case: Case) -> Path:
-    return done_dir / f"{case.key()}.json"
-
-
-def _error_path(done_dir: Path, case: Case) -> Path:
-    return done_dir / f"{case.key()}.error.json"
-
-
 def _remove_stale_temporaries(done_dir: Path) -> None:
-    for tmp in done_dir.glob(".*.tmp"):  # left by a kill during a write (io._atomic_write)
+    for tmp in done_dir.glob(".*.tmp"):  # left by a kill during a write
         try:
             tmp.unlink()
         except OSError:
             pass
+
+
+def _commit(path: Path, record: dict[str, Any]) -> None:
+    """Write ``record`` atomically (temporary file, then rename): a kill leaves the old state or the new one.
+
+    No fsync per case (it costs more than a case on a busy disk): a file that an OS crash leaves
+    truncated does not parse, and :func:`_read` treats it as not done, so the case runs again.
+    """
+    from pathfollow.io import clean_json
+
+    text = json.dumps(clean_json(record), indent=1, allow_nan=False) + "\n"
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        os.fchmod(fd, 0o666 & ~_UMASK)  # the usual mode of new files, not mkstemp's 0600
+        with os.fdopen(fd, "w", encoding="utf-8") as fh:
+            fh.write(text)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def _read(path: Path) -> dict[str, Any] | None:
+    try:
+        record = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):  # absent, or cut short by a crash: not done
+        return None
+    return record if isinstance(record, dict) and "status" in record else None
 
 
 def execute_sweep(out_dir: Path, cases: Sequence[Case], *, values: Sequence[dict[str, Any]] | None = None, workers: int = 1,
@@ -97,13 +121,18 @@ def execute_sweep(out_dir: Path, cases: Sequence[Case], *, values: Sequence[dict
     is committed (record: the metrics and status, or an exception). Ctrl-C stops the workers
     at once and raises KeyboardInterrupt: what finished is kept.
     """
-    from pathfollow.io import write_json
-
     cases = list(cases)
-    unique = list({c.key(): c for c in cases}.values())
+    keys = [c.key() for c in cases]  # a key hashes the whole configuration: computed once per case
+    unique = dict(zip(keys, cases))
     out_dir = Path(out_dir)
     done_dir = out_dir / "cases"
-    todo = [c for c in unique if not _done_path(done_dir, c).is_file()]
+    records: dict[str, dict[str, Any]] = {}
+    for key in unique:
+        record = _read(done_dir / f"{key}.json")
+        if record is not None:
+            records[key] = record
+    todo_keys = [k for k in unique if k not in records]
+    todo = [unique[k] for k in todo_keys]
     validate_all(todo)  # nothing is dispatched (or written) unless every case to run is valid
     done_dir.mkdir(parents=True, exist_ok=True)
     _remove_stale_temporaries(done_dir)
@@ -112,18 +141,26 @@ def execute_sweep(out_dir: Path, cases: Sequence[Case], *, values: Sequence[dict
     reduce = functools.partial(case_record, metrics_of=metrics_of)
     errors = 0
     for outcome in iter_cases(todo, workers=workers, reduce=reduce, scheduler=scheduler, dask_local=dask_local):
-        case, result = todo[outcome.index], outcome.result
-        base = {"label": case.label, "key": case.key(), "wall_s": outcome.wall_s, "attempts": outcome.attempts, **run_record(case)}
+        case, key, result = todo[outcome.index], todo_keys[outcome.index], outcome.result
+        base = {"label": case.label, "key": key, "wall_s": outcome.wall_s, "attempts": outcome.attempts, **run_record(case)}
         if isinstance(result, BaseException):
             errors += 1
             kind = "infrastructure" if isinstance(result, INFRASTRUCTURE_ERRORS) else "case"
-            write_json(_error_path(done_dir, case), {**base, "status": "error", "error": f"{type(result).__name__}: {result}", "error_kind": kind})
+            record = {**base, "status": "error", "error": f"{type(result).__name__}: {result}", "error_kind": kind}
+            _commit(done_dir / f"{key}.error.json", record)
         else:
-            write_json(_done_path(done_dir, case), {**base, **result})
-            _error_path(done_dir, case).unlink(missing_ok=True)
+            record = {**base, **result}
+            _commit(done_dir / f"{key}.json", record)
+            (done_dir / f"{key}.error.json").unlink(missing_ok=True)
+        records[key] = record
         if on_done:
             on_done(outcome.index, case, result)
-    rows, table = write_tables(out_dir, cases, values, extra_metrics)
+    for key in unique:  # errors of earlier runs that were not run again now (cannot happen unless interrupted)
+        if key not in records:
+            record = _read(done_dir / f"{key}.error.json")
+            if record is not None:
+                records[key] = record
+    rows, table = write_tables(out_dir, cases, values, extra_metrics, records=records, keys=keys)
     return SweepReport(rows, table, len(unique), len(todo), len(unique) - len(todo), errors, out_dir)
 
 
@@ -143,13 +180,6 @@ def _float(value: Any) -> float:
         return math.nan
 
 
-def _load(done_dir: Path, case: Case) -> dict[str, Any] | None:
-    for path in (_done_path(done_dir, case), _error_path(done_dir, case)):
-        if path.is_file():
-            return json.loads(path.read_text())
-    return None
-
-
 def _column(values: list[Any]) -> list[Any]:
     """An axis column of one type (Parquet needs it): mixed values become text."""
     kinds = {type(v) for v in values if v is not None}
@@ -158,18 +188,18 @@ def _column(values: list[Any]) -> list[Any]:
     return [None if v is None else (json.dumps(v) if isinstance(v, (list, tuple, dict)) else str(v)) for v in values]
 
 
-def write_tables(out_dir: Path, cases: Sequence[Case], values: Sequence[dict[str, Any]] | None, extra_metrics: Sequence[str] = ()):
-    """``results.csv`` and ``results.parquet`` from the committed records of ``cases`` (those not run yet are left out)."""
+def write_tables(out_dir: Path, cases: Sequence[Case], values: Sequence[dict[str, Any]] | None, extra_metrics: Sequence[str] = (), *,
+                 records: dict[str, dict[str, Any]], keys: Sequence[str]):
+    """``results.csv`` and ``results.parquet`` from the records of ``cases`` by key (cases without one are left out)."""
     import pandas as pd
 
     from pathfollow.io import write_frame_csv, write_frame_parquet
 
-    done_dir = Path(out_dir) / "cases"
     metrics = tuple(SCALAR_METRICS) + tuple(m for m in extra_metrics if m not in SCALAR_METRICS)
     axis_names = list(values[0]) if values else []
     rows, tidy = [], []
     for k, case in enumerate(cases):
-        rec = _load(done_dir, case)
+        rec = records.get(keys[k])
         if rec is None:
             continue
         for metric in ("status",) + metrics:
