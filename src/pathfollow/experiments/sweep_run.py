@@ -91,7 +91,7 @@ def _commit(path: Path, record: dict[str, Any]) -> None:
     """
     from pathfollow.io import clean_json
 
-    text = json.dumps(clean_json(record), indent=1, allow_nan=False) + "\n"
+    text = json.dumps(clean_json(record), allow_nan=False) + "\n"  # no indent: the C encoder, 10x faster
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
         os.fchmod(fd, 0o666 & ~_UMASK)  # the usual mode of new files, not mkstemp's 0600
