@@ -101,7 +101,7 @@ def cmd_sweep(args: argparse.Namespace, case_from_args: Callable, workers: Calla
         report = execute_sweep(out, [p.case for p in points], values=[p.values for p in points], on_done=prog, on_start=prog.start, **backend)
     except KeyboardInterrupt:
         prog.stop()
-        print(f"pathfollow: interrupted: {prog.done} more case(s) finished and kept in {out / 'cases'}; resume with: {resume}", file=sys.stderr)
+        print(f"pathfollow: interrupted: {prog.done} case(s) finished in this run, kept with the earlier ones in {out / 'cases'}; resume with: {resume}", file=sys.stderr)
         return 130
     prog.stop()
     _summary(report)
