@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import functools
+import shlex
 import sys
 import time
 from pathlib import Path
@@ -96,7 +97,7 @@ def cmd_sweep(args: argparse.Namespace, case_from_args: Callable, workers: Calla
     out = Path(args.out)
     write_json(out / "sweep.json", {**plan, "n_cases": len(points), "version": __version__})
     prog = SweepProgress(len(points))
-    resume = f"pathfollow {' '.join(sys.argv[1:])}" if sys.argv[1:2] == ["sweep"] else f"the same sweep command with --out {out}"
+    resume = f"pathfollow {shlex.join(sys.argv[1:])}" if sys.argv[1:2] == ["sweep"] else f"the same sweep command with --out {out}"
     try:
         report = execute_sweep(out, [p.case for p in points], values=[p.values for p in points], on_done=prog, on_start=prog.start, **backend)
     except KeyboardInterrupt:
