@@ -143,3 +143,16 @@ def test_a_record_cut_short_is_not_done(tmp_path):
     assert ran == [cases[1].key()] and (again.computed, again.skipped) == (1, 2)
     pd.testing.assert_frame_equal(comparable(first.table), comparable(again.table))
     assert not list((tmp_path / "cases").glob(".*.tmp"))
+
+
+@pytest.mark.slow
+def test_a_dying_dask_worker_is_retried_once_then_an_error(tmp_path):
+    pytest.importorskip("distributed")
+    cases = [p.case for p in _points()]
+    victim = cases[1].label
+    once = functools.partial(executor_probes.die_on, label=victim, marker=str(tmp_path / "died"))
+    results = run_cases(cases, dask_local=2, reduce=once)
+    assert [r["status"] for r in results] == ["completed"] * 4 and (tmp_path / "died").exists()
+    results = run_cases(cases, dask_local=2, reduce=functools.partial(executor_probes.die_on, label=victim))
+    assert isinstance(results[1], WorkerDied) and "KilledWorker" in str(results[1])
+    assert [r["status"] for k, r in enumerate(results) if k != 1] == ["completed"] * 3
