@@ -76,6 +76,8 @@ def _points(args: argparse.Namespace, case_from_args: Callable, case_defaults: d
 def _backend(args: argparse.Namespace, workers: Callable) -> dict[str, Any]:
     if args.scheduler is not None and args.dask_local is not None:
         raise ValidationError("--scheduler", args.scheduler, "give --scheduler or --dask-local, not both")
+    if args.workers is not None and (args.scheduler is not None or args.dask_local is not None):
+        raise ValidationError("--workers", args.workers, "local pool size: not with --scheduler or --dask-local (the cluster has its workers)")
     if args.scheduler is not None:
         from pathfollow.experiments.executor_dask import probe_scheduler
 

@@ -113,6 +113,8 @@ def test_a_bad_axis_value_is_refused_before_anything_runs(tmp_path, capsys):
     assert main(["sweep", str(plan), "--mass", "1500", "--out", str(out)]) == 2
     assert "--mass" in capsys.readouterr().err
     assert main(["sweep", str(plan), "--out", str(out), "--dask-local", "0"]) == 2
+    assert main(["sweep", str(plan), "--out", str(out), "--dask-local", "2", "--workers", "2"]) == 2
+    assert "--workers" in capsys.readouterr().err
     assert not out.exists()
 
 
