@@ -51,3 +51,44 @@ def test_far_cones_and_yaw():
     front = C_CLASS.cg_to_front_axle + C_CLASS.front_overhang
     assert count_cone_hits(np.zeros(1), np.zeros(1), np.array([np.pi / 2]), np.array([0.0]), np.array([front - 0.05]), C_CLASS) == 1
     assert count_cone_hits(np.zeros(1), np.zeros(1), np.array([np.pi / 2]), np.array([0.0]), np.array([front + 0.05]), C_CLASS) == 0
+
+
+def test_resampling_is_the_loop_it_replaced():
+    """resample_poses builds its parameter vectorised: bit-identical to i + arange(k)/k per interval."""
+    import numpy as np
+
+    from pathfollow.metrics.cones import MAX_STEP, resample_poses
+
+    rng = np.random.default_rng(7)
+    x = np.cumsum(rng.uniform(0.0, 0.45, 400))
+    y = rng.normal(size=400) * 0.2
+    yaw = rng.normal(size=400)
+    n_sub = np.maximum(1, np.ceil(np.hypot(np.diff(x), np.diff(y)) / MAX_STEP).astype(int))
+    u = np.concatenate([i + np.arange(k) / k for i, k in enumerate(n_sub)] + [np.array([x.size - 1.0])])
+    idx = np.arange(x.size, dtype=float)
+    px, py, pyaw = resample_poses(x, y, yaw)
+    assert px.size == n_sub.sum() + 1 > 2 * x.size
+    assert np.array_equal(px, np.interp(u, idx, x)) and np.array_equal(py, np.interp(u, idx, y))
+    assert np.array_equal(pyaw, np.interp(u, idx, np.unwrap(yaw)))
+
+
+def test_cone_hits_equal_a_brute_force_check_of_every_pose():
+    """The pruned search (poses sorted by x, within reach) finds exactly the cones a check of every pose finds."""
+    import numpy as np
+
+    from pathfollow.metrics.cones import cones_hit, resample_poses
+
+    rng = np.random.default_rng(3)
+    cx, cy = rng.uniform(0.0, 60.0, 40), rng.uniform(-3.0, 3.0, 40)
+    x = np.linspace(-5.0, 65.0, 300)
+    y = np.cumsum(rng.normal(0.0, 0.15, 300))
+    yaw = np.arctan2(np.gradient(y), np.gradient(x))
+    length, width, front = 4.5, 1.8, 1.9
+    px, py, pyaw = resample_poses(x, y, yaw)
+    truth = np.zeros(cx.size, dtype=bool)
+    for j in range(cx.size):
+        lon = np.cos(pyaw) * (cx[j] - px) + np.sin(pyaw) * (cy[j] - py)
+        lat = -np.sin(pyaw) * (cx[j] - px) + np.cos(pyaw) * (cy[j] - py)
+        truth[j] = np.any((lon <= front) & (lon >= front - length) & (np.abs(lat) <= 0.5 * width))
+    hit = cones_hit(x, y, yaw, cx, cy, length=length, width=width, front_from_cg=front)
+    assert 3 <= truth.sum() < cx.size and np.array_equal(hit, truth)
