@@ -36,16 +36,21 @@ _PACKAGE = Path(__file__).resolve().parents[1]
 # compiled code may be built from anything at or below the simulator (models, tyres,
 # parameters, paths, the Measurement layout in controllers/base.py, units): every file
 # of the package but the layers above it
-_ABOVE_SIM = ("metrics", "experiments", "reports", "analysis", "cli.py", "cli_experiments.py", "io.py")
+_ABOVE_SIM = ("metrics", "experiments", "reports", "analysis", "testing", "envs", "fmi_export", "io.py")
 
 @functools.lru_cache(maxsize=None)
 def _digest(path: str) -> str:
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
+def _above_sim(top: str) -> bool:
+    """Modules layered above the simulator cannot change compiled code (every cli_*.py among them)."""
+    return top in _ABOVE_SIM or top.startswith("cli")
+
+
 @functools.lru_cache(maxsize=None)
 def _package_files() -> tuple[str, ...]:
-    files = (f for f in _PACKAGE.rglob("*.py") if f.relative_to(_PACKAGE).parts[0] not in _ABOVE_SIM)
+    files = (f for f in _PACKAGE.rglob("*.py") if not _above_sim(f.relative_to(_PACKAGE).parts[0]))
     return tuple(sorted(str(f) for f in files))
 
 
