@@ -41,17 +41,42 @@ def _finite(option: str, value: float | None, *, positive: bool = False, non_neg
         (checks.positive if positive else checks.non_negative if non_negative else checks.finite)(option, value)
 
 
+def _assignments(option: str, texts: Sequence[str], *, numbers: bool = False) -> dict[str, Any]:
+    """NAME=VALUE options (repeatable) as a dict; a name given twice is an error."""
+    out: dict[str, Any] = {}
+    for text in texts:
+        name, value = _parse_assignment(text, option)
+        if name in out:
+            raise ValidationError(option, text, f"{name} given twice (once is enough)")
+        if numbers:
+            try:
+                value = float(value)
+            except ValueError:
+                raise ValidationError(f"{option} {name}", value, "must be a number (SI units)") from None
+            _finite(f"{option} {name}", value)
+        out[name] = value
+    return out
+
+
 def _add_case_options(p: argparse.ArgumentParser, *, controller: bool = True) -> None:
     src = p.add_mutually_exclusive_group(required=True)
     src.add_argument("--scenario", help="built-in scenario name (see `pathfollow scenario list`)")
-    src.add_argument("--path", dest="path_file", help="reference path CSV with columns x, y and optional v (km/h)")
-    if controller:
-        src.add_argument("--spec", help="TOML case spec (SI units; unknown keys are errors); other options may not be given with it")
+    src.add_argument("--path", dest="path_file", help="reference path CSV: columns x, y (m) and v_mps (m/s) or v_kmh (km/h); a bare v is km/h")
+    src.add_argument("--spec", help="TOML case spec (SI units; unknown keys are errors); other options may not be given with it")
+    p.add_argument("--cones", dest="cones_file", metavar="FILE", help="cones CSV (x, y, side, gate, section) for --path; default: cones.csv beside the path, if there is one")
+    p.add_argument("--smooth-path", dest="smooth_path", type=float, nargs="?", const=0.2, metavar="TOL_M",
+                   help="smooth the path before the run, moving no point more than TOL_M (m, default 0.2)")
     p.add_argument("--speed-kmh", type=float, help="constant speed (km/h): overrides the scenario's or the CSV's")
     if controller:
         p.add_argument("--controller", help="controller name (see `pathfollow controllers`); required unless --spec")
         p.add_argument("--gain", action="append", default=[], metavar="NAME=VALUE", help="change a controller parameter (repeatable)")
     p.add_argument("--plant", default="dual-track", help="plant model: dual-track (default), nonlinear-single-track, linear-single-track")
+    p.add_argument("--vehicle", action="append", default=[], metavar="NAME=VALUE",
+                   help="change a true (plant) vehicle parameter, SI units, e.g. mass=1470, max_steer_rate=17.45 (repeatable; names as in the spec's [vehicle])")
+    p.add_argument("--nominal", action="append", default=[], metavar="NAME=VALUE",
+                   help="change a design (controller) vehicle parameter, SI units (repeatable)")
+    p.add_argument("--reading", help="the paper's set-up read as in `reproduce`: eq14 (both limits of eq. 14), no-rate-limit (angle limit only), "
+                   "matched-tyres (eq14, plant tyres matched to Table I); default: the case as given")
     p.add_argument("--mass", type=float, help="true vehicle mass (kg); the controller keeps the nominal 1270 kg")
     p.add_argument("--tire", default="A", help="plant tyre: A (215/55 R17, default) or B (185/65 R15)")
     p.add_argument("--mu", type=float, help="road friction coefficient (default 0.85)")
@@ -61,13 +86,29 @@ def _add_case_options(p: argparse.ArgumentParser, *, controller: bool = True) ->
     p.add_argument("--control-dt", type=float, default=0.01, help="controller sample period (s)")
     p.add_argument("--seed", type=int, default=0, help="seed of every random stream")
     p.add_argument("--true-beta", action="store_true", help="controllers get the true sideslip instead of the observer's estimate")
-    p.add_argument("--observer", default="sto", help="sideslip observer for controllers that need beta (default sto)")
-    p.add_argument("--fault", action="append", default=[], metavar="NAME[:PARAM=VALUE,...]", help="inject a fault (repeatable; see `pathfollow faults`)")
+    p.add_argument("--observer", default="sto", help="sideslip observer for controllers that need beta (default sto; none: no observer)")
+    p.add_argument("--fault", action="append", default=[], metavar="NAME[:PARAM=VALUE,...]", help="inject a fault (repeatable; see `pathfollow faults list`)")
     p.add_argument("--steer-lag", type=float, help="steering actuator time constant (s)")
 
 
 def _case_from_args(args: argparse.Namespace, controller: str | None = None):
-    """The case the options spell, in spec names and units (km/h) like a TOML spec."""
+    """The case the options spell, in spec names and units (km/h) like a TOML spec, under ``--reading``."""
+    case = _plain_case_from_args(args, controller)
+    reading = getattr(args, "reading", None)
+    if reading is not None:
+        from pathfollow.experiments.readings import apply_reading
+
+        changed = apply_reading(case, reading)
+        for what, before, after in (("--vehicle", case.vehicle, changed.vehicle), ("--nominal", case.nominal_vehicle, changed.nominal_vehicle)):
+            given = _assignments(what, getattr(args, what[2:], []))
+            clash = [n for n in given if getattr(before, n, None) != getattr(after, n, None)]
+            if clash:
+                raise ValidationError("--reading", reading, f"sets {clash[0]}, also given by {what}: give one")
+        case = changed
+    return case
+
+
+def _plain_case_from_args(args: argparse.Namespace, controller: str | None = None):
     from pathfollow.experiments.case import case_from_user
 
     if getattr(args, "spec", None):
@@ -85,9 +126,16 @@ def _case_from_args(args: argparse.Namespace, controller: str | None = None):
     _finite("--plant-dt", args.plant_dt, positive=True)
     _finite("--control-dt", args.control_dt, positive=True)
     _finite("--steer-lag", args.steer_lag, non_negative=True)
+    _finite("--smooth-path", args.smooth_path, positive=True)
     if args.seed < 0:
         raise ValidationError("--seed", args.seed, "must be >= 0")
-    vehicle = {name: value for name, value in (("mass", args.mass), ("friction", args.mu), ("steering_time_constant", args.steer_lag)) if value is not None}
+    vehicle = _assignments("--vehicle", args.vehicle, numbers=True)
+    for name, option in (("mass", "--mass"), ("friction", "--mu"), ("steering_time_constant", "--steer-lag")):
+        value = getattr(args, option[2:].replace("-", "_"))
+        if value is not None:
+            if name in vehicle:
+                raise ValidationError(option, value, f"also given as --vehicle {name}=...: give one")
+            vehicle[name] = value
     sim = {
         "plant_dt": args.plant_dt,
         "control_dt": args.control_dt,
@@ -96,8 +144,6 @@ def _case_from_args(args: argparse.Namespace, controller: str | None = None):
         "seed": args.seed,
         "use_true_beta": bool(args.true_beta),
     }
-    if args.path_file is not None and not Path(args.path_file).is_file():
-        raise ValidationError("--path", args.path_file, "file does not exist")
     tire = str(args.tire).upper() if str(args.tire).upper() in ("A", "B") else args.tire
     data = {
         "scenario": args.scenario,
@@ -107,12 +153,33 @@ def _case_from_args(args: argparse.Namespace, controller: str | None = None):
         "gains": dict(_parse_assignment(g, "--gain") for g in getattr(args, "gain", [])),
         "plant": args.plant,
         "vehicle": vehicle,
+        "nominal_vehicle": _assignments("--nominal", args.nominal, numbers=True),
         "tire": tire,
         "observer": None if str(args.observer).lower() == "none" else args.observer,
         "sim": sim,
         "faults": list(args.fault),
+        "cones_file": _cones_file(args),
+        "path_smoothing": args.smooth_path,
     }
     return case_from_user(data)
+
+
+def _cones_file(args: argparse.Namespace) -> str | None:
+    """``--cones``, or ``cones.csv`` beside ``--path`` (said in a line on stderr)."""
+    if args.path_file is not None and not Path(args.path_file).is_file():
+        raise ValidationError("--path", args.path_file, "file does not exist")
+    if args.cones_file is not None:
+        if args.path_file is None:
+            raise ValidationError("--cones", args.cones_file, "goes with --path (a scenario brings its own cones)")
+        if not Path(args.cones_file).is_file():
+            raise ValidationError("--cones", args.cones_file, "file does not exist")
+        return args.cones_file
+    if args.path_file is not None:
+        beside = Path(args.path_file).parent / "cones.csv"
+        if beside.is_file() and beside.resolve() != Path(args.path_file).resolve():
+            print(f"pathfollow: cones from {beside} (beside the path; --cones FILE for others)", file=sys.stderr)
+            return str(beside)
+    return None
 
 
 def _fmt(value: Any, digits: int = 4) -> str:
@@ -165,10 +232,13 @@ def cmd_controllers(args: argparse.Namespace) -> int:
 
         print(json.dumps(clean_json(out), indent=2))
         return 0
+    params = [p for e in out for p in e["parameters"]]
+    widths = [max([len(h)] + [len(cell(p)) for p in params]) for h, cell in (("parameter", lambda p: p["name"]), ("default", lambda p: _fmt(p["default"])), ("unit", lambda p: p["unit"]))]
     for entry in out:
-        print(f"{entry['name']}: {entry['description']}")
+        print(f"{entry['name']}{' (needs beta)' if entry['needs_beta'] else ''}: {entry['description']}")
+        print(f"    {'parameter':<{widths[0]}}  {'default':>{widths[1]}}  {'unit':<{widths[2]}}  meaning")
         for prm in entry["parameters"]:
-            print(f"    {prm['name']:<24} {_fmt(prm['default']):>12} {prm['unit']:<10} {prm['doc']}")
+            print(f"    {prm['name']:<{widths[0]}}  {_fmt(prm['default']):>{widths[1]}}  {prm['unit']:<{widths[2]}}  {prm['doc']}")
         print()
     return 0
 
@@ -221,12 +291,13 @@ def cmd_scenario(args: argparse.Namespace) -> int:
     from pathfollow.io import write_frame_csv
 
     out = Path(args.out)
-    write_frame_csv(out / "path.csv", scenario.path.to_frame())
-    written = [out / "path.csv"]
+    # every digit of the samples: `run --path out/path.csv` replays the scenario on the same path
+    write_frame_csv(out / "path.csv", scenario.path.to_frame(), float_format="%.17g")
+    written = [f"{out / 'path.csv'} (s, x, y in m, heading in rad, kappa in 1/m, v_mps in m/s)"]
     if scenario.cones is not None:
-        write_frame_csv(out / "cones.csv", scenario.cones_frame())
-        written.append(out / "cones.csv")
-    print("wrote " + ", ".join(str(w) for w in written))
+        write_frame_csv(out / "cones.csv", scenario.cones_frame(), float_format="%.17g")
+        written.append(f"{out / 'cones.csv'} ({len(scenario.cones)} cones)")
+    print("wrote " + " and ".join(written))
     return 0
 
 
@@ -249,28 +320,28 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_run)
 
     p = sub.add_parser("controllers", help="list controllers with their parameters, defaults and units")
-    p.add_argument("--json", action="store_true")
+    p.add_argument("--json", action="store_true", help="machine-readable output")
     p.set_defaults(func=cmd_controllers)
 
     p = sub.add_parser("metrics", help="list every metric with its unit, aggregate and description")
-    p.add_argument("--json", action="store_true")
+    p.add_argument("--json", action="store_true", help="machine-readable output")
     p.set_defaults(func=cmd_metrics)
 
     p = sub.add_parser("gains", help="check the STA gains against the stability conditions")
     for name, doc in (("k1", "STA gain k1"), ("k2", "STA gain k2"), ("lambda1", "Lyapunov P parameter lambda1"), ("lambda2", "Lyapunov P parameter lambda2"), ("xi-plus", "perturbation bound xi+")):
         p.add_argument(f"--{name}", type=float, dest=name.replace("-", "_"), help=doc)
     p.add_argument("--sta-rate-gain", action="append", default=[], metavar="NAME=VALUE", help="sta-rate parameter for its section (repeatable)")
-    p.add_argument("--json", action="store_true")
+    p.add_argument("--json", action="store_true", help="machine-readable output")
     p.set_defaults(func=cmd_gains)
 
     p = sub.add_parser("scenario", help="list or export scenarios")
     ssub = p.add_subparsers(dest="scenario_command", required=True, parser_class=_Parser)
     q = ssub.add_parser("list", help="list scenarios")
-    q.add_argument("--json", action="store_true")
-    q = ssub.add_parser("export", help="write DIR/path.csv (and DIR/cones.csv)")
-    q.add_argument("name")
+    q.add_argument("--json", action="store_true", help="machine-readable output")
+    q = ssub.add_parser("export", help="write DIR/path.csv (s, x, y, heading, kappa, v_mps) and DIR/cones.csv; `run --path DIR/path.csv` replays it")
+    q.add_argument("name", help="scenario name (see `pathfollow scenario list`)")
     q.add_argument("--param", action="append", default=[], metavar="NAME=VALUE", help="scenario parameter (repeatable)")
-    q.add_argument("--out", required=True)
+    q.add_argument("--out", required=True, help="output directory")
     p.set_defaults(func=cmd_scenario)
 
     _add_experiment_commands(sub)
@@ -284,11 +355,23 @@ def _add_experiment_commands(sub) -> None:
     add_commands(sub, _add_case_options, _case_from_args, _print_table)
 
 
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """Warnings from the layers below as one line each, without the source location."""
+    print(f"pathfollow: warning: {message}", file=sys.stderr if file is None else file, flush=True)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
+    import warnings
+
     parser = build_parser()
     args = parser.parse_args(argv)
+    warnings.showwarning = _show_warning
     try:
-        return int(args.func(args) or 0)
+        code = int(args.func(args) or 0)
+        sys.stdout.flush()  # here, not at exit: a closed pipe is caught below
+        return code
+    except BrokenPipeError:
+        return _closed_pipe()
     except ValidationError as exc:
         print(f"pathfollow: error: {exc}", file=sys.stderr)
         return 2
@@ -301,6 +384,20 @@ def main(argv: Sequence[str] | None = None) -> int:
         traceback.print_exc()
         print(f"pathfollow: internal error: {type(exc).__name__}: {exc}", file=sys.stderr)
         return 1
+
+
+def _closed_pipe() -> int:
+    """The reader went away (``pathfollow run ... | head``): stop quietly, exit 0.
+
+    stdout is pointed at /dev/null so the interpreter's final flush cannot raise again.
+    """
+    import os
+
+    try:
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+    except (OSError, ValueError):
+        pass
+    return 0
 
 
 if __name__ == "__main__":

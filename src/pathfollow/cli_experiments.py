@@ -126,9 +126,13 @@ def cmd_faults(args: argparse.Namespace, h: CliHelpers) -> int:
     from pathfollow.sim.faults import describe_faults
 
     if args.faults_command == "list":
-        for entry in describe_faults():
-            params = ", ".join(f"{q['name']}={q['default']!r} {q['unit']}".strip() for q in entry["parameters"])
-            print(f"{entry['name']:<13} {params}")
+        entries = describe_faults()
+        rows = [{"fault": e["name"] if i == 0 else "", "parameter": q["name"], "default": _default(q["default"]), "unit": q["unit"], "meaning": q["doc"]}
+                for e in entries for i, q in enumerate(e["parameters"])]
+        h.print_table(rows, ["fault", "parameter", "default", "unit", "meaning"])
+        print("\nSI: the unit of the signal the fault acts on (rad, rad/s, m, m/s). Sentinels: sensor-noise std < 0 (default -1) means "
+              "each signal's typical noise level times scale; mu-step length_m 1e9 means to the end of the path. "
+              "Give a fault as NAME or NAME:PARAM=VALUE,... (e.g. --fault sensor-noise:std=0.01,signal=yaw_rate)")
         return 0
     from pathfollow.experiments.fault_matrix import fault_matrix, write_fault_matrix_markdown
 
@@ -142,6 +146,12 @@ def cmd_faults(args: argparse.Namespace, h: CliHelpers) -> int:
     for r in crashed:
         print(f"  crashed: {r['controller']} x {r['fault']}: {r.get('error')}")
     return 1 if crashed else 0
+
+def _default(value) -> str:
+    if isinstance(value, float):
+        return f"{value:.6g}"
+    return str(value)
+
 
 def cmd_sweep(args: argparse.Namespace, h: CliHelpers) -> int:
     from pathfollow.experiments.case import validate_case
@@ -159,45 +169,48 @@ def cmd_sweep(args: argparse.Namespace, h: CliHelpers) -> int:
     return 0
 
 
+WORKERS_HELP = "worker processes (default: up to 2, one per core)"
+
+
 def add_commands(sub, add_case_options: Callable, case_from_args: Callable, print_table: Callable) -> None:
     h = CliHelpers(case_from_args, print_table)
     p = sub.add_parser("compare", help="compare controllers on one scenario (table, runs, figures)")
     add_case_options(p, controller=False)
-    p.add_argument("--controllers", default="stanley,smc,mpc,sta", help="comma-separated controller names")
-    p.add_argument("--out", required=True)
-    p.add_argument("--workers", type=int, help="worker processes (default: up to 2)")
+    p.add_argument("--controllers", default="stanley,smc,mpc,sta", help="comma-separated controller names (default stanley,smc,mpc,sta)")
+    p.add_argument("--out", required=True, help="output directory: table.csv/.json/.md, runs/<controller>/, figures/")
+    p.add_argument("--workers", type=int, help=WORKERS_HELP)
     p.set_defaults(func=functools.partial(cmd_compare, h=h))
 
     p = sub.add_parser("robustness", help="each controller on six plants (mass x tyre): Per (Table V), Fig. 15")
     add_case_options(p, controller=False)
-    p.add_argument("--controllers", default="stanley,smc,mpc,sta")
-    p.add_argument("--out", required=True)
-    p.add_argument("--workers", type=int)
+    p.add_argument("--controllers", default="stanley,smc,mpc,sta", help="comma-separated controller names (default stanley,smc,mpc,sta)")
+    p.add_argument("--out", required=True, help="output directory: table.csv (Per per controller), variants.csv, runs/, figures/iwpei_bars.png")
+    p.add_argument("--workers", type=int, help=WORKERS_HELP)
     p.set_defaults(func=functools.partial(cmd_robustness, h=h))
 
     p = sub.add_parser("sweep", help="run a case over a grid of parameters by dotted name (resumable)")
     add_case_options(p)
     p.add_argument("--param", action="append", default=[], metavar="NAME=v1,v2|start:stop:count", help="axis by dotted name: plant.mass, controller.k1, sim.control_dt, scenario.speed_kmh (repeatable)")
     p.add_argument("--zip", action="store_true", help="zip the axes instead of taking their product")
-    p.add_argument("--out", required=True)
-    p.add_argument("--workers", type=int)
+    p.add_argument("--out", required=True, help="output directory: results.csv (one row per case and metric), cases/ (finished cases, skipped on a re-run)")
+    p.add_argument("--workers", type=int, help=WORKERS_HELP)
     p.set_defaults(func=functools.partial(cmd_sweep, h=h))
 
     p = sub.add_parser("faults", help="list faults, or run every controller x every fault")
-    fsub = p.add_subparsers(dest="faults_command", required=True)
+    fsub = p.add_subparsers(dest="faults_command", required=True, parser_class=type(p))
     fsub.add_parser("list", help="every fault with its parameters and defaults")
     q = fsub.add_parser("matrix", help="every controller x every fault on a scenario; writes a markdown table")
-    q.add_argument("--scenario", default="dlc-120")
+    q.add_argument("--scenario", default="dlc-120", help="built-in scenario every run drives (default dlc-120)")
     q.add_argument("--controllers", help="comma-separated (default: every registered controller)")
     q.add_argument("--faults", help="comma-separated fault specs (default: every fault with its defaults)")
-    q.add_argument("--out", default="docs/fault-matrix.md")
-    q.add_argument("--workers", type=int)
+    q.add_argument("--out", default="docs/fault-matrix.md", help="markdown file written (default docs/fault-matrix.md)")
+    q.add_argument("--workers", type=int, help=WORKERS_HELP)
     p.set_defaults(func=functools.partial(cmd_faults, h=h))
 
     p = sub.add_parser("reproduce", help="regenerate Tables III-V and Figures 7-15 beside the paper's numbers")
     p.add_argument("--out", default="results/reproduce", help="output directory (default results/reproduce)")
     p.add_argument("--quick", action="store_true", help="shorter runs and fewer variants (under 2 minutes)")
-    p.add_argument("--workers", type=int)
+    p.add_argument("--workers", type=int, help=WORKERS_HELP)
     p.set_defaults(func=functools.partial(cmd_reproduce, h=h))
 
     from pathfollow.cli_stability import add_command as add_stability_command

@@ -7,7 +7,7 @@ import math
 from pathlib import Path
 from typing import Callable
 
-from pathfollow.errors import ValidationError
+from pathfollow.errors import ValidationError, unknown_name
 
 SUMMARY_PRINT = ["controller", "grid", "road", "n_cells", "n_completed", "n_green", "green_share", "n_target", "green_share_target"]
 
@@ -55,7 +55,7 @@ def add_command(sub, print_table: Callable, progress: Callable, workers: Callabl
 
         names = check_controllers(args.controllers.split(","))
         if args.plant not in model_names():
-            raise ValidationError("--plant", args.plant, f"unknown plant model; known: {', '.join(model_names())}")
+            raise unknown_name("--plant", args.plant, "plant model", model_names())
         check_reading(args.reading)
         if args.mu is not None and not (math.isfinite(args.mu) and 0.0 < args.mu <= 1.5):
             raise ValidationError("--mu", args.mu, "must be in (0, 1.5]")

@@ -17,3 +17,23 @@ class ValidationError(ValueError):
         self.value = value
         self.allowed = allowed
         super().__init__(f"invalid {field}={value!r}: {allowed}")
+
+
+def did_you_mean(value: Any, known) -> str:
+    """``"did you mean 'x'? "`` for the closest known name (difflib), or ``""``."""
+    import difflib
+
+    if not isinstance(value, str):
+        return ""
+    close = difflib.get_close_matches(value, [str(k) for k in known], n=1, cutoff=0.6)
+    if not close:
+        close = difflib.get_close_matches(value.lower(), [str(k).lower() for k in known], n=1, cutoff=0.6)
+        close = [k for k in known if str(k).lower() == close[0]] if close else []
+    return f"did you mean {close[0]!r}? " if close else ""
+
+
+def unknown_name(field: str, value: Any, what: str, known, *, sort: bool = False, name: str | None = None) -> ValidationError:
+    """The one error for a name not in a table: the closest to ``name`` (default ``value``), then every known one."""
+    names = [str(k) for k in known]
+    listed = ", ".join(sorted(names) if sort else names) or "(none)"
+    return ValidationError(field, value, f"unknown {what}; {did_you_mean(value if name is None else name, names)}known: {listed}")

@@ -72,10 +72,10 @@ def write_json(path: Path, data: Any) -> None:
     write_text(path, json.dumps(clean_json(data), indent=2, allow_nan=False) + "\n")
 
 
-def write_frame_csv(path: Path, frame) -> None:
-    """Write a pandas DataFrame as CSV with non-finite numbers as empty cells."""
+def write_frame_csv(path: Path, frame, *, float_format: str = "%.10g") -> None:
+    """Write a pandas DataFrame as CSV with non-finite numbers as empty cells (``%.17g``: doubles exactly)."""
     frame = frame.replace([np.inf, -np.inf], np.nan)
-    text = frame.to_csv(index=False, float_format="%.10g", na_rep="")
+    text = frame.to_csv(index=False, float_format=float_format, na_rep="")
     write_text(path, text)
 
 

@@ -15,7 +15,7 @@ from __future__ import annotations
 import importlib
 from typing import Any, Generic, Iterator, Mapping, TypeVar
 
-from pathfollow.errors import ValidationError
+from pathfollow.errors import ValidationError, unknown_name
 
 T = TypeVar("T")
 
@@ -89,7 +89,7 @@ class Registry(Mapping[str, T], Generic[T]):
 
     def _check(self, name: Any) -> None:
         if not isinstance(name, str) or name not in self._targets:
-            raise ValidationError(self.field, name, f"unknown {self.kind}; known: {', '.join(self._targets) or '(none)'}")
+            raise unknown_name(self.field, name, self.kind, self._targets)
 
     @staticmethod
     def _describe(target: Any) -> str:

@@ -98,7 +98,7 @@ def test_scenario_list_and_export(tmp_path, capsys):
         assert name in listing
     assert main(["scenario", "export", "iso3888-1", "--out", str(tmp_path)]) == 0
     path = pd.read_csv(tmp_path / "path.csv")
-    assert list(path.columns) == ["s", "x", "y", "heading", "kappa", "v"]
+    assert list(path.columns) == ["s", "x", "y", "heading", "kappa", "v_mps"]
     cones = pd.read_csv(tmp_path / "cones.csv")
     assert list(cones.columns)[:3] == ["x", "y", "side"]
     assert main(["scenario", "export", "circle", "--param", "radius_m=50", "--out", str(tmp_path / "c")]) == 0

@@ -282,7 +282,7 @@ def format_gains_report(report: dict[str, Any]) -> str:
     lines.append("")
     zd = report["zero_dynamics"]
     lines.append(f"Zero dynamics (eqs. 11-13): omega_n = {zd['natural_frequency_rad_s']:.3f} rad/s, critical damping at {zd['critical_damping_speed_kmh']:.1f} km/h, all Hurwitz: {zd['all_hurwitz']}")
-    for row in zd["speeds"] + report["zero_dynamics_other_speeds"]["speeds"]:
+    for row in sorted(zd["speeds"] + report["zero_dynamics_other_speeds"]["speeds"], key=lambda r: r["speed_kmh"]):
         (a, b), (c2, d2) = row["eigenvalues"]
         lines.append(f"  {row['speed_kmh']:6.1f} km/h: {a:.3f}{b:+.3f}j, {c2:.3f}{d2:+.3f}j  zeta={row['damping_ratio']:.3f}")
     lines.append(f"  {zd['note']}")

@@ -17,7 +17,7 @@ from pathlib import Path
 from typing import Any, Callable, NamedTuple
 
 from pathfollow import __version__
-from pathfollow.errors import ValidationError
+from pathfollow.errors import ValidationError, unknown_name
 from pathfollow.params.vehicle import C_CLASS, VehicleParams
 from pathfollow.sim.config import SimConfig
 
@@ -56,7 +56,9 @@ def _field(default: Any = dataclasses.MISSING, *, kind: Kind, doc: str, unit: st
 class Case:
     scenario: str | None = _field("iso3888-1", kind=NAME, doc="built-in scenario (None with a path file)")
     scenario_params: dict[str, Any] = _field(kind=MAPPING, factory=dict, doc="scenario parameters by the preset's names (speed_kmh, radius_m...)")
-    path_file: str | None = _field(None, kind=NAME, doc="reference path CSV: x, y and optional v (km/h)")
+    path_file: str | None = _field(None, kind=NAME, doc="reference path CSV: x, y and v_mps (m/s) or v_kmh (km/h)")
+    cones_file: str | None = _field(None, kind=NAME, doc="cones CSV (x, y, side, gate, section) for a path file")
+    path_smoothing: float | None = _field(None, kind=NUMBER, unit="m", doc="smooth the path, moving it at most this far (None: as given)")
     speed: float | None = _field(None, kind=NUMBER, unit="m/s", doc="constant speed replacing the path file's profile", spec_key="speed_kmh")
     controller: str = _field("sta", kind=NAME, doc="registered controller")
     gains: dict[str, Any] = _field(kind=MAPPING, factory=dict, doc="controller parameters changed from their defaults")
@@ -77,7 +79,7 @@ class Case:
         fields = {f.name: f for f in dataclasses.fields(cls)}
         for key in data:
             if key not in fields:
-                raise ValidationError(f"case.{key}", data[key], f"unknown key; known: {', '.join(sorted(fields))}")
+                raise unknown_name(f"case.{key}", data[key], "key", fields, sort=True, name=key)
         return cls(**{k: fields[k].metadata["kind"].from_json(v) for k, v in data.items()})
 
     def key(self) -> str:
@@ -144,7 +146,14 @@ def build_path_and_cones(case: Case):
 
     if case.path_file is not None:
         path = ReferencePath.from_csv(case.path_file, None if case.speed is None else case.speed * KMH)
-        return path, None
+        cones = None
+        if case.cones_file is not None:
+            from pathfollow.scenarios.base import Cones
+
+            cones = Cones.from_csv(case.cones_file)
+        return _drivable(case, path), cones
+    if case.cones_file is not None:
+        raise ValidationError("cones_file", case.cones_file, "cones go with a path file; a scenario brings its own")
     if case.scenario is None:
         raise ValidationError("scenario", None, "give a scenario name or a path file")
     from pathfollow.scenarios.registry import get_scenario
@@ -153,7 +162,18 @@ def build_path_and_cones(case: Case):
     if case.speed is not None:
         params.setdefault("speed_kmh", case.speed * KMH)
     scenario = get_scenario(case.scenario, **params)
-    return scenario.path, scenario.cones
+    path = scenario.path if case.path_smoothing is None else _drivable(case, scenario.path)
+    return path, scenario.cones
+
+
+def _drivable(case: Case, path):
+    """A user's path, smoothed if the case asks, with a warning where the car cannot follow it."""
+    from pathfollow.paths.feasibility import smooth_path, warn_undrivable
+
+    if case.path_smoothing is not None:
+        path = smooth_path(path, case.path_smoothing)
+    warn_undrivable(path, case.vehicle)
+    return path
 
 
 MATCHED_TIRE_SUFFIX = "-matched"

@@ -9,7 +9,7 @@ from __future__ import annotations
 import dataclasses
 import math
 
-from pathfollow.errors import ValidationError
+from pathfollow.errors import ValidationError, unknown_name
 from pathfollow.experiments.case import MATCHED_TIRE_SUFFIX, Case
 
 # Readings (docs/paper-notes.md, "the rate limit breaks STA and SMC"), name -> steer rate limit
@@ -23,7 +23,7 @@ MATCHED_TYRE_READINGS = ("matched-tyres",)
 
 def check_reading(reading: str) -> None:
     if reading not in READINGS:
-        raise ValidationError("--reading", reading, f"unknown reading; known: {', '.join(READINGS)}")
+        raise unknown_name("--reading", reading, "reading", READINGS)
 
 
 def apply_reading(case: Case, reading: str) -> Case:

@@ -27,7 +27,7 @@ import tomllib
 from pathlib import Path
 from typing import Any
 
-from pathfollow.errors import ValidationError
+from pathfollow.errors import ValidationError, unknown_name
 from pathfollow.experiments.case import Case, case_from_user, spec_fields
 
 # spec key -> accepted TOML types, from the Case field declarations
@@ -37,7 +37,7 @@ _TYPES: dict[str, tuple[type, ...]] = {key: f.metadata["kind"].spec_types for ke
 def case_from_mapping(data: dict[str, Any], source: str = "spec") -> Case:
     for key, value in data.items():
         if key not in _TYPES:
-            raise ValidationError(f"{source}: {key}", value, f"unknown key; known: {', '.join(_TYPES)}")
+            raise unknown_name(f"{source}: {key}", value, "key", _TYPES, name=key)
         if isinstance(value, bool) or not isinstance(value, _TYPES[key]):
             raise ValidationError(f"{source}: {key}", value, f"must be {' or '.join(t.__name__ for t in _TYPES[key])}")
     if "faults" in data and not all(isinstance(f, str) for f in data["faults"]):
@@ -59,8 +59,10 @@ def load_spec(filename: str | Path) -> Case:
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise ValidationError("--spec", str(filename), f"is not valid TOML ({exc})") from None
     case = case_from_mapping(data, source=path.name)
-    if case.path_file is not None and not Path(case.path_file).is_absolute():
-        import dataclasses
+    import dataclasses
 
-        case = dataclasses.replace(case, path_file=str((path.parent / case.path_file).resolve()))
+    for key in ("path_file", "cones_file"):  # relative to the spec's folder
+        value = getattr(case, key)
+        if value is not None and not Path(value).is_absolute():
+            case = dataclasses.replace(case, **{key: str((path.parent / value).resolve())})
     return case

@@ -35,7 +35,7 @@ import time
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
-from pathfollow.errors import ValidationError
+from pathfollow.errors import ValidationError, unknown_name
 from pathfollow.experiments.case import Case, validate_case
 from pathfollow.experiments.readings import apply_reading, check_reading
 from pathfollow.metrics.settling import settling_metrics
@@ -180,7 +180,7 @@ def check_controllers(names: Sequence[str]) -> list[str]:
         raise ValidationError("--controllers", names, "give a comma-separated list of controller names")
     for n in names:
         if n not in known:
-            raise ValidationError("--controllers", n, f"unknown or unavailable controller; known: {', '.join(known)}")
+            raise unknown_name("--controllers", n, "or unavailable controller", known)
     if len(set(names)) != len(names):
         raise ValidationError("--controllers", names, "names must be distinct")
     return names

@@ -20,7 +20,7 @@ from typing import Any, Callable, Mapping, Sequence
 
 import numpy as np
 
-from pathfollow.errors import ValidationError
+from pathfollow.errors import ValidationError, unknown_name
 from pathfollow.metrics import cones as cone_metrics
 from pathfollow.metrics import iwpei as iw
 from pathfollow.metrics import tracking as tr
@@ -193,7 +193,7 @@ VIEWS: dict[str, tuple[str, ...]] = {
 def view(name: str) -> tuple[str, ...]:
     """The metric names of table ``name`` (see :data:`VIEWS`)."""
     if name not in VIEWS:
-        raise ValidationError("metric view", name, f"unknown view; known: {', '.join(VIEWS)}")
+        raise unknown_name("metric view", name, "view", VIEWS)
     return VIEWS[name]
 
 

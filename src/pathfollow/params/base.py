@@ -13,7 +13,7 @@ import dataclasses
 import math
 from typing import Any, Callable, ClassVar, TypeVar
 
-from pathfollow.errors import ValidationError
+from pathfollow.errors import ValidationError, unknown_name
 
 T = TypeVar("T", bound="Params")
 
@@ -113,7 +113,7 @@ class Params:
         names = {f.name for f in dataclasses.fields(self)}
         for key, value in changes.items():
             if key not in names:
-                raise ValidationError(f"{self.kind}.{key}", value, f"unknown parameter; known: {', '.join(sorted(names))}")
+                raise unknown_name(f"{self.kind}.{key}", value, "parameter", names, sort=True, name=key)
         return dataclasses.replace(self, **changes)
 
     def to_dict(self) -> dict[str, Any]:
@@ -132,5 +132,5 @@ class Params:
         names = {f.name for f in dataclasses.fields(cls)}
         unknown = sorted(set(data) - names)
         if unknown:
-            raise ValidationError(f"{cls.kind}.{unknown[0]}", data[unknown[0]], f"unknown parameter; known: {', '.join(sorted(names))}")
+            raise unknown_name(f"{cls.kind}.{unknown[0]}", data[unknown[0]], "parameter", names, sort=True, name=unknown[0])
         return cls(**data)

@@ -36,7 +36,7 @@ import dataclasses
 import math
 from typing import Any
 
-from pathfollow.errors import ValidationError
+from pathfollow.errors import ValidationError, unknown_name
 from pathfollow.params import magic_formula as mf
 from pathfollow.params.base import Params, finite, in_range, param, positive
 
@@ -228,4 +228,4 @@ def tire_preset(name: str) -> TireParams:
     try:
         return TIRES[name]
     except (KeyError, TypeError):
-        raise ValidationError("tire", name, f"unknown tyre preset; known: {', '.join(sorted(TIRES))}") from None
+        raise unknown_name("tire", name, "tyre preset", TIRES, sort=True) from None

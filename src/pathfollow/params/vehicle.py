@@ -10,7 +10,7 @@ from __future__ import annotations
 import dataclasses
 import math
 
-from pathfollow.errors import ValidationError
+from pathfollow.errors import ValidationError, unknown_name
 from pathfollow.params.base import Params, in_range, non_negative, param, positive
 
 _DEG = math.pi / 180.0
@@ -80,4 +80,4 @@ def vehicle_preset(name: str) -> VehicleParams:
     try:
         return PRESETS[name]
     except KeyError:
-        raise ValidationError("vehicle", name, f"unknown preset; known: {', '.join(sorted(PRESETS))}") from None
+        raise unknown_name("vehicle", name, "preset", PRESETS, sort=True) from None

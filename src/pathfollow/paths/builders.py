@@ -169,27 +169,35 @@ def spline_waypoints(cls, x, y, speed, *, closed: bool, ds: float, name: str):
     return cls(np.ascontiguousarray(px), np.ascontiguousarray(py), np.ascontiguousarray(heading), np.ascontiguousarray(kappa), np.ascontiguousarray(sp), ds_out, closed, name)
 
 
-def load_waypoints_csv(cls, filename, speed_kmh=None, *, closed=None, ds: float):
-    """Read x, y and optional v (km/h) columns; ``speed_kmh`` overrides v."""
+SPEED_COLUMNS = {"v_mps": 1.0, "v_kmh": 1.0 / 3.6, "v": 1.0 / 3.6}  # header -> m/s per unit; a bare v is km/h
+FRAME_COLUMNS = ("s", "x", "y", "heading", "kappa")  # a sampled path as `scenario export` writes it
+
+
+class PathFileWarning(UserWarning):
+    """Something in a path file that is accepted but should be said (a bare ``v`` column)."""
+
+
+def _read_columns(path: Path) -> dict[str, np.ndarray]:
     import csv
 
-    path = Path(filename)
-    if not path.is_file():
-        raise ValidationError("path", str(filename), "file does not exist")
     try:
-        with path.open(newline="") as fh:
+        with path.open(newline="", encoding="utf-8-sig") as fh:
             rows = list(csv.reader(fh))
     except (OSError, UnicodeDecodeError) as exc:
-        raise ValidationError("path", str(filename), f"cannot be read as CSV text ({exc})") from None
+        raise ValidationError("path", str(path), f"cannot be read as CSV text ({exc})") from None
     rows = [r for r in rows if r and any(c.strip() for c in r)]
     if not rows:
-        raise ValidationError("path", str(filename), "file is empty")
+        raise ValidationError("path", str(path), "file is empty")
     header = [h.strip().lower() for h in rows[0]]
     for col in ("x", "y"):
         if col not in header:
-            raise ValidationError(f"{path.name}: column {col!r}", header, "missing; need columns x, y and optionally v (km/h)")
-    cols = {name: header.index(name) for name in ("x", "y", "v") if name in header}
-    data = {name: [] for name in cols}
+            raise ValidationError(f"{path.name}: column {col!r}", header, "missing; need columns x, y and optionally v_mps (m/s) or v_kmh (km/h)")
+    speeds = [c for c in SPEED_COLUMNS if c in header]
+    if len(speeds) > 1:
+        raise ValidationError(f"{path.name}: columns", speeds, "give one speed column: v_mps (m/s) or v_kmh (km/h)")
+    wanted = ("x", "y", *speeds, *(c for c in FRAME_COLUMNS if c in header and c not in ("x", "y")))
+    cols = {name: header.index(name) for name in wanted}
+    data: dict[str, list[float]] = {name: [] for name in cols}
     for line_no, row in enumerate(rows[1:], start=2):
         for name, idx in cols.items():
             cell = row[idx].strip() if idx < len(row) else ""
@@ -200,18 +208,45 @@ def load_waypoints_csv(cls, filename, speed_kmh=None, *, closed=None, ds: float)
             if not math.isfinite(value):
                 raise ValidationError(f"{path.name}: line {line_no}, column {name!r}", cell, "must be finite")
             data[name].append(value)
-    x = np.array(data["x"])
-    y = np.array(data["y"])
-    if "v" in data:  # validated even when --speed-kmh overrides it: bad data is refused, not ignored
-        v = np.array(data["v"])
-        if np.any(v < 0):
-            raise ValidationError(f"{path.name}: column 'v'", float(v.min()), "speeds must be >= 0 km/h")
+    return {k: np.array(v) for k, v in data.items()}
+
+
+def load_waypoints_csv(cls, filename, speed_kmh=None, *, closed=None, ds: float):
+    """Read x, y and a speed column: ``v_mps`` (m/s), ``v_kmh`` or a bare ``v`` (km/h, with a
+    warning naming the explicit headers); ``speed_kmh`` overrides it.
+
+    A file with every column of a sampled path (s, x, y, heading, kappa, as ``scenario
+    export`` writes it) at uniform s is read as is, not splined again: an exported
+    scenario replays on the very samples it was built on.
+    """
+    path = Path(filename)
+    if not path.is_file():
+        raise ValidationError("path", str(filename), "file does not exist")
+    data = _read_columns(path)
+    unit = next((c for c in SPEED_COLUMNS if c in data), None)
+    v = None
+    if unit is not None:  # validated even when --speed-kmh overrides it: bad data is refused, not ignored
+        if np.any(data[unit] < 0):
+            raise ValidationError(f"{path.name}: column {unit!r}", float(data[unit].min()), "speeds must be >= 0")
+        v = data[unit] * SPEED_COLUMNS[unit]
+        if unit == "v":
+            import warnings
+
+            warnings.warn(PathFileWarning(f"{path.name}: column 'v' read as km/h; name it v_kmh (km/h) or v_mps (m/s) to say so"), stacklevel=2)
     if speed_kmh is not None:
         speed = float(speed_kmh) / 3.6
-    elif "v" in data:
-        speed = np.array(data["v"]) / 3.6
+    elif v is not None:
+        speed = v
     else:
-        raise ValidationError("speed", None, f"{path.name} has no v column: give --speed-kmh")
+        raise ValidationError("speed", None, f"{path.name} has no speed column (v_mps or v_kmh): give --speed-kmh")
+    x, y = data["x"], data["y"]
+    if all(c in data for c in FRAME_COLUMNS) and x.size > 2:
+        s = data["s"]
+        step = np.diff(s)
+        if step.min() > 0 and np.ptp(step) <= 1e-9 * max(1.0, float(s[-1])):
+            sample_ds = float(s[1] - s[0])
+            is_closed = math.hypot(x[-1] - x[0], y[-1] - y[0]) < 1.5 * sample_ds if closed is None else closed
+            return cls(x, y, data["heading"], data["kappa"], np.broadcast_to(np.asarray(speed, dtype=float), x.shape).copy(), sample_ds, bool(is_closed), path.stem)
     if closed is None:
         closed = x.size > 3 and math.hypot(x[-1] - x[0], y[-1] - y[0]) < 1e-6
     return spline_waypoints(cls, x, y, speed, closed=closed, ds=ds, name=path.stem)

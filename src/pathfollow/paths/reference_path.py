@@ -303,7 +303,7 @@ class ReferencePath:
     def to_frame(self):
         import pandas as pd
 
-        return pd.DataFrame({"s": self.s, "x": self.x, "y": self.y, "heading": self.heading, "kappa": self.curvature, "v": self.speed})
+        return pd.DataFrame({"s": self.s, "x": self.x, "y": self.y, "heading": self.heading, "kappa": self.curvature, "v_mps": self.speed})
 
     # ------------------------------------------------------------------ builders
     @classmethod
@@ -350,7 +350,7 @@ class ReferencePath:
 
     @classmethod
     def from_csv(cls, filename, speed_kmh: float | None = None, *, closed: bool | None = None, ds: float = DEFAULT_DS) -> "ReferencePath":
-        """Path from a CSV with columns x, y and optionally v (km/h)."""
+        """Path from a CSV with columns x, y and a speed column v_mps (m/s) or v_kmh (km/h) (see load_waypoints_csv)."""
         from pathfollow.paths.builders import load_waypoints_csv
 
         return load_waypoints_csv(cls, filename, speed_kmh, closed=closed, ds=ds)

@@ -16,7 +16,7 @@ from typing import Any, Callable
 
 import numpy as np
 
-from pathfollow.errors import ValidationError
+from pathfollow.errors import ValidationError, unknown_name
 from pathfollow.params.base import finite, in_range
 from pathfollow.paths.reference_path import ReferencePath
 
@@ -54,6 +54,34 @@ class Cones:
 
     def __len__(self) -> int:
         return int(self.x.shape[0])
+
+    @classmethod
+    def from_csv(cls, filename) -> "Cones":
+        """Cones from a CSV with columns x, y, side ('left'/'right') and optional gate, section (as ``scenario export`` writes them)."""
+        import csv
+        from pathlib import Path
+
+        path = Path(filename)
+        if not path.is_file():
+            raise ValidationError("--cones", str(filename), "file does not exist")
+        try:
+            with path.open(newline="", encoding="utf-8-sig") as fh:
+                rows = [{k.strip().lower(): (v or "").strip() for k, v in r.items() if k} for r in csv.DictReader(fh)]
+        except (OSError, UnicodeDecodeError, csv.Error) as exc:
+            raise ValidationError("--cones", str(filename), f"cannot be read as CSV text ({exc})") from None
+        if rows and not {"x", "y", "side"} <= set(rows[0]):
+            raise ValidationError(f"{path.name}: columns", sorted(rows[0]), "need x, y, side and optionally gate, section")
+        cols: dict[str, list] = {"x": [], "y": [], "side": [], "gate": [], "section": []}
+        for line_no, r in enumerate(rows, start=2):
+            try:
+                cols["x"].append(float(r["x"]))
+                cols["y"].append(float(r["y"]))
+                cols["gate"].append(int(float(r.get("gate") or 0)))
+                cols["section"].append(int(float(r.get("section") or 1)))
+            except ValueError:
+                raise ValidationError(f"{path.name}: line {line_no}", r, "x, y must be numbers, gate and section whole numbers") from None
+            cols["side"].append(r["side"].lower())
+        return cls.from_lists(**cols)
 
     @classmethod
     def from_lists(cls, x, y, side, gate, section) -> "Cones":
@@ -130,5 +158,5 @@ class ScenarioBuilder:
         known = {p.name: p for p in self.parameters}
         for key, value in params.items():
             if key not in known:
-                raise ValidationError(f"{self.name}.{key}", value, f"unknown parameter; known: {', '.join(sorted(known)) or '(none)'}")
+                raise unknown_name(f"{self.name}.{key}", value, "parameter", known, sort=True, name=key)
         return {p.name: p.check(self.name, params.get(p.name, p.default)) for p in self.parameters}

@@ -18,7 +18,7 @@ from typing import Any
 import numpy as np
 
 from pathfollow.controllers.base import Measurement
-from pathfollow.errors import ValidationError
+from pathfollow.errors import ValidationError, unknown_name
 from pathfollow.params.base import Params, finite, in_range, non_negative, param, positive
 from pathfollow.registry import Registry
 from pathfollow.sim.fault_base import Fault
@@ -376,7 +376,7 @@ def parse_fault(spec: str) -> Fault:
             key = key.strip().replace("-", "_")
             raw = raw.strip()
             if key not in fields:
-                raise ValidationError(f"{name}.{key}", raw, f"unknown parameter; known: {', '.join(fields)}")
+                raise unknown_name(f"{name}.{key}", raw, "parameter", fields, name=key)
             if key in values:
                 raise ValidationError(f"{name}.{key}", raw, "given twice")
             default = fields[key].default

@@ -279,15 +279,24 @@ def _loop(run: _Run, ends: _Ends, controller: Controller, observer, faults: tupl
     return status, message, obs_rows, extra_rows, wall
 
 
+def _past(value: float, limit: float) -> str:
+    """``value`` with enough digits to read as over ``limit`` (20.04 > 20, not 20.0 > 20.0)."""
+    for digits in range(2, 10):
+        text = f"{value:.{digits}f}"
+        if float(text) > limit:
+            return text
+    return repr(value)
+
+
 def _end_status(end: str, o: list[float], ends: _Ends, progress: float) -> tuple[str, str]:
     """(status, message) of the end condition that stopped the loop."""
     t = o[K.O_T]
     if end == "command":
         return "diverged", f"controller returned a non-finite steer command at t={t:.3f} s"
     if end == "off-path":
-        return "off-path", f"|lateral error| {abs(o[K.O_E]):.2f} m > {ends.max_e} m at t={t:.2f} s"
+        return "off-path", f"|lateral error| {_past(abs(o[K.O_E]), ends.max_e)} m > {ends.max_e:g} m at t={t:.2f} s"
     if end == "spun":
-        return "spun", f"|beta| {math.degrees(abs(o[K.O_BETA])):.1f} deg > {math.degrees(ends.max_beta):.1f} deg at t={t:.2f} s"
+        return "spun", f"|beta| {_past(math.degrees(abs(o[K.O_BETA])), math.degrees(ends.max_beta))} deg > {math.degrees(ends.max_beta):.6g} deg at t={t:.2f} s"
     if end in ("duration", "end"):
         return "completed", ""
     if end == "stopped":
