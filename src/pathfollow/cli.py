@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any, Sequence
 
 from pathfollow import __version__
+from pathfollow.cli_args import assignments as _assignments, finite_option as _finite, parse_assignment as _parse_assignment
 from pathfollow.errors import ValidationError
 
 
@@ -23,49 +24,14 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"pathfollow: error: {message}\n")
 
 
-def _parse_assignment(text: str, option: str) -> tuple[str, str]:
-    if "=" not in text:
-        raise ValidationError(option, text, "must be NAME=VALUE")
-    name, value = text.split("=", 1)
-    name = name.strip()
-    if not name or not name.replace("_", "a").replace("-", "a").isalnum():
-        raise ValidationError(option, text, "NAME must be a parameter name (letters, digits, _)")
-    return name, value.strip()
-
-
-def _finite(option: str, value: float | None, *, positive: bool = False, non_negative: bool = False) -> None:
-    """An optional numeric option, checked with the parameter checks (None: not given)."""
-    from pathfollow.params import base as checks
-
-    if value is not None:
-        (checks.positive if positive else checks.non_negative if non_negative else checks.finite)(option, value)
-
-
-def _assignments(option: str, texts: Sequence[str], *, numbers: bool = False) -> dict[str, Any]:
-    """NAME=VALUE options (repeatable) as a dict; a name given twice is an error."""
-    out: dict[str, Any] = {}
-    for text in texts:
-        name, value = _parse_assignment(text, option)
-        if name in out:
-            raise ValidationError(option, text, f"{name} given twice (once is enough)")
-        if numbers:
-            try:
-                value = float(value)
-            except ValueError:
-                raise ValidationError(f"{option} {name}", value, "must be a number (SI units)") from None
-            _finite(f"{option} {name}", value)
-        out[name] = value
-    return out
-
-
 def _add_case_options(p: argparse.ArgumentParser, *, controller: bool = True) -> None:
     src = p.add_mutually_exclusive_group(required=True)
     src.add_argument("--scenario", help="built-in scenario name (see `pathfollow scenario list`)")
     src.add_argument("--path", dest="path_file", help="reference path CSV: columns x, y (m) and v_mps (m/s) or v_kmh (km/h); a bare v is km/h")
     src.add_argument("--spec", help="TOML case spec (SI units; unknown keys are errors); other options may not be given with it")
     p.add_argument("--cones", dest="cones_file", metavar="FILE", help="cones CSV (x, y, side, gate, section) for --path; default: cones.csv beside the path, if there is one")
-    p.add_argument("--smooth-path", dest="smooth_path", type=float, nargs="?", const=0.2, metavar="TOL_M",
-                   help="smooth the path before the run, moving no point more than TOL_M (m, default 0.2)")
+    p.add_argument("--smooth-path", dest="smooth_path", type=float, nargs="?", const=0.5, metavar="TOL_M",
+                   help="smooth the path before the run, moving no point more than TOL_M (m, default 0.5); warnings say where a path is beyond the steering")
     p.add_argument("--speed-kmh", type=float, help="constant speed (km/h): overrides the scenario's or the CSV's")
     if controller:
         p.add_argument("--controller", help="controller name (see `pathfollow controllers`); required unless --spec")

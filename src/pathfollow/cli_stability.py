@@ -59,7 +59,14 @@ def add_command(sub, print_table: Callable, progress: Callable, workers: Callabl
         check_reading(args.reading)
         if args.mu is not None and not (math.isfinite(args.mu) and 0.0 < args.mu <= 1.5):
             raise ValidationError("--mu", args.mu, "must be in (0, 1.5]")
-        vehicle = C_CLASS if args.mu is None else C_CLASS.replace(friction=args.mu)
+        from pathfollow.cli_args import assignments
+
+        changes = assignments("--vehicle", args.vehicle, numbers=True)
+        if args.mu is not None:
+            if "friction" in changes:
+                raise ValidationError("--mu", args.mu, "also given as --vehicle friction=...: give one")
+            changes["friction"] = args.mu
+        vehicle = C_CLASS.replace(**changes)
         grid = grid_from_args(args)
         if args.jobs is not None and args.jobs < 1:
             raise ValidationError("--jobs", args.jobs, "must be >= 1")
@@ -93,5 +100,6 @@ def add_command(sub, print_table: Callable, progress: Callable, workers: Callabl
     p.add_argument("--green-within-s", type=float, help="a cell is green if settled by this time (s, default 5)")
     p.add_argument("--friction-margin", type=float, help="circle speeds kept where V^2/R <= this * mu * g (default 0.7)")
     p.add_argument("--mu", type=float, help="road friction coefficient (default 0.85)")
+    p.add_argument("--vehicle", action="append", default=[], metavar="NAME=VALUE", help="change a true (plant) vehicle parameter, SI units (repeatable)")
     p.add_argument("--jobs", "--workers", dest="jobs", type=int, help="worker processes (default: up to 2)")
     p.set_defaults(func=cmd_stability)

@@ -1,0 +1,42 @@
+"""Small argument helpers shared by the CLI modules (argument parsing only)."""
+
+from __future__ import annotations
+
+from typing import Any, Sequence
+
+from pathfollow.errors import ValidationError
+
+
+def parse_assignment(text: str, option: str) -> tuple[str, str]:
+    if "=" not in text:
+        raise ValidationError(option, text, "must be NAME=VALUE")
+    name, value = text.split("=", 1)
+    name = name.strip()
+    if not name or not name.replace("_", "a").replace("-", "a").isalnum():
+        raise ValidationError(option, text, "NAME must be a parameter name (letters, digits, _)")
+    return name, value.strip()
+
+
+def finite_option(option: str, value: float | None, *, positive: bool = False, non_negative: bool = False) -> None:
+    """An optional numeric option, checked with the parameter checks (None: not given)."""
+    from pathfollow.params import base as checks
+
+    if value is not None:
+        (checks.positive if positive else checks.non_negative if non_negative else checks.finite)(option, value)
+
+
+def assignments(option: str, texts: Sequence[str], *, numbers: bool = False) -> dict[str, Any]:
+    """NAME=VALUE options (repeatable) as a dict; a name given twice is an error."""
+    out: dict[str, Any] = {}
+    for text in texts:
+        name, value = parse_assignment(text, option)
+        if name in out:
+            raise ValidationError(option, text, f"{name} given twice (once is enough)")
+        if numbers:
+            try:
+                value = float(value)
+            except ValueError:
+                raise ValidationError(f"{option} {name}", value, "must be a number (SI units)") from None
+            finite_option(f"{option} {name}", value)
+        out[name] = value
+    return out
