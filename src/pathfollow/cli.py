@@ -278,6 +278,8 @@ def _num(text: str) -> Any:
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="pathfollow", description="Path-following control toolkit: run, compare and reproduce.")
     parser.add_argument("--version", action="version", version=f"pathfollow {__version__}")
+    parser.add_argument("--plugin", action="append", default=[], metavar="FILE.py|MODULE",
+                        help="import your own code first (its register_controller calls make its controllers known to every command; repeatable)")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
     p = sub.add_parser("run", help="simulate one controller on one scenario or path")
@@ -333,6 +335,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     warnings.showwarning = _show_warning
     try:
+        if args.plugin:
+            from pathfollow.plugins import load_plugin
+
+            for spec in args.plugin:
+                load_plugin(spec)
         code = int(args.func(args) or 0)
         sys.stdout.flush()  # here, not at exit: a closed pipe is caught below
         return code

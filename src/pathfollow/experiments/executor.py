@@ -42,7 +42,42 @@ def _precompile(cases: Sequence[Case]) -> None:
             pass
 
 
-def run_cases(cases: Sequence[Case], *, workers: int = 1, on_done: Callable[[int, Case, object], None] | None = None) -> list[RunOutput | BaseException]:
+def _runtime_controllers(cases: Sequence[Case]) -> dict[str, type]:
+    """Controllers the cases name that were registered at run time (a class, not a lazy target)."""
+    from pathfollow.controllers.registry import CONTROLLERS
+
+    names = {c.controller for c in cases if c.controller in CONTROLLERS}
+    return {n: CONTROLLERS.target(n) for n in names if not isinstance(CONTROLLERS.target(n), str)}
+
+
+def _register_in_worker(classes: dict[str, type]) -> None:
+    """Pool initializer of spawned workers: the parent's run-time registrations (imported by reference)."""
+    from pathfollow.controllers.registry import CONTROLLERS
+
+    for name, cls in classes.items():
+        if name not in CONTROLLERS:
+            CONTROLLERS.register(name, cls)
+
+
+def _spawnable(classes: dict[str, type]) -> dict[str, type]:
+    """Forked workers inherit the registry; spawned ones import each class by module and name, so a
+    class defined inside a function cannot reach them: refused before any work starts."""
+    import pickle
+
+    from pathfollow.errors import ValidationError
+
+    for name, cls in classes.items():
+        try:
+            pickle.dumps(cls)
+        except (pickle.PicklingError, AttributeError, TypeError):
+            raise ValidationError("controller", name, f"registered from {cls.__module__}.{cls.__qualname__}, which a spawned worker "
+                                  "cannot import (defined inside a function?): define it at module level, or use workers=1") from None
+    return classes
+
+
+def run_cases(cases: Sequence[Case], *, workers: int = 1, on_done: Callable[[int, Case, object], None] | None = None,
+              start_method: str | None = None) -> list[RunOutput | BaseException]:
+    """``start_method`` picks the worker start ("fork" where there is one, else "spawn")."""
     results: list[RunOutput | BaseException | None] = [None] * len(cases)
     if workers <= 1 or len(cases) <= 1:
         for i, case in enumerate(cases):
@@ -52,9 +87,12 @@ def run_cases(cases: Sequence[Case], *, workers: int = 1, on_done: Callable[[int
         return results  # type: ignore[return-value]
     import multiprocessing as mp
 
-    ctx = mp.get_context("fork") if "fork" in mp.get_all_start_methods() else mp.get_context("spawn")
+    method = start_method or ("fork" if "fork" in mp.get_all_start_methods() else "spawn")
+    ctx = mp.get_context(method)
+    user = _runtime_controllers(cases) if method != "fork" else {}
+    init = {"initializer": _register_in_worker, "initargs": (_spawnable(user),)} if user else {}
     _precompile(cases)  # forked workers inherit the code, spawned ones find it in the disk cache
-    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx) as pool:
+    with ProcessPoolExecutor(max_workers=workers, mp_context=ctx, **init) as pool:
         futures = {pool.submit(_run, case): i for i, case in enumerate(cases)}
         for fut in as_completed(futures):
             i = futures[fut]

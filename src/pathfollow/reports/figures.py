@@ -129,3 +129,42 @@ def iwpei_bars(rows: Sequence[dict], out: Path, title: str = "IWPEI in the robus
     ax.legend(fontsize=7, ncol=3)
     ax.grid(alpha=0.3, axis="y")
     return _save(fig, out)
+
+
+def run_overview(trace, path, cones_frame, *, title: str, max_steer: float | None = None, status: str = "", out: Path | None = None):
+    """One run on one page: trajectory with path and cones, lateral error, steer with its limit, yaw rate
+    with its reference. ``trace`` is a run's trace (columns by name). Saved to ``out`` (returns the
+    path) or, without ``out``, returned as an open matplotlib Figure."""
+    deg = 180.0 / math.pi
+    t = np.asarray(trace["t"])
+    fig, axes = plt.subplots(2, 2, figsize=(11, 6.5))
+    ax = axes[0, 0]
+    ax.plot(path.x, path.y, "k--", lw=1.0, label="reference")
+    ax.plot(trace["x"], trace["y"], lw=1.2, label=f"car ({status})" if status else "car")
+    ax.plot(np.asarray(trace["x"])[-1:], np.asarray(trace["y"])[-1:], "x", color="red", ms=7, label="end")
+    if cones_frame is not None and len(cones_frame):
+        ax.plot(cones_frame["x"], cones_frame["y"], "^", color="orange", ms=4, label="cones")
+    ax.set_xlabel("X (m)")
+    ax.set_ylabel("Y (m)")
+    ax.legend(fontsize=7)
+    panels = ((axes[0, 1], "lateral_error", None, 1.0, "lateral error (m)"),
+              (axes[1, 0], "steer", None, deg, "steer (deg)"),
+              (axes[1, 1], "yaw_rate", "yaw_rate_ref", deg, "yaw rate (deg/s)"))
+    for ax, column, reference, scale, label in panels:
+        if reference is not None:
+            ax.plot(t, np.asarray(trace[reference]) * scale, "k--", lw=0.9, label="reference")
+        ax.plot(t, np.asarray(trace[column]) * scale, lw=1.0, label=column)
+        ax.set_xlabel("time (s)")
+        ax.set_ylabel(label)
+    if max_steer is not None:
+        for sign in (1.0, -1.0):
+            axes[1, 0].axhline(sign * max_steer * deg, color="red", lw=0.8, ls=":", label="angle limit" if sign > 0 else None)
+    for ax in axes.flat:
+        ax.grid(alpha=0.3)
+    for ax in axes.flat[1:]:
+        ax.legend(fontsize=7)
+    fig.suptitle(title)
+    fig.tight_layout()
+    if out is None:
+        return fig
+    return _save(fig, Path(out))

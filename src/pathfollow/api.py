@@ -1,0 +1,246 @@
+"""The Python API: one run, a comparison or a sweep in a few lines.
+
+    import pathfollow as pf
+    r = pf.run(scenario="dlc-120", controller="sta-rate")
+    r.status, r.metrics["iwpei"], r.trace.head()      # str, dict, pandas DataFrame
+    r.plot("run.png")
+
+Arguments are the case's, in the units of a TOML spec (SI; ``speed_kmh`` in km/h) and
+checked as the CLI checks them: a bad one is a ValidationError naming the argument
+before any work starts. A controller of your own (a ``Controller`` subclass) is
+registered with ``pf.register_controller`` and then runs by name everywhere.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+from typing import Any, Mapping, Sequence
+
+from pathfollow.errors import ValidationError
+from pathfollow.experiments.case import Case, RunOutput
+
+_MAPPINGS = ("gains", "vehicle", "nominal", "sim", "scenario_params")
+
+
+@dataclasses.dataclass
+class RunResult:
+    """One run: ``status``, ``metrics`` (dict), ``trace`` (DataFrame), ``plot()``, ``save(dir)``."""
+
+    output: RunOutput
+
+    @property
+    def case(self) -> Case:
+        return self.output.case
+
+    @property
+    def status(self) -> str:
+        return self.output.metrics["status"]
+
+    @property
+    def message(self) -> str:
+        return self.output.metrics.get("message") or ""
+
+    @property
+    def metrics(self) -> dict[str, Any]:
+        return dict(self.output.metrics)
+
+    @property
+    def trace(self):
+        """One row per controller sample (the columns of ``trace.csv``), a pandas DataFrame."""
+        return self.output.result.to_frame()
+
+    def save(self, out_dir: str | Path) -> Path:
+        """``trace.csv`` and ``metrics.json`` in ``out_dir`` (as ``pathfollow run --out``)."""
+        from pathfollow.experiments.case import write_run
+
+        write_run(Path(out_dir), self.output)
+        return Path(out_dir)
+
+    def plot(self, out: str | Path | None = None):
+        """Trajectory with path and cones, lateral error, steer with its limit, yaw rate with its
+        reference: written to ``out`` (PNG/SVG/PDF by suffix; returns the path) or returned as a Figure."""
+        from pathfollow.experiments.case import build_path_and_cones
+        from pathfollow.reports.figures import run_overview
+
+        path, cones = build_path_and_cones(self.case)
+        cones_frame = None
+        if cones is not None:
+            cones_frame = {"x": cones.x, "y": cones.y}
+        title = f"{self.case.controller} on {self.case.scenario or Path(self.case.path_file).name}: {self.status}"
+        return run_overview(self.output.result.columns, path, cones_frame, title=title, max_steer=self.case.vehicle.max_steer_angle,
+                            status=self.status, out=None if out is None else Path(out))
+
+    def __repr__(self) -> str:
+        m = self.output.metrics
+        return f"RunResult({self.case.controller!r} on {self.case.scenario or self.case.path_file!r}: {self.status}, iwpei={m.get('iwpei')})"
+
+
+@dataclasses.dataclass
+class CompareResult:
+    """A comparison: ``table`` (DataFrame, one row per controller, shared IWPEI normalisers), ``runs`` by name."""
+
+    comparison: Any
+
+    @property
+    def table(self):
+        return self.comparison.table()
+
+    @property
+    def runs(self) -> dict[str, RunResult]:
+        return {o.case.controller: RunResult(o) for o in self.comparison.outputs}
+
+    @property
+    def errors(self) -> dict[str, str]:
+        return dict(self.comparison.errors)
+
+
+def _mapping(name: str, value: Any) -> dict[str, Any]:
+    if value is None:
+        return {}
+    if not isinstance(value, Mapping):
+        raise ValidationError(name, value, "must be a dict NAME -> value")
+    return dict(value)
+
+
+def _controller_name(value: Any, argument: str = "controller") -> str:
+    from pathfollow.controllers.base import Controller
+    from pathfollow.controllers.registry import CONTROLLERS, register_controller
+
+    if isinstance(value, type) and issubclass(value, Controller):
+        if value.name not in CONTROLLERS or CONTROLLERS.target(value.name) is not value:
+            register_controller(value, replace=value.name in CONTROLLERS and not isinstance(CONTROLLERS.target(value.name), str))
+        return value.name
+    if not isinstance(value, str):
+        raise ValidationError(argument, value, "must be a registered controller name or a Controller subclass")
+    CONTROLLERS.target(value)  # unknown name: ValidationError with the closest known one
+    return value
+
+
+def make_case(scenario: str | None = None, controller: Any = "sta", *, path: str | Path | None = None, cones: str | Path | None = None,
+              speed_kmh: float | None = None, gains: Mapping | None = None, plant: str = "dual-track", vehicle: Mapping | None = None,
+              nominal: Mapping | None = None, tire: str = "A", reading: str | None = None, observer: str | None = "sto",
+              faults: Sequence[str] | str = (), sim: Mapping | None = None, scenario_params: Mapping | None = None,
+              smooth_path: float | None = None, spec: str | Path | None = None) -> Case:
+    """The :class:`Case` these arguments spell (what :func:`run` runs), validated."""
+    from pathfollow.experiments.case import case_from_user, validate_case
+
+    if spec is not None:
+        from pathfollow.experiments.spec import load_spec
+
+        case = load_spec(spec)
+        if controller != "sta":
+            case = dataclasses.replace(case, controller=_controller_name(controller))
+    else:
+        if (scenario is None) == (path is None):
+            raise ValidationError("scenario", scenario, "give scenario=NAME or path=FILE (one of them)" if scenario is None else "give scenario or path, not both")
+        maps = {k: _mapping(k, v) for k, v in zip(_MAPPINGS, (gains, vehicle, nominal, sim, scenario_params))}
+        if isinstance(faults, str):
+            faults = [faults]
+        if not all(isinstance(f, str) for f in faults):
+            raise ValidationError("faults", faults, "must be fault specs NAME[:PARAM=VALUE,...]")
+        for name, value in (("path", path), ("cones", cones)):
+            if value is not None and not Path(value).is_file():
+                raise ValidationError(name, str(value), "file does not exist")
+        if cones is not None and path is None:
+            raise ValidationError("cones", str(cones), "goes with path= (a scenario brings its own cones)")
+        data = {"scenario": scenario, "path_file": None if path is None else str(path), "cones_file": None if cones is None else str(cones),
+                "speed_kmh": speed_kmh, "controller": _controller_name(controller), "gains": maps["gains"], "plant": plant,
+                "vehicle": maps["vehicle"], "nominal_vehicle": maps["nominal"], "tire": tire, "observer": observer,
+                "sim": maps["sim"], "scenario_params": maps["scenario_params"], "faults": list(faults), "path_smoothing": smooth_path}
+        try:
+            case = case_from_user({k: v for k, v in data.items() if v is not None or k in ("observer",)})
+        except TypeError as exc:
+            raise ValidationError("arguments", data, str(exc)) from None
+    if reading is not None:
+        from pathfollow.experiments.readings import apply_reading
+
+        case = apply_reading(case, reading)
+    validate_case(case)
+    return case
+
+
+def run(scenario: str | None = None, controller: Any = "sta", *, out: str | Path | None = None, **case: Any) -> RunResult:
+    """Run one case (arguments as :func:`make_case`); ``out`` also writes trace.csv and metrics.json there."""
+    from pathfollow.experiments.case import run_case
+
+    result = RunResult(run_case(make_case(scenario, controller, **case)))
+    if out is not None:
+        result.save(out)
+    return result
+
+
+def _controller_list(controllers: Sequence[Any]) -> list[str]:
+    if isinstance(controllers, str):
+        controllers = [c.strip() for c in controllers.split(",") if c.strip()]
+    names = [_controller_name(c, "controllers") for c in controllers]
+    if not names:
+        raise ValidationError("controllers", controllers, "give at least one controller")
+    return names
+
+
+def compare(scenario: str | None = None, controllers: Sequence[Any] = ("stanley", "smc", "mpc", "sta"), *, workers: int = 1,
+            out: str | Path | None = None, **case: Any) -> CompareResult:
+    """Every controller on the same case, IWPEI on shared normalisers; ``out`` writes table and runs as ``pathfollow compare``."""
+    from pathfollow.experiments.compare import compare as compare_cases
+    from pathfollow.experiments.compare import write_comparison
+
+    names = _controller_list(controllers)
+    base = make_case(scenario, names[0], **case)
+    for name in names[1:]:
+        make_case(scenario, name, **case)
+    comp = compare_cases(base, names, workers=_workers(workers))
+    if out is not None:
+        write_comparison(Path(out), comp)
+    return CompareResult(comp)
+
+
+def sweep(axes: Mapping[str, Sequence[Any]], scenario: str | None = None, controller: Any = "sta", *, zip: bool = False, workers: int = 1,
+          out: str | Path | None = None, **case: Any):
+    """A case over axes by dotted name (``{"plant.mass": [1270, 1470], "controller.k1": [2, 4.5]}``).
+
+    Returns a DataFrame, one row per case (its axis values, status and the sweep's metrics);
+    ``out`` keeps every finished case there (resumable, as ``pathfollow sweep``), else a temporary folder.
+    """
+    import tempfile
+
+    import pandas as pd
+
+    from pathfollow.experiments.case import validate_case
+    from pathfollow.experiments.sweep import run_sweep, sweep_cases
+
+    if not isinstance(axes, Mapping) or not axes:
+        raise ValidationError("axes", axes, "must be a non-empty dict dotted.name -> list of values")
+    for name, values in axes.items():
+        if "." not in str(name) or isinstance(values, str) or not isinstance(values, Sequence) or not values:
+            raise ValidationError(f"axes[{name!r}]", values, "a dotted name (plant.mass, controller.k1...) -> a non-empty list of values")
+    cases = sweep_cases(make_case(scenario, controller, **case), {k: list(v) for k, v in axes.items()}, zip_axes=zip)
+    for c in cases:
+        validate_case(c)
+    with tempfile.TemporaryDirectory(prefix="pathfollow-sweep-") as tmp:
+        rows = run_sweep(Path(out) if out is not None else Path(tmp), cases, workers=_workers(workers))
+    tidy = pd.DataFrame(rows)
+    wide = tidy.pivot_table(index=["case", "key"], columns="metric", values="value", aggfunc="first", sort=False).reset_index()
+    wide.columns.name = None
+    order = {c.key(): i for i, c in enumerate(cases)}
+    wide = wide.sort_values("key", key=lambda k: k.map(order)).reset_index(drop=True)
+    for name in axes:
+        wide.insert(2, name, [_axis_value(c, name) for c in sorted(cases, key=lambda c: order[c.key()]) if c.key() in set(wide["key"])])
+    return wide
+
+
+def _axis_value(case: Case, dotted: str) -> Any:
+    for part in case.label.split(","):
+        name, _, value = part.partition("=")
+        if name == dotted:
+            try:
+                return float(value)
+            except ValueError:
+                return value
+    return None
+
+
+def _workers(workers: Any) -> int:
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ValidationError("workers", workers, "must be a whole number >= 1")
+    return workers

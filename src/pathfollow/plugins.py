@@ -1,0 +1,38 @@
+"""Your own code on the command line: ``pathfollow --plugin my_controllers.py controllers``.
+
+A plugin is a Python file or an importable module name; importing it runs its
+``register_controller(...)`` (or ``register_metric``...) calls, so what it registers is
+found by name by every command. Workers started by fork inherit it.
+"""
+
+from __future__ import annotations
+
+import importlib
+import importlib.util
+import sys
+from pathlib import Path
+from types import ModuleType
+
+from pathfollow.errors import ValidationError
+
+
+def load_plugin(spec: str) -> ModuleType:
+    """Import ``spec``: a ``.py`` file (by path) or a module name."""
+    if spec.endswith(".py") or "/" in spec or "\\" in spec:
+        path = Path(spec)
+        if not path.is_file():
+            raise ValidationError("--plugin", spec, "file does not exist")
+        name = f"pathfollow_plugin_{path.stem}"
+        module_spec = importlib.util.spec_from_file_location(name, path)
+        if module_spec is None or module_spec.loader is None:
+            raise ValidationError("--plugin", spec, "cannot be imported as a Python file")
+        module = importlib.util.module_from_spec(module_spec)
+        sys.modules[name] = module  # picklable by reference in this process and forked workers
+        module_spec.loader.exec_module(module)
+        return module
+    try:
+        return importlib.import_module(spec)
+    except ModuleNotFoundError as exc:
+        if exc.name != spec.split(".")[0] and exc.name != spec:
+            raise  # the plugin itself failed to import something: a real error, shown as such
+        raise ValidationError("--plugin", spec, "no such module (give a .py file or an importable module name)") from None
