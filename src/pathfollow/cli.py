@@ -182,7 +182,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     _print_table([{**{k: m.get(k) for k in columns}, "controller": case.controller}], columns)
     if m.get("message"):
         print(m["message"])
-    print(f"wrote {Path(args.out) / 'trace.csv'} and {Path(args.out) / 'metrics.json'}")
+    from pathfollow.cli_progress import finished
+
+    finished(f"wrote {Path(args.out) / 'trace.csv'} and {Path(args.out) / 'metrics.json'}")
     return 0
 
 
@@ -331,9 +333,13 @@ def _show_warning(message, category, filename, lineno, file=None, line=None) -> 
 def main(argv: Sequence[str] | None = None) -> int:
     import warnings
 
+    from pathfollow.cli_progress import mark_start, show_library_messages
+
+    mark_start()  # the time printed at the end covers the whole command
     parser = build_parser()
     args = parser.parse_args(argv)
     warnings.showwarning = _show_warning
+    show_library_messages()
     try:
         if args.plugin:
             from pathfollow.plugins import load_plugin

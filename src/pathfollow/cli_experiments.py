@@ -5,35 +5,11 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import functools
-import time
 from pathlib import Path
 from typing import Callable
 
+from pathfollow.cli_progress import Progress, finished
 from pathfollow.errors import ValidationError
-
-
-class Progress:
-    """A progress display on stderr (rich when it is a terminal, plain lines otherwise)."""
-
-    def __init__(self, total: int | None = None, label: str = "runs") -> None:
-        self.total = total
-        self.done = 0
-        self.label = label
-        self.t0 = time.perf_counter()
-
-    def stage(self, text: str) -> None:
-        import sys
-
-        print(f"[{time.perf_counter() - self.t0:6.1f} s] {text}", file=sys.stderr, flush=True)
-
-    def __call__(self, i, case, result) -> None:
-        import sys
-
-        self.done += 1
-        status = getattr(result, "metrics", {}).get("status", "error") if not isinstance(result, BaseException) else f"error: {result}"
-        total = f"/{self.total}" if self.total else ""
-        name = case.label or case.controller
-        print(f"[{time.perf_counter() - self.t0:6.1f} s] {self.done}{total} {name} on {case.scenario or case.path_file}: {status}", file=sys.stderr, flush=True)
 
 
 def _controllers(text: str) -> list[str]:
@@ -75,10 +51,14 @@ def cmd_compare(args: argparse.Namespace, h: CliHelpers) -> int:
     for n in names:  # resolving a case builds its path too: every name and the path are checked here
         validate_case(dataclasses.replace(base, controller=n))
     prog = Progress(len(names))
-    comp = compare(base, names, workers=_workers(args.workers), on_done=prog)
+    try:
+        comp = compare(base, names, workers=_workers(args.workers), on_done=prog)
+        prog.stage(f"writing {Path(args.out) / 'table.csv'}, runs/ and figures/")
+    finally:
+        prog.close()
     write_comparison_with_figures(Path(args.out), comp, base.scenario or Path(base.path_file).stem)
     h.print_table(comp.rows, list(TABLE_COLUMNS))
-    print(f"wrote {Path(args.out) / 'table.csv'}, runs/ and figures/")
+    finished(f"wrote {Path(args.out) / 'table.csv'}, runs/ and figures/")
     return 0
 
 def cmd_robustness(args: argparse.Namespace, h: CliHelpers) -> int:
@@ -94,7 +74,11 @@ def cmd_robustness(args: argparse.Namespace, h: CliHelpers) -> int:
     base = h.case_from_args(args, controller=names[0])
     build_path_and_cones(base)
     prog = Progress(len(names) * len(MASSES_KG) * len(TIRES))
-    comp, per_rows = robustness(base, names, workers=_workers(args.workers), on_done=prog)
+    try:
+        comp, per_rows = robustness(base, names, workers=_workers(args.workers), on_done=prog)
+        prog.stage(f"writing {args.out}: tables, runs and figures/iwpei_bars.png")
+    finally:
+        prog.close()
     out = Path(args.out)
     write_comparison(out, comp, label=lambda o: o.case.label.replace("/", "_"))
     # Table V: one row per controller
@@ -102,16 +86,22 @@ def cmd_robustness(args: argparse.Namespace, h: CliHelpers) -> int:
     write_frame_csv(out / "variants.csv", pd.DataFrame(comp.rows))
     iwpei_bars(comp.rows, out / "figures" / "iwpei_bars.png")
     h.print_table(per_rows, ["controller", "per", "iwpei_min", "iwpei_max", "n_completed", "n_variants"])
-    print(f"wrote {out / 'table.csv'} (Per per controller), variants.csv and figures/iwpei_bars.png")
+    finished(f"wrote {out / 'table.csv'} (Per per controller), variants.csv and figures/iwpei_bars.png")
     return 0
 
 def cmd_reproduce(args: argparse.Namespace, h: CliHelpers) -> int:
     from pathfollow.experiments.reproduce import reproduce
     from pathfollow.reports.reproduce_report import write_reproduce
 
-    prog = Progress()
-    prog.stage(f"reproduce ({'quick' if args.quick else 'full'}) -> {args.out}")
-    res = reproduce(quick=args.quick, workers=_workers(args.workers), on_done=prog, on_stage=prog.stage, stability_dir=Path(args.out) / "stability")
+    from pathfollow.experiments.reproduce import run_count
+
+    prog = Progress(run_count(quick=args.quick, stability=True))
+    try:
+        prog.stage(f"reproduce ({'quick' if args.quick else 'full'}) -> {args.out}")
+        res = reproduce(quick=args.quick, workers=_workers(args.workers), on_done=prog, on_stage=prog.stage, stability_dir=Path(args.out) / "stability")
+        prog.stage(f"writing tables, figures, report.md and report.html to {args.out}")
+    finally:
+        prog.close()
     report = write_reproduce(Path(args.out), res)
     print("Table III (handling): IWPEI % ours vs paper")
     h.print_table(res.table3, ["reading", "controller", "status", "iwpei_pct", "iwpei_pct_paper", "compute_time_median_us", "compute_time_paper_ms"])
@@ -119,7 +109,8 @@ def cmd_reproduce(args: argparse.Namespace, h: CliHelpers) -> int:
     h.print_table(res.table4, ["reading", "controller", "status", "iwpei_pct", "iwpei_pct_paper", "cone_hits", "compute_time_median_us", "compute_time_paper_ms"])
     print("\nTable V: Per % ours vs paper")
     h.print_table(res.table5, ["reading", "scenario", "controller", "per_pct", "per_pct_paper"])
-    print(f"\nwrote {Path(args.out)}/table3.csv, table4.csv, table5.csv, report.md and {report} in {res.wall_time_s:.1f} s")
+    print()
+    finished(f"wrote {Path(args.out)}/table3.csv, table4.csv, table5.csv, report.md and {report}")
     return 0
 
 def cmd_faults(args: argparse.Namespace, h: CliHelpers) -> int:
@@ -138,11 +129,19 @@ def cmd_faults(args: argparse.Namespace, h: CliHelpers) -> int:
 
     names = _controllers(args.controllers) if args.controllers else None
     faults = [f.strip() for f in args.faults.split(",")] if args.faults else None
-    rows = fault_matrix(controllers=names, faults=faults, scenario=args.scenario, workers=_workers(args.workers), on_done=Progress())
+    from pathfollow.controllers.registry import controller_names
+    from pathfollow.experiments.fault_matrix import default_faults, matrix_cases
+
+    prog = Progress(len(matrix_cases(names or controller_names(), faults or default_faults(), args.scenario, None)), "cells")
+    try:
+        rows = fault_matrix(controllers=names, faults=faults, scenario=args.scenario, workers=_workers(args.workers), on_done=prog)
+        prog.stage(f"writing {args.out}")
+    finally:
+        prog.close()
     command = f"pathfollow faults matrix --scenario {args.scenario}" + (f" --controllers {args.controllers}" if args.controllers else "") + (f" --faults {args.faults}" if args.faults else "")
     write_fault_matrix_markdown(rows, Path(args.out), scenario=args.scenario, command=command)
     crashed = [r for r in rows if r.get("crashed")]
-    print(f"wrote {args.out}: {len(rows)} runs, {len(crashed)} crashed")
+    finished(f"wrote {args.out}: {len(rows)} runs, {len(crashed)} crashed")
     for r in crashed:
         print(f"  crashed: {r['controller']} x {r['fault']}: {r.get('error')}")
     return 1 if crashed else 0

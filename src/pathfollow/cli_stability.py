@@ -72,7 +72,12 @@ def add_command(sub, print_table: Callable, progress: Callable, workers: Callabl
             raise ValidationError("--jobs", args.jobs, "must be >= 1")
         jobs = workers(args.jobs)
         n = len({c.case.key() for c in stability_cells(names, grid, plant=args.plant, reading=args.reading, vehicle=vehicle)})
-        res = run_stability(Path(args.out), names, grid, plant=args.plant, reading=args.reading, vehicle=vehicle, workers=jobs, on_done=progress(n, "cells"))
+        prog = progress(n, "cells")
+        try:
+            res = run_stability(Path(args.out), names, grid, plant=args.plant, reading=args.reading, vehicle=vehicle, workers=jobs, on_done=prog)
+            prog.stage(f"writing the heat maps to {Path(args.out) / 'figures'}")
+        finally:
+            prog.close()
         figures = write_stability_figures(Path(args.out), res)
         print_table(res.summary, SUMMARY_PRINT)
         if res.dropped_circle_speeds_kmh:
@@ -80,8 +85,10 @@ def add_command(sub, print_table: Callable, progress: Callable, workers: Callabl
                   f"exceed {grid.friction_margin:g}*mu*g and are not run")
         print(f"green = completed and |e| <= {100 * grid.band_m:g} cm from t <= {grid.green_within_s:g} s to the end ({grid.duration_s:g} s); "
               f"target = |offset| <= 1 m or |heading| <= 5 deg at 30-120 km/h")
-        print(f"wrote {Path(args.out) / 'stability.csv'} ({len(res.table)} cells), summary.csv and {len(figures)} heat maps in figures/; "
-              f"{res.n_computed} cells computed in {res.wall_time_s:.1f} s (finished cells are kept in cases/ and skipped on a re-run)")
+        from pathfollow.cli_progress import finished
+
+        print(f"{res.n_computed} cells computed in {res.wall_time_s:.1f} s (finished cells are kept in cases/ and skipped on a re-run)")
+        finished(f"wrote {Path(args.out) / 'stability.csv'} ({len(res.table)} cells), summary.csv and {len(figures)} heat maps in figures/")
         return 0
 
     p = sub.add_parser("stability", help="stability maps: initial offset / heading x speed, straight and circle, per controller (resumable)")

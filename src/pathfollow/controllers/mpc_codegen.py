@@ -81,6 +81,10 @@ def compiled_function(name: str, structure: dict[str, Any], build, *, compile: b
     if cc is None:
         warnings.warn(f"pathfollow MPC: no C compiler found (CC/gcc); using the interpreted CasADi form of {name} (slower)", RuntimeWarning, stacklevel=3)
         return build(), {"source": "interpreted", "load_s": time.perf_counter() - t0, "compile_s": 0.0, "path": ""}
+    import logging
+
+    log = logging.getLogger("pathfollow")  # the CLI shows these lines; a library user sees them with logging configured
+    log.info(f"compiling the MPC's {name} with {cc} (first use only: cached in {so_path.parent})")
     fn = build()
     so_path.parent.mkdir(parents=True, exist_ok=True)
     tmpdir = tempfile.mkdtemp(prefix=f".{fname}.", dir=str(so_path.parent))
@@ -103,6 +107,7 @@ def compiled_function(name: str, structure: dict[str, Any], build, *, compile: b
         write_text(so_path.with_suffix(".json"), json.dumps({"name": name, "structure": structure}, indent=1, sort_keys=True))
     finally:
         shutil.rmtree(tmpdir, ignore_errors=True)
+    log.info(f"compiled {name} in {compile_s:.1f} s: {so_path}")
     out = ca.external(fname, str(so_path))
     _LOADED[fname] = out
     return out, {"source": "compiled", "load_s": time.perf_counter() - t0, "compile_s": compile_s, "path": str(so_path)}

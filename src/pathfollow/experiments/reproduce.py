@@ -117,6 +117,25 @@ def _reading_case(reading: str, **kw) -> Case:
 STABILITY_CONTROLLERS = ("stanley", "smc", "sta", "sta-rate", "lqr", "mpc")
 
 
+def _robustness_plan(quick: bool) -> tuple[tuple[float, ...], tuple[str, ...]]:
+    """(masses, scenarios) of the robustness runs."""
+    return ((MASSES_KG[0], MASSES_KG[-1]) if quick else MASSES_KG), (("dlc-120",) if quick else ("dlc-120", "handling"))
+
+
+def run_count(*, quick: bool = False, controllers=REPRODUCE_CONTROLLERS, readings=tuple(READINGS), stability: bool = True,
+              stability_controllers=STABILITY_CONTROLLERS) -> int:
+    """How many runs :func:`reproduce` makes (stability cells included): the total of a progress display."""
+    masses, robust_scenarios = _robustness_plan(quick)
+    per_reading = 2 * len(controllers) + len(robust_scenarios) * len(controllers) * len(masses) * len(TIRES)
+    cells = 0
+    if stability:
+        from pathfollow.experiments.stability import StabilityGrid, stability_cells
+
+        grid = StabilityGrid.quick() if quick else StabilityGrid()
+        cells = len({c.case.key() for c in stability_cells(list(stability_controllers), grid)})
+    return len(readings) * per_reading + cells
+
+
 def reproduce(*, quick: bool = False, workers: int = 1, controllers=REPRODUCE_CONTROLLERS, readings=tuple(READINGS), on_done: Callable | None = None,
               on_stage: Callable[[str], None] | None = None, stability_dir=None, stability_controllers=STABILITY_CONTROLLERS) -> ReproduceResult:
     t0 = time.perf_counter()
@@ -128,8 +147,7 @@ def reproduce(*, quick: bool = False, workers: int = 1, controllers=REPRODUCE_CO
         "handling": SimConfig(duration=30.0) if quick else SimConfig(),
         "dlc-120": SimConfig(),
     }
-    masses = (MASSES_KG[0], MASSES_KG[-1]) if quick else MASSES_KG
-    robust_scenarios = ("dlc-120",) if quick else ("dlc-120", "handling")
+    masses, robust_scenarios = _robustness_plan(quick)
     scenarios: dict[str, Comparison] = {}
     robust: dict[str, tuple[Comparison, list[dict[str, Any]]]] = {}
     table3, table4, table5, reductions, timing = [], [], [], [], []
