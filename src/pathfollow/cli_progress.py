@@ -18,8 +18,23 @@ from typing import Any
 _START = [time.perf_counter()]
 
 
+def _process_age() -> float:
+    """Seconds since this process started (Linux /proc; 0 elsewhere): the interpreter's start-up counts too."""
+    import os
+
+    try:
+        with open("/proc/self/stat") as fh:
+            start_ticks = float(fh.read().rsplit(")", 1)[1].split()[19])
+        with open("/proc/uptime") as fh:
+            uptime = float(fh.read().split()[0])
+        age = uptime - start_ticks / os.sysconf("SC_CLK_TCK")
+        return age if 0.0 <= age < 3600.0 else 0.0
+    except (OSError, ValueError, IndexError):
+        return 0.0
+
+
 def mark_start() -> None:
-    _START[0] = time.perf_counter()
+    _START[0] = time.perf_counter() - _process_age()
 
 
 def elapsed() -> float:

@@ -23,7 +23,9 @@ def load_plugin(spec: str) -> ModuleType:
         if not path.is_file():
             raise ValidationError("--plugin", spec, "file does not exist")
         name = f"pathfollow_plugin_{path.stem}"
-        module_spec = importlib.util.spec_from_file_location(name, path)
+        if name in sys.modules and getattr(sys.modules[name], "__file__", None) == str(path.resolve()):
+            return sys.modules[name]  # loaded once per process: its registrations are made already
+        module_spec = importlib.util.spec_from_file_location(name, path.resolve())
         if module_spec is None or module_spec.loader is None:
             raise ValidationError("--plugin", spec, "cannot be imported as a Python file")
         module = importlib.util.module_from_spec(module_spec)

@@ -185,7 +185,7 @@ def _read_columns(path: Path) -> dict[str, np.ndarray]:
             rows = list(csv.reader(fh))
     except (OSError, UnicodeDecodeError) as exc:
         raise ValidationError("path", str(path), f"cannot be read as CSV text ({exc})") from None
-    rows = [r for r in rows if r and any(c.strip() for c in r)]
+    rows = [r for r in rows if r and any(c.strip() for c in r) and not r[0].lstrip().startswith("#")]  # '#' lines are comments
     if not rows:
         raise ValidationError("path", str(path), "file is empty")
     header = [h.strip().lower() for h in rows[0]]
