@@ -60,8 +60,9 @@ def main() -> None:
                 proc = subprocess.run(run, cwd=tmp, env=env, capture_output=True, text=True)
                 wall = time.perf_counter() - t0
                 total += wall
-                status = next((s for s in ("completed", "off-path", "spun", "diverged", "timeout") if re.search(rf"\b{s}\b", proc.stdout)), "")
-                print(f"{wall:7.1f} s  rc={proc.returncode}  {status:<10} {part.strip()}", flush=True)
+                counts = {s: len(re.findall(rf"\b{s}\b", proc.stdout)) for s in ("completed", "off-path", "spun", "diverged", "timeout")}
+                status = ", ".join(f"{n} {s}" for s, n in counts.items() if n)
+                print(f"{wall:7.1f} s  rc={proc.returncode}  {status:<24} {part.strip()}", flush=True)
     print(f"{total:7.1f} s  in all")
 
 

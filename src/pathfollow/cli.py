@@ -338,7 +338,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     mark_start()  # the time printed at the end covers the whole command
     parser = build_parser()
     args = parser.parse_args(argv)
-    warnings.showwarning = _show_warning
+    previous, warnings.showwarning = warnings.showwarning, _show_warning
     show_library_messages()
     try:
         if args.plugin:
@@ -363,6 +363,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         traceback.print_exc()
         print(f"pathfollow: internal error: {type(exc).__name__}: {exc}", file=sys.stderr)
         return 1
+    finally:
+        warnings.showwarning = previous
 
 
 def _closed_pipe() -> int:

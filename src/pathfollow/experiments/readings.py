@@ -9,7 +9,7 @@ from __future__ import annotations
 import dataclasses
 import math
 
-from pathfollow.errors import ValidationError, unknown_name
+from pathfollow.errors import unknown_name
 from pathfollow.experiments.case import MATCHED_TIRE_SUFFIX, Case
 
 # Readings (docs/paper-notes.md, "the rate limit breaks STA and SMC"), name -> steer rate limit
