@@ -19,6 +19,10 @@ validation as the CLI, and units are SI as everywhere inside pathfollow except
     mass = 1470.0
     [sim]
     control_dt = 0.01
+
+A path file instead of a scenario: ``path_file = "my_path.csv"`` (x, y and v_mps or
+v_kmh), with ``cones_file = "cones.csv"`` and ``path_smoothing = 0.5`` (m) if wanted;
+relative file names are relative to the spec's folder.
 """
 
 from __future__ import annotations
