@@ -117,19 +117,30 @@ def _controller_name(value: Any, argument: str = "controller") -> str:
     return value
 
 
-def make_case(scenario: str | None = None, controller: Any = "sta", *, path: str | Path | None = None, cones: str | Path | None = None,
+def make_case(scenario: str | None = None, controller: Any = None, *, path: str | Path | None = None, cones: str | Path | None = None,
               speed_kmh: float | None = None, gains: Mapping | None = None, plant: str = "dual-track", vehicle: Mapping | None = None,
               nominal: Mapping | None = None, tire: str = "A", reading: str | None = None, observer: str | None = "sto",
               faults: Sequence[str] | str = (), sim: Mapping | None = None, scenario_params: Mapping | None = None,
               smooth_path: float | None = None, spec: str | Path | None = None) -> Case:
-    """The :class:`Case` these arguments spell (what :func:`run` runs), validated."""
+    """The :class:`Case` these arguments spell (what :func:`run` runs), validated.
+
+    ``controller``: a registered name or a Controller subclass (registered if it is not);
+    None: the spec's, else ``sta``. ``spec``: a TOML case spec, then ``controller`` and
+    ``reading`` may change it (the other arguments belong to a case without a spec).
+    """
     from pathfollow.experiments.case import case_from_user, validate_case
 
     if spec is not None:
         from pathfollow.experiments.spec import load_spec
 
+        given = [name for name, value, default in (("scenario", scenario, None), ("path", path, None), ("cones", cones, None), ("speed_kmh", speed_kmh, None),
+                                                   ("gains", gains, None), ("plant", plant, "dual-track"), ("vehicle", vehicle, None), ("nominal", nominal, None),
+                                                   ("tire", tire, "A"), ("observer", observer, "sto"), ("faults", tuple(faults), ()), ("sim", sim, None),
+                                                   ("scenario_params", scenario_params, None), ("smooth_path", smooth_path, None)) if value != default]
+        if given:
+            raise ValidationError("spec", str(spec), f"the spec is the whole case: give {', '.join(given)} in it, not beside it")
         case = load_spec(spec)
-        if controller != "sta":
+        if controller is not None:
             case = dataclasses.replace(case, controller=_controller_name(controller))
     else:
         if (scenario is None) == (path is None):
@@ -145,7 +156,7 @@ def make_case(scenario: str | None = None, controller: Any = "sta", *, path: str
         if cones is not None and path is None:
             raise ValidationError("cones", str(cones), "goes with path= (a scenario brings its own cones)")
         data = {"scenario": scenario, "path_file": None if path is None else str(path), "cones_file": None if cones is None else str(cones),
-                "speed_kmh": speed_kmh, "controller": _controller_name(controller), "gains": maps["gains"], "plant": plant,
+                "speed_kmh": speed_kmh, "controller": _controller_name("sta" if controller is None else controller), "gains": maps["gains"], "plant": plant,
                 "vehicle": maps["vehicle"], "nominal_vehicle": maps["nominal"], "tire": tire, "observer": observer,
                 "sim": maps["sim"], "scenario_params": maps["scenario_params"], "faults": list(faults), "path_smoothing": smooth_path}
         try:
@@ -160,7 +171,7 @@ def make_case(scenario: str | None = None, controller: Any = "sta", *, path: str
     return case
 
 
-def run(scenario: str | None = None, controller: Any = "sta", *, out: str | Path | None = None, **case: Any) -> RunResult:
+def run(scenario: str | None = None, controller: Any = None, *, out: str | Path | None = None, **case: Any) -> RunResult:
     """Run one case (arguments as :func:`make_case`); ``out`` also writes trace.csv and metrics.json there."""
     from pathfollow.experiments.case import run_case
 
@@ -195,7 +206,7 @@ def compare(scenario: str | None = None, controllers: Sequence[Any] = ("stanley"
     return CompareResult(comp)
 
 
-def sweep(axes: Mapping[str, Sequence[Any]], scenario: str | None = None, controller: Any = "sta", *, zip: bool = False, workers: int = 1,
+def sweep(axes: Mapping[str, Sequence[Any]], scenario: str | None = None, controller: Any = None, *, zip: bool = False, workers: int = 1,
           out: str | Path | None = None, **case: Any):
     """A case over axes by dotted name (``{"plant.mass": [1270, 1470], "controller.k1": [2, 4.5]}``).
 

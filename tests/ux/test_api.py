@@ -87,11 +87,20 @@ def test_run_in_five_lines(tmp_path):
     (lambda: pf.compare(scenario="dlc-120", controllers=[]), "controllers"),
     (lambda: pf.compare(scenario="dlc-120", controllers=["stanley"], workers=0), "workers"),
     (lambda: pf.sweep({"mass": [1270]}, scenario="dlc-120"), "axes['mass']"),
+    (lambda: pf.run(spec="examples/case.toml", gains={"k": 1}), "spec"),
 ])
 def test_bad_arguments_name_themselves(call, field):
     with pytest.raises(pf.ValidationError) as err:
         call()
     assert err.value.field == field
+
+
+def test_spec_and_controller_override():
+    spec = os.path.join(os.path.dirname(__file__), "..", "..", "examples", "case.toml")
+    case = pf.make_case(spec=spec, controller="stanley", reading="no-rate-limit")
+    assert case.controller == "stanley" and case.vehicle.mass == 1470.0 and case.tire == "B"
+    assert case.vehicle.max_steer_rate == pytest.approx(math.radians(1000.0))
+    assert pf.make_case(spec=spec).controller == "sta-rate"
 
 
 def test_own_controller_everywhere(registered, tmp_path, capsys):
