@@ -7,7 +7,7 @@ import math
 from pathlib import Path
 from typing import Callable
 
-from pathfollow.errors import ValidationError
+from pathfollow.errors import ValidationError, unknown_name
 
 SUMMARY_PRINT = ["controller", "grid", "road", "n_cells", "n_completed", "n_green", "green_share", "n_target", "green_share_target"]
 
@@ -55,17 +55,29 @@ def add_command(sub, print_table: Callable, progress: Callable, workers: Callabl
 
         names = check_controllers(args.controllers.split(","))
         if args.plant not in model_names():
-            raise ValidationError("--plant", args.plant, f"unknown plant model; known: {', '.join(model_names())}")
+            raise unknown_name("--plant", args.plant, "plant model", model_names())
         check_reading(args.reading)
         if args.mu is not None and not (math.isfinite(args.mu) and 0.0 < args.mu <= 1.5):
             raise ValidationError("--mu", args.mu, "must be in (0, 1.5]")
-        vehicle = C_CLASS if args.mu is None else C_CLASS.replace(friction=args.mu)
+        from pathfollow.cli_args import assignments
+
+        changes = assignments("--vehicle", args.vehicle, numbers=True)
+        if args.mu is not None:
+            if "friction" in changes:
+                raise ValidationError("--mu", args.mu, "also given as --vehicle friction=...: give one")
+            changes["friction"] = args.mu
+        vehicle = C_CLASS.replace(**changes)
         grid = grid_from_args(args)
         if args.jobs is not None and args.jobs < 1:
             raise ValidationError("--jobs", args.jobs, "must be >= 1")
         jobs = workers(args.jobs)
         n = len({c.case.key() for c in stability_cells(names, grid, plant=args.plant, reading=args.reading, vehicle=vehicle)})
-        res = run_stability(Path(args.out), names, grid, plant=args.plant, reading=args.reading, vehicle=vehicle, workers=jobs, on_done=progress(n, "cells"))
+        prog = progress(n, "cells")
+        try:
+            res = run_stability(Path(args.out), names, grid, plant=args.plant, reading=args.reading, vehicle=vehicle, workers=jobs, on_done=prog)
+            prog.stage(f"writing the heat maps to {Path(args.out) / 'figures'}")
+        finally:
+            prog.close()
         figures = write_stability_figures(Path(args.out), res)
         print_table(res.summary, SUMMARY_PRINT)
         if res.dropped_circle_speeds_kmh:
@@ -73,8 +85,10 @@ def add_command(sub, print_table: Callable, progress: Callable, workers: Callabl
                   f"exceed {grid.friction_margin:g}*mu*g and are not run")
         print(f"green = completed and |e| <= {100 * grid.band_m:g} cm from t <= {grid.green_within_s:g} s to the end ({grid.duration_s:g} s); "
               f"target = |offset| <= 1 m or |heading| <= 5 deg at 30-120 km/h")
-        print(f"wrote {Path(args.out) / 'stability.csv'} ({len(res.table)} cells), summary.csv and {len(figures)} heat maps in figures/; "
-              f"{res.n_computed} cells computed in {res.wall_time_s:.1f} s (finished cells are kept in cases/ and skipped on a re-run)")
+        from pathfollow.cli_progress import finished
+
+        print(f"{res.n_computed} cells computed in {res.wall_time_s:.1f} s (finished cells are kept in cases/ and skipped on a re-run)")
+        finished(f"wrote {Path(args.out) / 'stability.csv'} ({len(res.table)} cells), summary.csv and {len(figures)} heat maps in figures/")
         return 0
 
     p = sub.add_parser("stability", help="stability maps: initial offset / heading x speed, straight and circle, per controller (resumable)")
@@ -93,5 +107,6 @@ def add_command(sub, print_table: Callable, progress: Callable, workers: Callabl
     p.add_argument("--green-within-s", type=float, help="a cell is green if settled by this time (s, default 5)")
     p.add_argument("--friction-margin", type=float, help="circle speeds kept where V^2/R <= this * mu * g (default 0.7)")
     p.add_argument("--mu", type=float, help="road friction coefficient (default 0.85)")
+    p.add_argument("--vehicle", action="append", default=[], metavar="NAME=VALUE", help="change a true (plant) vehicle parameter, SI units (repeatable)")
     p.add_argument("--jobs", "--workers", dest="jobs", type=int, help="worker processes (default: up to 2)")
     p.set_defaults(func=cmd_stability)

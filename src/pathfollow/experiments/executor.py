@@ -19,6 +19,7 @@ them, and each worker keeps its kernels and MPC solver libraries for every case 
 
 from __future__ import annotations
 
+import multiprocessing as mp
 import os
 import pickle
 import time
@@ -108,16 +109,50 @@ def precompile(cases: Sequence[Case]) -> None:
             pass
 
 
+def _runtime_controllers(cases: Sequence[Case]) -> dict[str, type]:
+    """Controllers the cases name that were registered at run time (a class, not a lazy target)."""
+    from pathfollow.controllers.registry import CONTROLLERS
+
+    names = {c.controller for c in cases if c.controller in CONTROLLERS}
+    return {n: CONTROLLERS.target(n) for n in names if not isinstance(CONTROLLERS.target(n), str)}
+
+
+def register_in_worker(classes: dict[str, type]) -> None:
+    """Start of a spawned worker: the parent's run-time registrations (imported by reference)."""
+    from pathfollow.controllers.registry import CONTROLLERS
+
+    for name, cls in classes.items():
+        if name not in CONTROLLERS:
+            CONTROLLERS.register(name, cls)
+
+
+def _spawnable(classes: dict[str, type]) -> dict[str, type]:
+    """Forked workers inherit the registry; spawned ones import each class by module and name, so a
+    class defined inside a function cannot reach them: refused before any work starts."""
+    import pickle
+
+    from pathfollow.errors import ValidationError
+
+    for name, cls in classes.items():
+        try:
+            pickle.dumps(cls)
+        except (pickle.PicklingError, AttributeError, TypeError):
+            raise ValidationError("controller", name, f"registered from {cls.__module__}.{cls.__qualname__}, which a spawned worker "
+                                  "cannot import (defined inside a function?): define it at module level, or use workers=1") from None
+    return classes
+
+
 _precompile = precompile  # the name other modules used
 
 
 def iter_cases(cases: Sequence[Case], *, workers: int = 1, reduce: Reduce | None = None, scheduler: str | None = None,
-               dask_local: int | None = None) -> Iterator[Outcome]:
+               dask_local: int | None = None, start_method: str | None = None) -> Iterator[Outcome]:
     """Yield one :class:`Outcome` per case as each finishes (any order).
 
     ``scheduler`` (``tcp://HOST:PORT``) runs on that Dask cluster, ``dask_local`` on a new
     ``LocalCluster`` of that many worker processes; otherwise ``workers`` local processes
-    (1: in this process). Stopping the iteration (or Ctrl-C) stops the workers.
+    (1: in this process), started by ``start_method`` ("fork" where there is one, else
+    "spawn"). Stopping the iteration (or Ctrl-C) stops the workers.
     """
     cases = list(cases)
     if scheduler is not None or dask_local is not None:
@@ -132,12 +167,15 @@ def iter_cases(cases: Sequence[Case], *, workers: int = 1, reduce: Reduce | None
         return
     from pathfollow.experiments.executor_pool import iter_pool
 
+    method = start_method or ("fork" if "fork" in mp.get_all_start_methods() else "spawn")
+    registrations = _spawnable(_runtime_controllers(cases)) if method != "fork" else {}
     precompile(cases)  # forked workers inherit the code, spawned ones find it in the disk cache
-    yield from iter_pool(cases, workers=workers, reduce=reduce)
+    yield from iter_pool(cases, workers=workers, reduce=reduce, start_method=method, registrations=registrations)
 
 
 def run_cases(cases: Sequence[Case], *, workers: int = 1, on_done: Callable[[int, Case, object], None] | None = None,
-              reduce: Reduce | None = None, scheduler: str | None = None, dask_local: int | None = None) -> list[Any]:
+              reduce: Reduce | None = None, scheduler: str | None = None, dask_local: int | None = None,
+              start_method: str | None = None) -> list[Any]:
     """Every case's result, in the order of ``cases``; ``on_done(i, case, result)`` as each finishes.
 
     The one entry point for batches of cases (compare, robustness, sweeps, tuning): same
@@ -145,7 +183,7 @@ def run_cases(cases: Sequence[Case], *, workers: int = 1, on_done: Callable[[int
     """
     cases = list(cases)
     results: list[Any] = [None] * len(cases)
-    for outcome in iter_cases(cases, workers=workers, reduce=reduce, scheduler=scheduler, dask_local=dask_local):
+    for outcome in iter_cases(cases, workers=workers, reduce=reduce, scheduler=scheduler, dask_local=dask_local, start_method=start_method):
         results[outcome.index] = outcome.result
         if on_done:
             on_done(outcome.index, cases[outcome.index], outcome.result)

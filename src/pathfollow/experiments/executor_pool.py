@@ -21,9 +21,13 @@ from pathfollow.experiments.executor import Outcome, Reduce, WorkerDied, run_one
 MAX_ATTEMPTS = 2  # a case whose worker dies is retried once
 
 
-def _serve(conn, reduce: Reduce | None) -> None:
+def _serve(conn, reduce: Reduce | None, registrations: dict) -> None:
     """Worker loop: receive (index, case), send back (index, result, wall seconds); None ends it."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent decides when to stop
+    if registrations:  # a spawned worker: the parent's run-time controllers
+        from pathfollow.experiments.executor import register_in_worker
+
+        register_in_worker(registrations)
     while True:
         try:
             msg = conn.recv()
@@ -44,9 +48,9 @@ def _serve(conn, reduce: Reduce | None) -> None:
 
 
 class _Worker:
-    def __init__(self, ctx, reduce: Reduce | None) -> None:
+    def __init__(self, ctx, reduce: Reduce | None, registrations: dict | None = None) -> None:
         self.conn, child = ctx.Pipe()
-        self.process = ctx.Process(target=_serve, args=(child, reduce), daemon=True)
+        self.process = ctx.Process(target=_serve, args=(child, reduce, registrations or {}), daemon=True)
         self.process.start()
         child.close()
         self.task: tuple[int, Case] | None = None
@@ -66,9 +70,9 @@ class _Worker:
         self.conn.close()
 
 
-def _context():
+def _context(start_method: str | None = None):
     methods = mp.get_all_start_methods()
-    return mp.get_context("fork" if "fork" in methods else "spawn")
+    return mp.get_context(start_method or ("fork" if "fork" in methods else "spawn"))
 
 
 def _dispatch(pool: list[_Worker], queue: deque[int], cases: Sequence[Case], attempts: list[int]) -> None:
@@ -84,12 +88,13 @@ def _dispatch(pool: list[_Worker], queue: deque[int], cases: Sequence[Case], att
                 pass
 
 
-def iter_pool(cases: Sequence[Case], *, workers: int, reduce: Reduce | None = None) -> Iterator[Outcome]:
-    ctx = _context()
+def iter_pool(cases: Sequence[Case], *, workers: int, reduce: Reduce | None = None, start_method: str | None = None,
+              registrations: dict | None = None) -> Iterator[Outcome]:
+    ctx = _context(start_method)
     queue: deque[int] = deque(range(len(cases)))
     attempts = [0] * len(cases)
     pending = len(cases)
-    pool = [_Worker(ctx, reduce) for _ in range(min(workers, len(cases)))]
+    pool = [_Worker(ctx, reduce, registrations) for _ in range(min(workers, len(cases)))]
     clean = False
     try:
         while pending:
@@ -114,7 +119,7 @@ def iter_pool(cases: Sequence[Case], *, workers: int, reduce: Reduce | None = No
                 # the worker died with case i: replace it, retry the case once
                 code = w.process.exitcode
                 w.stop(now=True)
-                pool[k] = _Worker(ctx, reduce)
+                pool[k] = _Worker(ctx, reduce, registrations)
                 if attempts[i] < MAX_ATTEMPTS:
                     queue.appendleft(i)
                 else:
