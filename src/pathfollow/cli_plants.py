@@ -48,7 +48,7 @@ def cmd_plant_fmu(args: argparse.Namespace) -> int:
 
 def add_commands(sub) -> None:
     p = sub.add_parser("plants", help="list every plant --plant takes: native models, external plants, fmu:FILE.fmu")
-    p.add_argument("--json", action="store_true")
+    p.add_argument("--json", action="store_true", help="print the list as JSON")
     p.set_defaults(func=cmd_plants)
 
     p = sub.add_parser("plant-fmu", help="build a co-simulation FMU of our dual-track plant (pythonfmu), for --plant fmu:FILE.fmu or other tools")

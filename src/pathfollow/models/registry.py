@@ -56,4 +56,6 @@ def get_model(name: str):
         from pathfollow.models.fmu_plant import fmu_model
 
         return fmu_model(name[len(FMU_PREFIX):])
-    raise ValidationError("plant", name, f"unknown model; known: {', '.join(plant_names())}")
+    from pathfollow.errors import unknown_name
+
+    raise unknown_name("plant", name, "model", plant_names())
