@@ -17,3 +17,8 @@ class ValidationError(ValueError):
         self.value = value
         self.allowed = allowed
         super().__init__(f"invalid {field}={value!r}: {allowed}")
+
+    def __reduce__(self):
+        # ValueError pickles as cls(*self.args) with args = (message,); rebuild from the
+        # three fields instead, so the error crosses a process pool intact.
+        return (type(self), (self.field, self.value, self.allowed))
