@@ -10,12 +10,13 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 from pathlib import Path
 from typing import Any, Sequence
 
 from pathfollow import __version__
-from pathfollow.errors import ValidationError
+from pathfollow.errors import OutputError, ValidationError
 
 
 class _Parser(argparse.ArgumentParser):
@@ -136,12 +137,11 @@ def _print_table(rows: list[dict[str, Any]], columns: Sequence[str]) -> None:
 
 # ---------------------------------------------------------------------- commands
 def cmd_run(args: argparse.Namespace) -> int:
-    from pathfollow.experiments.case import resolve, run_case, write_run
+    from pathfollow.experiments.case import resolve, run_to_dir
 
     case = _case_from_args(args)
     resolved = resolve(case)  # every bad name, value, scenario or path file fails before any simulation
-    output = run_case(resolved)
-    write_run(Path(args.out), output)
+    output = run_to_dir(resolved, Path(args.out))  # the trace streams to disk: memory stays flat
     from pathfollow.metrics.registry import view
 
     m = output.metrics
@@ -284,14 +284,32 @@ def _add_experiment_commands(sub) -> None:
     add_commands(sub, _add_case_options, _case_from_args, _print_table)
 
 
+def _check_out(args: argparse.Namespace) -> None:
+    """Every command's ``--out``, checked before any work (a file for commands that set ``out_kind="file"``)."""
+    from pathfollow.outputs import check_output_dir, check_output_file
+
+    if hasattr(args, "out"):
+        (check_output_file if getattr(args, "out_kind", "dir") == "file" else check_output_dir)("--out", args.out)
+
+
+_OUT_OF_MEMORY = b"pathfollow: internal error: out of memory (MemoryError); give the run more memory or a shorter path\n"
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
+        _check_out(args)
         return int(args.func(args) or 0)
     except ValidationError as exc:
         print(f"pathfollow: error: {exc}", file=sys.stderr)
         return 2
+    except OutputError as exc:  # disk full, I/O error while writing results: one line
+        print(f"pathfollow: error: {exc}", file=sys.stderr)
+        return 1
+    except MemoryError:  # no traceback: printing one can itself run out of memory
+        os.write(2, _OUT_OF_MEMORY)
+        return 1
     except KeyboardInterrupt:
         print("pathfollow: interrupted", file=sys.stderr)
         return 130

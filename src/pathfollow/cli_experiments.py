@@ -190,7 +190,8 @@ def add_commands(sub, add_case_options: Callable, case_from_args: Callable, prin
     q.add_argument("--scenario", default="dlc-120")
     q.add_argument("--controllers", help="comma-separated (default: every registered controller)")
     q.add_argument("--faults", help="comma-separated fault specs (default: every fault with its defaults)")
-    q.add_argument("--out", default="docs/fault-matrix.md")
+    q.add_argument("--out", default="docs/fault-matrix.md", help="markdown file to write (default docs/fault-matrix.md)")
+    q.set_defaults(out_kind="file")
     q.add_argument("--workers", type=int)
     p.set_defaults(func=functools.partial(cmd_faults, h=h))
 

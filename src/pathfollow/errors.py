@@ -22,3 +22,13 @@ class ValidationError(ValueError):
         # ValueError pickles as cls(*self.args) with args = (message,); rebuild from the
         # three fields instead, so the error crosses a process pool intact.
         return (type(self), (self.field, self.value, self.allowed))
+
+
+class OutputError(Exception):
+    """A result could not be written (disk full, quota, I/O error): one line, exit 1, no traceback.
+
+    Only the message is stored, so it pickles as any exception with one argument.
+    """
+
+    def __init__(self, message: str) -> None:
+        super().__init__(message)

@@ -24,7 +24,7 @@ os.umask(_UMASK)
 def _atomic_write(path: Path, write) -> None:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.{os.getpid()}.", suffix=".tmp", dir=path.parent)  # pid: pathfollow.outputs.clean_stale
     try:
         os.fchmod(fd, 0o666 & ~_UMASK)
         with os.fdopen(fd, "wb") as fh:
@@ -85,3 +85,62 @@ def write_frame_parquet(path: Path, frame) -> None:
     buf = _io.BytesIO()
     frame.to_parquet(buf, index=False)
     write_bytes(path, buf.getvalue())
+
+
+# ---------------------------------------------------------------------- traces
+def trace_csv_lines(columns: dict[str, np.ndarray]) -> list[str]:
+    """Rows of a trace chunk as CSV lines: ``%.10g``, non-finite values as empty cells (no header)."""
+    isfinite = math.isfinite
+    return [",".join(["%.10g" % v if isfinite(v) else "" for v in row]) for row in zip(*(np.asarray(c).tolist() for c in columns.values()))]
+
+
+class TraceWriter:
+    """Appends trace chunks (dicts of equal-length column arrays, same names each time) to a CSV file.
+
+    The one way traces reach disk: :func:`write_trace` for a whole in-memory trace, the
+    simulator's streaming sink for long runs. The file is written where it is asked to be
+    (a run's staging directory, :class:`pathfollow.outputs.RunStaging`); ``close`` flushes and fsyncs.
+    """
+
+    def __init__(self, path: Path) -> None:
+        self.path = Path(path)
+        self._fh = open(self.path, "w", encoding="utf-8", newline="")
+        self._header: tuple[str, ...] | None = None
+        self.rows = 0
+
+    def write(self, columns: dict[str, np.ndarray]) -> None:
+        names = tuple(columns)
+        if self._header is None:
+            self._header = names
+            self._fh.write(",".join(names) + "\n")
+        elif names != self._header:
+            raise ValueError(f"trace chunk columns {names} differ from the header {self._header}")
+        lines = trace_csv_lines(columns)
+        if lines:
+            self._fh.write("\n".join(lines) + "\n")
+        self.rows += len(lines)
+
+    def close(self) -> None:
+        if self._fh.closed:
+            return
+        self._fh.flush()
+        os.fsync(self._fh.fileno())
+        self._fh.close()
+        os.chmod(self.path, 0o666 & ~_UMASK)
+
+    def abort(self) -> None:
+        self._fh.close()
+
+
+def write_trace(path: Path, columns: dict[str, np.ndarray], *, chunk_rows: int = 65536) -> None:
+    """A whole trace to ``path`` (CSV) in chunks, atomically (temporary file beside, then rename)."""
+    path = Path(path)
+    n = len(next(iter(columns.values()))) if columns else 0
+
+    def write(fh) -> None:
+        fh.write((",".join(columns) + "\n").encode("utf-8"))
+        for start in range(0, n, chunk_rows):
+            lines = trace_csv_lines({k: v[start:start + chunk_rows] for k, v in columns.items()})
+            fh.write(("\n".join(lines) + "\n").encode("utf-8"))
+
+    _atomic_write(path, write)

@@ -163,7 +163,7 @@ def test_write_run_failing_on_trace_keeps_the_previous_run(tmp_path, monkeypatch
     out = _small_run()
     write_run(tmp_path / "run", out)
     before = {p.name: p.read_bytes() for p in (tmp_path / "run").iterdir()}
-    monkeypatch.setattr(SimResult, "to_csv_text", _boom)
+    monkeypatch.setattr(pio, "write_trace", _boom)
     with pytest.raises(Boom):
         write_run(tmp_path / "run", out)
     monkeypatch.undo()

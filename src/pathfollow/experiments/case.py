@@ -237,13 +237,20 @@ class RunOutput:
     cones: Any = None
 
 
-def run_case(case: Case | ResolvedCase, *, norm_error: float | None = None, norm_steer: float | None = None) -> RunOutput:
-    """Simulate a case (resolving it first unless it is resolved already) and score it."""
+def run_case(case: Case | ResolvedCase, *, norm_error: float | None = None, norm_steer: float | None = None, trace_sink=None) -> RunOutput:
+    """Simulate a case (resolving it first unless it is resolved already) and score it.
+
+    With ``trace_sink`` (:class:`pathfollow.io.TraceWriter`) the trace streams to it and the
+    result keeps only the metrics' input columns in memory.
+    """
+    from pathfollow.metrics.registry import CONE_INPUTS, TRACE_INPUTS
     from pathfollow.sim.simulator import simulate
 
     r = case if isinstance(case, ResolvedCase) else resolve(case)
     c = r.case
-    result = simulate(r.path, r.controller, r.plant, c.sim, observer=r.observer, nominal_vehicle=c.nominal_vehicle, faults=list(r.faults))
+    keep = (*TRACE_INPUTS, *(CONE_INPUTS if r.cones is not None else ()))
+    result = simulate(r.path, r.controller, r.plant, c.sim, observer=r.observer, nominal_vehicle=c.nominal_vehicle, faults=list(r.faults),
+                      trace_sink=trace_sink, keep_columns=keep)
     metrics = score(c, result, r.cones, norm_error=norm_error, norm_steer=norm_steer)
     return RunOutput(c, result, metrics, r.cones)
 
@@ -266,12 +273,34 @@ def run_record(case: Case) -> dict[str, Any]:
 
 
 def write_run(out_dir: Path, output: RunOutput, *, parquet: bool = False) -> None:
-    """``trace.csv`` (one row per controller sample) and ``metrics.json`` in ``out_dir``."""
-    from pathfollow.io import write_frame_parquet, write_json, write_text
+    """``trace.csv`` (one row per controller sample) and ``metrics.json`` in ``out_dir``, replaced as a set
+    (:class:`pathfollow.outputs.RunStaging`: written beside, metrics.json renamed in last)."""
+    from pathfollow import io as pio
+    from pathfollow.outputs import RunStaging
 
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    write_text(out_dir / "trace.csv", output.result.to_csv_text())  # no pandas import for one run
-    if parquet:
-        write_frame_parquet(out_dir / "trace.parquet", output.result.to_frame())
-    write_json(out_dir / "metrics.json", {**output.metrics, **run_record(output.case)})
+    with RunStaging(Path(out_dir)) as staging:
+        names = ["trace.csv"]
+        pio.write_trace(staging.file("trace.csv"), output.result.columns)
+        if parquet:
+            pio.write_frame_parquet(staging.file("trace.parquet"), output.result.to_frame())
+            names.append("trace.parquet")
+        pio.write_json(staging.file("metrics.json"), {**output.metrics, **run_record(output.case)})
+        staging.commit((*names, "metrics.json"))
+
+
+def run_to_dir(case: Case | ResolvedCase, out_dir: Path) -> RunOutput:
+    """Run a case with its trace streamed to ``out_dir/trace.csv`` in chunks (memory flat in the trace),
+    then ``metrics.json``; the pair replaces an older one as a set, or not at all."""
+    from pathfollow import io as pio
+    from pathfollow.outputs import RunStaging
+
+    with RunStaging(Path(out_dir)) as staging:
+        writer = pio.TraceWriter(staging.file("trace.csv"))
+        try:
+            output = run_case(case, trace_sink=writer)
+        finally:
+            writer.close()
+        pio.write_json(staging.file("metrics.json"), {**output.metrics, **run_record(output.case)})
+        staging.commit(("trace.csv", "metrics.json"))
+    output.result.trace_file = str(Path(out_dir) / "trace.csv")
+    return output

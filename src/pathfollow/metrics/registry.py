@@ -164,6 +164,10 @@ _spec("samples_over_control_period", "-", "samples whose compute time exceeded t
 _spec("solver_failures", "-", "samples where the controller's solver failed and its fallback steered", "count",
       lambda r: int(r.controller_stats.get("solver_failures", 0)), source="run")
 
+# The trace columns the trace metrics read (a streamed run keeps only these in memory; cones add CONE_INPUTS).
+TRACE_INPUTS = ("t", "lateral_error", "yaw_rate", "yaw_rate_ref", "steer", "heading_error", "beta", "ay", "step_time_us")
+CONE_INPUTS = ("x", "y", "yaw")
+
 # Metrics that depend on the IWPEI normalisers: rescaled when a comparison shares them.
 NORMALISED = ("iwpei_norm_error", "iwpei_norm_steer", "iwpei")
 

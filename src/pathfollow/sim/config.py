@@ -18,6 +18,7 @@ class SimConfig(Params):
     max_lateral_error: float = param(2.0, "m", "run ends 'off-path' when |e| exceeds this", positive)
     max_sideslip: float = param(math.radians(20.0), "rad", "run ends 'spun' when |beta| exceeds this", positive)
     max_time: float = param(0.0, "s", "run ends 'timeout' after this (0 = 2.5x the reference travel time + 20 s)", non_negative)
+    stall_time: float = param(60.0, "s", "run ends 'timeout' when it gains less than 1 m along the path in this long (0 = off; not with duration)", non_negative)
     duration: float = param(0.0, "s", "if > 0 the run is 'completed' at this time instead of at the path's end", non_negative)
     initial_offset: float = param(0.0, "m", "initial lateral offset from the path, positive left", finite)
     initial_heading: float = param(0.0, "rad", "initial heading relative to the path, positive left", finite)

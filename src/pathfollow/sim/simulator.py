@@ -29,8 +29,10 @@ SPEED_PREVIEW_M = 2.0
 SPEED_PREVIEW_S = 0.5
 STOP_SPEED = 0.05  # m/s: a car this slow within STOP_ZONE of the end of a profile ending at 0 has arrived
 STOP_ZONE = 5.0  # m
+STALL_DISTANCE = 1.0  # m of progress along the path that must be gained within SimConfig.stall_time
 
 STATUSES = ("completed", "off-path", "spun", "diverged", "timeout")
+TRACE_CHUNK = 4096  # samples per trace chunk: the loop's row lists never grow past this
 
 TRACE_COLUMNS = (
     "t", "s", "x", "y", "yaw", "vx", "vy", "yaw_rate", "beta", "beta_est", "steer_cmd", "steer",
@@ -50,6 +52,7 @@ class SimResult:
     diagnostic_names: tuple[str, ...]
     message: str = ""
     fault_log: list[str] = dataclasses.field(default_factory=list)
+    trace_file: str | None = None  # where the full trace was streamed (then ``columns`` holds only the kept ones)
 
     @property
     def completed(self) -> bool:
@@ -66,11 +69,9 @@ class SimResult:
     def to_csv_text(self) -> str:
         """The trace as the CSV text ``pathfollow.io.write_frame_csv(to_frame())`` writes
         (``%.10g``, non-finite values as empty cells), without importing pandas."""
-        isfinite = math.isfinite
-        lines = [",".join(self.columns)]
-        for row in zip(*(column.tolist() for column in self.columns.values())):
-            lines.append(",".join(["%.10g" % v if isfinite(v) else "" for v in row]))
-        return "\n".join(lines) + "\n"
+        from pathfollow.io import trace_csv_lines
+
+        return "\n".join([",".join(self.columns), *trace_csv_lines(self.columns)]) + "\n"
 
     @property
     def n_samples(self) -> int:
@@ -101,6 +102,35 @@ def _trace_columns(obs_rows: list, extra_rows: list, diag_names: tuple[str, ...]
     return columns
 
 
+class _TraceBuffer:
+    """Trace rows in fixed-size chunks: each full chunk becomes column arrays, goes to the sink
+    (streamed to disk) and is kept in memory whole or only for the ``keep`` columns."""
+
+    def __init__(self, diag_names: tuple[str, ...], sink=None, keep: Sequence[str] | None = None, chunk: int = TRACE_CHUNK) -> None:
+        self.diag_names, self.sink, self.chunk = diag_names, sink, chunk
+        self.keep = None if keep is None else tuple(name for name in (*TRACE_COLUMNS, *diag_names) if name in set(keep))
+        self.chunks: list[dict[str, np.ndarray]] = []
+
+    def flush(self, obs_rows: list, extra_rows: list) -> None:
+        if not obs_rows:
+            return
+        columns = _trace_columns(obs_rows, extra_rows, self.diag_names)
+        obs_rows.clear()
+        extra_rows.clear()
+        if self.sink is not None:
+            self.sink.write(columns)
+        self.chunks.append(columns if self.keep is None else {k: columns[k] for k in self.keep})
+
+    def columns(self) -> dict[str, np.ndarray]:
+        names = (*TRACE_COLUMNS, *self.diag_names) if self.keep is None else self.keep
+        out = {}
+        for name in names:  # one column at a time, its chunks freed as it is joined: peak ~ one column over the total
+            parts = [c.pop(name) for c in self.chunks]
+            out[name] = np.concatenate(parts) if parts else np.zeros(0)
+        self.chunks = []
+        return out
+
+
 def default_max_time(path, speed: float) -> float:
     mean_speed = float(np.mean(path.speed)) if np.any(path.speed > 0) else max(speed, 1.0)
     return 2.5 * path.length / max(mean_speed, 1.0) + 20.0
@@ -124,6 +154,7 @@ class _Ends(NamedTuple):
     stops_at_end: bool
     max_time: float
     n_max: int
+    stall_time: float
 
 
 def _set_up(path, controller, plant: PlantSetup, config: SimConfig, observer, nominal_vehicle: VehicleParams, faults: Sequence[Fault]) -> _Run:
@@ -188,7 +219,8 @@ def _end_conditions(path, config: SimConfig, speed0: float) -> _Ends:
         max_time = max(max_time, config.duration + config.control_dt)
     n_max = int(math.ceil(max_time / config.control_dt)) + 2
     stops_at_end = (not path.closed) and float(path.speed[-1]) <= STOP_SPEED
-    return _Ends(config.max_lateral_error, config.max_sideslip, config.duration, path.length - 1e-6, path.length, path.closed, stops_at_end, max_time, n_max)
+    stall_time = config.stall_time if config.stall_time > 0 else math.inf
+    return _Ends(config.max_lateral_error, config.max_sideslip, config.duration, path.length - 1e-6, path.length, path.closed, stops_at_end, max_time, n_max, stall_time)
 
 
 def simulate(
@@ -200,28 +232,42 @@ def simulate(
     observer=None,
     nominal_vehicle: VehicleParams = C_CLASS,
     faults: Sequence[Fault] = (),
+    trace_sink=None,
+    keep_columns: Sequence[str] | None = None,
 ) -> SimResult:
-    """Run one closed-loop simulation and return its trace and status."""
+    """Run one closed-loop simulation and return its trace and status.
+
+    ``trace_sink`` (an object with ``write(columns)``, e.g. :class:`pathfollow.io.TraceWriter`)
+    gets the trace in chunks of :data:`TRACE_CHUNK` samples as the run goes; with
+    ``keep_columns`` the result then holds only those columns in memory (the metrics'
+    inputs), so a long run's memory is a few columns, not the whole trace.
+    """
     run = _set_up(path, controller, plant, config, observer, nominal_vehicle, faults)
     ends = _end_conditions(path, config, run.speed0)
     use_true_beta = config.use_true_beta or observer is None
-    status, message, obs_rows, extra_rows, wall = _loop(run, ends, controller, observer, tuple(faults), use_true_beta)
-    return _result(status, message, obs_rows, extra_rows, wall, controller, faults)
+    buffer = _TraceBuffer(tuple(controller.diagnostic_names), trace_sink, keep_columns if trace_sink is not None else None)
+    status, message, wall = _loop(run, ends, controller, observer, tuple(faults), use_true_beta, buffer)
+    result = _result(status, message, buffer.columns(), wall, controller, faults)
+    result.trace_file = str(getattr(trace_sink, "path", "")) or None if trace_sink is not None else None
+    return result
 
 
-def _loop(run: _Run, ends: _Ends, controller: Controller, observer, faults: tuple, use_true_beta: bool):
+def _loop(run: _Run, ends: _Ends, controller: Controller, observer, faults: tuple, use_true_beta: bool, buffer: _TraceBuffer):
     """The per-sample loop (hot: locals only, one compiled call per sample)."""
     obs, cfg, x, p, path2d, step, actuator = run.obs, run.cfg, run.x, run.p, run.path2d, run.step, run.actuator
-    max_e, max_beta, duration, end_s, length, closed, stops_at_end, max_time, n_max = ends
+    max_e, max_beta, duration, end_s, length, closed, stops_at_end, max_time, n_max, stall_time = ends
     i_t, i_beta, i_steer, i_s, i_e, i_vx = K.O_T, K.O_BETA, K.O_STEER, K.O_S, K.O_E, K.O_VX
     c_max_angle, c_max_rate, c_tau, c_steer_cmd = K.C_MAX_ANGLE, K.C_MAX_RATE, K.C_TAU, K.C_STEER_CMD
     # per sample: the observation vector and (beta_est, steer_cmd, step_time_us, diagnostics...)
     obs_rows: list[list[float]] = []
     extra_rows: list[tuple] = []
     append_obs, append_extra = obs_rows.append, extra_rows.append
+    flush, chunk = buffer.flush, buffer.chunk
     new_tuple, n_measurement, perf, isfinite = tuple.__new__, K.N_MEASUREMENT, time.perf_counter_ns, math.isfinite
     compute, diagnostics, has_diag = controller.compute, controller.diagnostics, len(controller.diagnostic_names) > 0
     progress = 0.0
+    # no progress: STALL_DISTANCE along the path must be gained within stall_time, again and again
+    stall_mark, stall_deadline = STALL_DISTANCE, float(obs[i_t]) + stall_time
     s_prev = obs[i_s]
     k = 0
     wall0 = time.perf_counter()
@@ -244,6 +290,8 @@ def _loop(run: _Run, ends: _Ends, controller: Controller, observer, faults: tupl
         append_obs(o)
         append_extra((beta_est, cmd, step_us) + diagnostics() if has_diag else (beta_est, cmd, step_us))
         k += 1
+        if len(obs_rows) >= chunk:
+            flush(obs_rows, extra_rows)
         # end conditions, checked on the state just recorded (_end_status words them)
         ds_step = o[i_s] - s_prev
         if closed:
@@ -263,6 +311,11 @@ def _loop(run: _Run, ends: _Ends, controller: Controller, observer, faults: tupl
         elif stops_at_end and o[i_s] >= length - STOP_ZONE and abs(o[i_vx]) < STOP_SPEED:
             end = "stopped"
             break
+        if progress >= stall_mark:
+            stall_mark, stall_deadline = progress + STALL_DISTANCE, o[i_t] + stall_time
+        elif o[i_t] >= stall_deadline and duration <= 0:
+            end = "stalled"
+            break
         if o[i_t] >= max_time - 1e-9 or k >= n_max:
             end = "timeout"
             break
@@ -275,8 +328,9 @@ def _loop(run: _Run, ends: _Ends, controller: Controller, observer, faults: tupl
             end = "plant"
             break
     wall = time.perf_counter() - wall0
+    flush(obs_rows, extra_rows)
     status, message = _end_status(end, o if end != "plant" else obs.tolist(), ends, progress)
-    return status, message, obs_rows, extra_rows, wall
+    return status, message, wall
 
 
 def _end_status(end: str, o: list[float], ends: _Ends, progress: float) -> tuple[str, str]:
@@ -294,13 +348,14 @@ def _end_status(end: str, o: list[float], ends: _Ends, progress: float) -> tuple
         return "completed", "stopped at the end of the path"
     if end == "plant":
         return "diverged", f"non-finite plant state at t={t:.3f} s"
+    if end == "stalled":
+        return "timeout", f"no progress along the path: less than {STALL_DISTANCE:g} m in {ends.stall_time:g} s, at t={t:.1f} s (progress {progress:.1f} of {ends.length:.1f} m)"
     return "timeout", f"path not finished after {t:.1f} s (progress {progress:.1f} of {ends.length:.1f} m)"
 
 
-def _result(status: str, message: str, obs_rows: list, extra_rows: list, wall: float, controller: Controller, faults: Sequence[Fault]) -> SimResult:
+def _result(status: str, message: str, columns: dict[str, np.ndarray], wall: float, controller: Controller, faults: Sequence[Fault]) -> SimResult:
     diag_names = tuple(controller.diagnostic_names)
-    columns = _trace_columns(obs_rows, extra_rows, diag_names)
-    sim_time = float(columns["t"][-1]) if obs_rows else 0.0
+    sim_time = float(columns["t"][-1]) if columns["t"].size else 0.0
     fault_log: list[str] = []
     for f in faults:
         fault_log.extend(f.log)
