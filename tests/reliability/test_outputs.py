@@ -14,6 +14,7 @@ import pathfollow.outputs as outputs
 from pathfollow.cli import main
 from pathfollow.errors import OutputError, ValidationError
 from pathfollow.experiments.case import Case, resolve, run_case, run_to_dir, write_run
+from pathfollow.params.vehicle import C_CLASS
 from pathfollow.sim.config import SimConfig
 
 SHORT = ["--scenario", "straight", "--controller", "stanley", "--speed-kmh", "60"]
@@ -83,26 +84,46 @@ def _case(**sim):
     return Case(scenario="straight", scenario_params={"length_m": 60.0, "speed_kmh": 40.0}, controller="stanley", sim=SimConfig(**sim))
 
 
-def test_streamed_trace_equals_in_memory_trace(tmp_path, monkeypatch):
-    """Chunks of 7 samples streamed to disk give the bytes of the whole in-memory trace, and the same metrics."""
+@pytest.mark.parametrize("case", [
+    _case(),
+    Case(scenario="slalom", scenario_params={"n_cones": 3, "speed_kmh": 50.0, "lead_in_m": 10.0, "run_out_m": 10.0}, controller="stanley"),  # cones
+    Case(scenario="straight", scenario_params={"length_m": 200.0, "speed_kmh": 60.0}, controller="smc",
+         vehicle=C_CLASS.replace(max_steer_rate=5.0), sim=SimConfig(initial_offset=0.3)),  # steer at its limits: the oscillation windows
+], ids=["straight", "slalom-cones", "saturating"])
+def test_streamed_run_equals_in_memory_run(tmp_path, monkeypatch, case):
+    """Chunks of 7 samples streamed to disk give the trace of the whole in-memory run, and its metrics
+    folded chunk by chunk equal those computed on the whole trace (to summation order)."""
     import pathfollow.sim.simulator as simulator
 
-    case = _case()
     memory = run_case(resolve(case))
     write_run(tmp_path / "memory", memory)
-    monkeypatch.setattr(simulator, "TRACE_CHUNK", 7)
     monkeypatch.setattr(simulator._TraceBuffer.__init__, "__defaults__", (None, None, 7))
     streamed = run_to_dir(resolve(case), tmp_path / "streamed")
+
     def without_timing(name):  # step_time_us is measured, so it differs between two runs
         rows = [line.split(",") for line in (tmp_path / name / "trace.csv").read_text().splitlines()]
         i = rows[0].index("step_time_us")
         return [r[:i] + r[i + 1:] for r in rows]
 
     assert without_timing("streamed") == without_timing("memory")
-    assert memory.result.n_samples > 20
-    assert set(streamed.result.columns) < set(memory.result.columns)  # only the metrics' inputs stay in memory
+    assert memory.result.n_samples == streamed.result.n_samples > 20
+    assert streamed.result.columns == {}  # nothing of the trace stays in memory
     volatile = {"wall_time_s", "real_time_factor", "step_time_median_us", "step_time_p99_us", "step_time_max_us", "step_time_total_ms", "samples_over_control_period"}
-    assert {k: v for k, v in streamed.metrics.items() if k not in volatile} == {k: v for k, v in memory.metrics.items() if k not in volatile}
+    a = {k: v for k, v in streamed.metrics.items() if k not in volatile}
+    b = {k: v for k, v in memory.metrics.items() if k not in volatile}
+    assert a.keys() == b.keys()
+    for k in a:
+        assert a[k] == (pytest.approx(b[k], rel=1e-11, abs=1e-15) if isinstance(b[k], float) else b[k]), k
+
+
+def test_streamed_metrics_see_what_the_cases_are_chosen_for(tmp_path):
+    """The three cases above exercise cone hits, the rate limit and the limit-cycle windows (else the equality says little)."""
+    slalom = run_case(resolve(Case(scenario="slalom", scenario_params={"n_cones": 3, "speed_kmh": 50.0, "lead_in_m": 10.0, "run_out_m": 10.0}, controller="stanley")))
+    assert slalom.metrics["cone_hits"] is not None
+    sat = run_case(resolve(Case(scenario="straight", scenario_params={"length_m": 200.0, "speed_kmh": 60.0}, controller="smc",
+                                vehicle=C_CLASS.replace(max_steer_rate=5.0), sim=SimConfig(initial_offset=0.3))))
+    assert sat.metrics["share_at_rate_limit"] > 0.1 and sat.metrics["share_at_angle_limit"] > 0.1
+    assert sat.metrics["oscillation"] is True and sat.metrics["oscillation_share"] > 0.5
 
 
 def test_disk_full_keeps_the_old_pair_and_says_one_line(tmp_path, capsys, monkeypatch):

@@ -40,7 +40,7 @@ import dataclasses
 
 from pathfollow.controllers.base import Controller, Measurement, clip_steer
 from pathfollow.models import design_model
-from pathfollow.params.base import Params, boolean, integer_at_least, non_negative, param, positive
+from pathfollow.params.base import Params, boolean, integer_in, non_negative, param, positive
 
 _TABLE_CACHE: dict = {}
 
@@ -56,7 +56,7 @@ class LQRParams(Params):
     r_steer: float = param(10.0, "1/rad^2", "input weight on the steer angle", positive)
     min_speed: float = param(1.0, "m/s", "lowest speed of the gain-scheduling grid (gains held below)", positive)
     max_speed: float = param(50.0, "m/s", "highest speed of the gain-scheduling grid (gains held above)", positive)
-    n_speeds: int = param(50, "-", "number of grid speeds (uniform in speed)", integer_at_least(2))
+    n_speeds: int = param(50, "-", "number of grid speeds (uniform in speed)", integer_in(2, 1000, "the gain table is solved once per grid speed"))
     feedforward: bool = param(True, "-", "add the curvature feed-forward delta_ff", boolean)
 
     def validate(self) -> None:

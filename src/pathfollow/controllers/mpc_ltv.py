@@ -54,7 +54,7 @@ from pathfollow.controllers.mpc_base import MPCBase
 from pathfollow.controllers.mpc_codegen import BufferedFunction, compiled_function
 from pathfollow.controllers.mpc_ocp import gauss_newton_qp, ocp_structure_key, rollout_function
 from pathfollow.controllers.mpc_params import MPCParams
-from pathfollow.params.base import boolean, non_negative_int, param, positive
+from pathfollow.params.base import boolean, integer_in, param, positive
 
 
 @dataclasses.dataclass(frozen=True)
@@ -62,7 +62,7 @@ class LTVMPCParams(MPCParams):
     kind = "ltv-mpc"
 
     tolerance: float = param(1e-4, "-", "OSQP eps_abs and eps_rel (the polished solution is exact on its active set)", positive)
-    max_iterations: int = param(400, "-", "OSQP ADMM iteration limit (beyond it: fallback)", non_negative_int)
+    max_iterations: int = param(400, "-", "OSQP ADMM iteration limit (beyond it: fallback)", integer_in(0, 100000, "solved every sample"))
     polish: bool = param(True, "-", "polish the ADMM iterate to the exact solution of its active set (dense KKT solve)", boolean)
     rho: float = param(0.1, "-", "OSQP initial ADMM step rho (adaptive)", positive)
     hessian_regularisation: float = param(1e-8, "-", "added to the Gauss-Newton Hessian's diagonal", positive)

@@ -38,14 +38,14 @@ from pathfollow.controllers.mpc_base import MPCBase
 from pathfollow.controllers.mpc_codegen import BufferedFunction, casadi_paths, compiled_function
 from pathfollow.controllers.mpc_ocp import NX, build_ocp, gauss_newton_qp, ocp_structure_key, rollout_function
 from pathfollow.controllers.mpc_params import MPCParams
-from pathfollow.params.base import boolean, non_negative_int, param, positive
+from pathfollow.params.base import boolean, integer_in, param, positive
 
 
 @dataclasses.dataclass(frozen=True)
 class NonlinearMPCIpoptParams(MPCParams):
     kind = "mpc-ipopt"
 
-    max_iterations: int = param(100, "-", "IPOPT iteration limit", non_negative_int)
+    max_iterations: int = param(100, "-", "IPOPT iteration limit", integer_in(0, 10000, "solved every sample"))
     tolerance: float = param(1e-9, "-", "IPOPT tol", positive)
 
 

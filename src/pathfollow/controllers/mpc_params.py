@@ -9,7 +9,7 @@ from __future__ import annotations
 import dataclasses
 
 from pathfollow.errors import ValidationError
-from pathfollow.params.base import Params, boolean, non_negative, non_negative_int, param, positive, positive_int
+from pathfollow.params.base import Params, boolean, integer_in, non_negative, param, positive
 
 
 @dataclasses.dataclass(frozen=True)
@@ -18,7 +18,7 @@ class MPCParams(Params):
 
     kind = "mpc-common"
 
-    horizon: int = param(25, "-", "number of shooting intervals N", positive_int)
+    horizon: int = param(25, "-", "number of shooting intervals N", integer_in(1, 200, "the problem grows with N and is solved every sample"))
     sample_time: float = param(0.05, "s", "length of every interval after the first (the first is the control period)", positive)
     first_interval_control_period: bool = param(True, "-", "first interval = control period (else = sample_time)", boolean)
     preview_spacing: float = param(0.0, "m", "if > 0 the previewed points are this arc length apart (dt_k = ds/v_k) instead of sample_time", non_negative)
@@ -29,7 +29,7 @@ class MPCParams(Params):
     weight_lateral_accel: float = param(3e-2, "s^4/m^2", "weight of the predicted lateral acceleration: damps the yaw mode a stiffer-than-designed front axle excites (docs/paper-notes.md 9.1)", non_negative)
     terminal_factor: float = param(5.0, "-", "lateral and heading weights are multiplied by this at the last point", non_negative)
     min_speed: float = param(3.0, "m/s", "speed floor of the prediction model (below ~3 m/s the 1/Vx terms of eq. 1 make a 50 ms RK4 interval unstable)", positive)
-    max_iterations: int = param(30, "-", "solver iteration limit (SQP iterations, IPOPT iterations, OSQP ADMM iterations x100)", non_negative_int)
+    max_iterations: int = param(30, "-", "solver iteration limit (SQP iterations, IPOPT iterations, OSQP ADMM iterations x100)", integer_in(0, 1000, "solved every sample"))
     tolerance: float = param(1e-6, "-", "convergence tolerance (SQP: infinity norm of the step, rad and rad/s; IPOPT: tol; OSQP: eps_abs/eps_rel)", positive)
     max_solve_time: float = param(0.25, "s", "solver time limit; beyond it the step falls back (generous: deterministic closed loop)", positive)
     fallback_gain: float = param(1.5, "1/s", "gain k of the safe fallback law atan(k e_front / vx)", positive)

@@ -77,7 +77,12 @@ def _coerce(params: Any, key: str, value: Any) -> Any:
             raise ValidationError(f"{params.kind}.{key}", value, "must be true or false")
         if isinstance(current, (int, float)):
             try:
-                return type(current)(float(value)) if isinstance(current, int) else float(value)
+                number = float(value)
             except ValueError:
                 raise ValidationError(f"{params.kind}.{key}", value, "must be a number") from None
+            if isinstance(current, int):  # an integer parameter takes a whole number, never a rounded one
+                if not number.is_integer():
+                    raise ValidationError(f"{params.kind}.{key}", value, "must be a whole number (an integer parameter)")
+                return int(number)
+            return number
     return value

@@ -241,25 +241,42 @@ def run_case(case: Case | ResolvedCase, *, norm_error: float | None = None, norm
     """Simulate a case (resolving it first unless it is resolved already) and score it.
 
     With ``trace_sink`` (:class:`pathfollow.io.TraceWriter`) the trace streams to it and the
-    result keeps only the metrics' input columns in memory.
+    metrics are folded chunk by chunk (:mod:`pathfollow.metrics.streaming`): no trace column
+    stays in memory (where a user-registered metric needs the columns, only its inputs do).
     """
+    from pathfollow.metrics import streaming
     from pathfollow.metrics.registry import CONE_INPUTS, TRACE_INPUTS
     from pathfollow.sim.simulator import simulate
 
     r = case if isinstance(case, ResolvedCase) else resolve(case)
     c = r.case
-    keep = (*TRACE_INPUTS, *(CONE_INPUTS if r.cones is not None else ()))
+    keep: tuple[str, ...] = (*TRACE_INPUTS, *(CONE_INPUTS if r.cones is not None else ()))
+    folded = None
+    if trace_sink is not None and streaming.supported():
+        folded = streaming.StreamingMetrics(vehicle=c.vehicle, control_dt=c.sim.control_dt, cones=r.cones, norm_error=norm_error, norm_steer=norm_steer)
+        trace_sink, keep = _Tee(trace_sink, folded, keep), ()
     result = simulate(r.path, r.controller, r.plant, c.sim, observer=r.observer, nominal_vehicle=c.nominal_vehicle, faults=list(r.faults),
                       trace_sink=trace_sink, keep_columns=keep)
-    metrics = score(c, result, r.cones, norm_error=norm_error, norm_steer=norm_steer)
+    metrics = score(c, result, r.cones, norm_error=norm_error, norm_steer=norm_steer, trace_metrics=None if folded is None else folded.result())
     return RunOutput(c, result, metrics, r.cones)
 
 
-def score(case: Case, result, cones, *, norm_error=None, norm_steer=None) -> dict[str, Any]:
+class _Tee:
+    """A trace sink that writes each chunk and folds its metric inputs into the running metrics."""
+
+    def __init__(self, writer, metrics, inputs: tuple[str, ...]) -> None:
+        self.writer, self.metrics, self.inputs, self.path = writer, metrics, inputs, getattr(writer, "path", None)
+
+    def write(self, columns) -> None:
+        self.writer.write(columns)
+        self.metrics.update({k: columns[k] for k in self.inputs})
+
+
+def score(case: Case, result, cones, *, norm_error=None, norm_steer=None, trace_metrics=None) -> dict[str, Any]:
     from pathfollow.metrics.summary import score_run
 
     return score_run(result, controller=case.controller, vehicle=case.vehicle, control_dt=case.sim.control_dt, cones=cones,
-                     norm_error=norm_error, norm_steer=norm_steer)
+                     norm_error=norm_error, norm_steer=norm_steer, trace_metrics=trace_metrics)
 
 
 def run_record(case: Case) -> dict[str, Any]:

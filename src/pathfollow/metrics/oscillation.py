@@ -75,21 +75,41 @@ def limit_cycle(t, steer, max_angle: float, max_rate: float, *, window_s: float 
     n_total = t.size
     if n_total < 2 or t[-1] <= t[0]:
         return False, 0.0
+    side = saturation_side(t, steer, max_angle, max_rate, tol)
+    return limit_cycle_of_side(t, side, window_s=window_s, min_share=min_share, min_reversals=min_reversals)
+
+
+def limit_cycle_of_side(t, side, *, window_s: float = WINDOW_S, min_share: float = MIN_SHARE, min_reversals: int = MIN_REVERSALS) -> tuple[bool, float]:
+    """:func:`limit_cycle` from the per-sample saturation side (a streamed run keeps only t and the side)."""
+    t = np.asarray(t, dtype=float)
+    n_total = t.size
+    if n_total < 2 or t[-1] <= t[0]:
+        return False, 0.0
     dt = float(np.median(np.diff(t)))
     n = max(2, int(round(window_s / dt)))
     if n > n_total:
         return False, 0.0
-    side = saturation_side(t, steer, max_angle, max_rate, tol)
-    sat = np.concatenate(([0.0], np.cumsum(side != 0.0)))
-    rev = np.concatenate(([0.0], np.cumsum(reversals(side))))
+    # integer window counts (exact, and a quarter of float64 memory on a long streamed run)
+    side = np.asarray(side)
+    sat = np.zeros(n_total + 1, dtype=np.int32)
+    np.cumsum(side != 0, out=sat[1:])
+    idx = np.flatnonzero(side)
+    rev = np.zeros(n_total + 1, dtype=np.int32)
+    if idx.size > 1:
+        s = side[idx]
+        rev[idx[1:][s[1:] != s[:-1]] + 1] = 1
+    np.cumsum(rev, out=rev)
     sat_w = sat[n:] - sat[:-n]  # window starting at sample i covers i..i+n-1
+    del sat
     rev_w = rev[n:] - rev[:-n]
+    del rev
     hit = (sat_w >= min_share * n) & (rev_w >= min_reversals)
+    del sat_w, rev_w
     if not np.any(hit):
         return False, 0.0
-    covered = np.zeros(n_total + 1)
+    covered = np.zeros(n_total + 1, dtype=np.int32)
     starts = np.flatnonzero(hit)
-    np.add.at(covered, starts, 1.0)
-    np.add.at(covered, starts + n, -1.0)
+    np.add.at(covered, starts, 1)
+    np.add.at(covered, starts + n, -1)
     inside = np.cumsum(covered)[:n_total] > 0
     return True, float(np.mean(inside))

@@ -31,9 +31,13 @@ def compute_metrics(columns: Mapping[str, np.ndarray], *, vehicle, cones=None, n
 
 
 def score_run(result, *, controller: str, vehicle, control_dt: float, cones=None, norm_error: float | None = None,
-              norm_steer: float | None = None) -> dict[str, Any]:
-    """``metrics.json`` of one run: its record fields, every registered metric, controller counters, fault log."""
-    trace = compute_metrics(result.columns, vehicle=vehicle, cones=cones, norm_error=norm_error, norm_steer=norm_steer, control_dt=control_dt)
+              norm_steer: float | None = None, trace_metrics: dict[str, Any] | None = None) -> dict[str, Any]:
+    """``metrics.json`` of one run: its record fields, every registered metric, controller counters, fault log.
+
+    ``trace_metrics``: the trace metrics already folded from a streamed trace
+    (:class:`pathfollow.metrics.streaming.StreamingMetrics`) instead of computed from ``result.columns``."""
+    trace = trace_metrics if trace_metrics is not None else compute_metrics(
+        result.columns, vehicle=vehicle, cones=cones, norm_error=norm_error, norm_steer=norm_steer, control_dt=control_dt)
     metrics: dict[str, Any] = {"completed": result.completed, "status": result.status, "message": result.message, "controller": controller}
     for spec in METRICS.values():
         metrics[spec.name] = _plain(spec.compute(result)) if spec.source == "run" else trace[spec.name]

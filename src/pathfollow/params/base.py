@@ -67,6 +67,17 @@ def integer_at_least(low: int) -> Check:
     return check
 
 
+def integer_in(low: int, high: int, reason: str = "") -> Check:
+    """An integer (not a bool) in [low, high]: a size-like parameter (grid points, horizon, iterations)."""
+
+    def check(name: str, value: Any) -> int:
+        if isinstance(value, bool) or not isinstance(value, int) or not low <= value <= high:
+            raise ValidationError(name, value, f"must be an integer in [{low}, {high}]" + (f" ({reason})" if reason else ""))
+        return value
+
+    return check
+
+
 positive_int = integer_at_least(1)
 non_negative_int = integer_at_least(0)
 

@@ -16,10 +16,18 @@ from pathlib import Path
 import numpy as np
 
 from pathfollow.errors import ValidationError
+from pathfollow.params.limits import MAX_SPEED_KMH, speed_kmh_text
 
 MAX_TURN_PER_WAYPOINT = math.radians(120.0)  # a sharper corner is a cusp or reversal
 MAX_PATH_LENGTH = 200_000.0  # m: 200 km of samples at 0.1 m is 2e6 points
 MAX_COORDINATE = 1e7  # m
+MAX_PATH_POINTS = 500_000  # samples: a path longer than 50 km is sampled every length/MAX_PATH_POINTS m, not every ds
+DENSE_BLOCK = 1 << 18  # dense arc-length samples evaluated at a time (bounded memory whatever the length)
+
+
+def sample_spacing(length: float, ds: float) -> float:
+    """The sample spacing actually used: ``ds``, widened so a path has at most MAX_PATH_POINTS samples."""
+    return max(ds, length / MAX_PATH_POINTS)
 
 
 def _speed_array(speed, n: int, field: str = "speed") -> np.ndarray:
@@ -147,26 +155,62 @@ def spline_waypoints(cls, x, y, speed, *, closed: bool, ds: float, name: str):
     else:
         sx = CubicSpline(chord, xc, bc_type=bc)
         sy = CubicSpline(chord, yc, bc_type=bc)
-    # dense arc length of the spline
+    ds = sample_spacing(chord[-1], ds)
     n_dense = max(2000, int(chord[-1] / ds) * 8)
-    u = np.linspace(0.0, chord[-1], n_dense + 1)
-    speed_u = np.hypot(sx(u, 1), sy(u, 1))
-    arc = np.concatenate(([0.0], np.cumsum(0.5 * (speed_u[1:] + speed_u[:-1]) * np.diff(u))))
-    length = float(arc[-1])
-    n_seg = max(1, int(round(length / ds)))
-    ds_out = length / n_seg
-    s_out = np.arange(n_seg + 1) * ds_out
-    u_out = np.interp(s_out, arc, u)
+    s_out, u_out, arc_way, ds_out = _dense_arc(sx, sy, float(chord[-1]), n_dense, chord, ds)
     dx, dy = sx(u_out, 1), sy(u_out, 1)
     ddx, ddy = sx(u_out, 2), sy(u_out, 2)
     px, py = sx(u_out), sy(u_out)
     heading = np.unwrap(np.arctan2(dy, dx))
     kappa = (dx * ddy - dy * ddx) / np.power(dx * dx + dy * dy, 1.5)
-    arc_way = np.interp(chord, u, arc)
     sp = np.interp(s_out, arc_way, spc)
     if closed:
         px, py, heading, kappa, sp = px[:-1], py[:-1], heading[:-1], kappa[:-1], sp[:-1]
     return cls(np.ascontiguousarray(px), np.ascontiguousarray(py), np.ascontiguousarray(heading), np.ascontiguousarray(kappa), np.ascontiguousarray(sp), ds_out, closed, name)
+
+
+def _dense_blocks(sx, sy, total: float, n_dense: int):
+    """(u, arc) of the dense arc-length table in blocks that share their end sample: the values of
+    ``u = linspace(0, total, n_dense + 1)`` and the trapezoidal ``arc = cumsum`` over the whole table,
+    bit for bit, without holding it (the running sum is carried into each block's cumsum)."""
+    step = total / n_dense
+    carry = 0.0
+    for i0 in range(0, n_dense, DENSE_BLOCK):
+        i1 = min(n_dense, i0 + DENSE_BLOCK)
+        u = np.arange(i0, i1 + 1) * 1.0 * step
+        if i1 == n_dense:
+            u[-1] = total
+        speed_u = np.hypot(sx(u, 1), sy(u, 1))
+        arc = np.cumsum(np.concatenate(([carry], 0.5 * (speed_u[1:] + speed_u[:-1]) * np.diff(u))))
+        carry = float(arc[-1])
+        yield u, arc
+
+
+def _interp_blocks(sx, sy, total: float, n_dense: int, queries: np.ndarray, by_arc: bool) -> np.ndarray:
+    """np.interp of sorted ``queries`` over the dense table (arc -> u when ``by_arc``, else u -> arc), blockwise:
+    each query is interpolated between the same two table samples as over the whole table."""
+    out = np.empty_like(queries)
+    start = 0
+    for u, arc in _dense_blocks(sx, sy, total, n_dense):
+        xp, fp = (arc, u) if by_arc else (u, arc)
+        stop = queries.size if u[-1] == total else int(np.searchsorted(queries, xp[-1], side="left"))
+        out[start:stop] = np.interp(queries[start:stop], xp, fp)
+        start = stop
+    return out
+
+
+def _dense_arc(sx, sy, total: float, n_dense: int, chord: np.ndarray, ds: float):
+    """Arc length of the spline on a dense table, in bounded memory: (s at the output samples,
+    u there, arc length at the waypoints, output spacing)."""
+    length = 0.0
+    for _, arc in _dense_blocks(sx, sy, total, n_dense):
+        length = float(arc[-1])
+    n_seg = max(1, int(round(length / ds)))
+    ds_out = length / n_seg
+    s_out = np.arange(n_seg + 1) * ds_out
+    u_out = _interp_blocks(sx, sy, total, n_dense, s_out, by_arc=True)
+    arc_way = _interp_blocks(sx, sy, total, n_dense, chord, by_arc=False)
+    return s_out, u_out, arc_way, ds_out
 
 
 def load_waypoints_csv(cls, filename, speed_kmh=None, *, closed=None, ds: float):
@@ -206,6 +250,8 @@ def load_waypoints_csv(cls, filename, speed_kmh=None, *, closed=None, ds: float)
         v = np.array(data["v"])
         if np.any(v < 0):
             raise ValidationError(f"{path.name}: column 'v'", float(v.min()), "speeds must be >= 0 km/h")
+        if np.any(v > MAX_SPEED_KMH):
+            raise ValidationError(f"{path.name}: line {int(np.argmax(v > MAX_SPEED_KMH)) + 2}, column 'v'", float(v.max()), speed_kmh_text())
     if speed_kmh is not None:
         speed = float(speed_kmh) / 3.6
     elif "v" in data:

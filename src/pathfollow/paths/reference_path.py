@@ -24,6 +24,7 @@ import numpy as np
 from numba import njit
 
 from pathfollow.errors import ValidationError
+from pathfollow.params import limits
 
 DEFAULT_DS = 0.1  # m
 DEFAULT_WINDOW = 8.0  # m searched either side of the hint
@@ -204,6 +205,11 @@ class ReferencePath:
             if not np.all(np.isfinite(arr)):
                 raise ValidationError(f"path.{field}", "non-finite", "all values must be finite")
             arr.setflags(write=False)
+        top = float(np.max(self.speed))
+        if top > limits.MAX_SPEED + 1e-9:
+            raise ValidationError("path.speed", f"{top * 3.6:g} km/h", limits.speed_kmh_text())
+        if float(np.min(self.speed)) < 0.0:
+            raise ValidationError("path.speed", f"{float(np.min(self.speed)) * 3.6:g} km/h", "speeds must be >= 0")
 
     # ------------------------------------------------------------------ geometry
     @property

@@ -6,23 +6,43 @@ import dataclasses
 import math
 
 from pathfollow.errors import ValidationError
-from pathfollow.params.base import Params, boolean, finite, non_negative, non_negative_int, param, positive
+from pathfollow.params import limits
+from pathfollow.params.base import Params, boolean, finite, in_range, non_negative, non_negative_int, param, positive
+
+
+def _ranged(low: float, high: float, reason: str):
+    inner = in_range(low, high)
+
+    def check(name: str, value) -> float:
+        try:
+            return inner(name, value)
+        except ValidationError as exc:
+            raise ValidationError(name, value, f"{exc.allowed} s: {reason}") from None
+
+    return check
+
+
+def _initial_speed(name: str, value) -> float:
+    value = finite(name, value)
+    if value > limits.MAX_SPEED:
+        raise ValidationError(name, value, f"m/s {limits.speed_kmh_text()}")
+    return value
 
 
 @dataclasses.dataclass(frozen=True)
 class SimConfig(Params):
     kind = "sim"
 
-    plant_dt: float = param(0.001, "s", "plant integration step (RK4)", positive)
-    control_dt: float = param(0.01, "s", "controller sample period (zero-order hold)", positive)
+    plant_dt: float = param(0.001, "s", "plant integration step (RK4), in [1e-5, 0.01]", _ranged(*limits.PLANT_DT_RANGE, limits.PLANT_DT_REASON))
+    control_dt: float = param(0.01, "s", "controller sample period (zero-order hold), in [1e-4, 0.1], a whole multiple of plant_dt", _ranged(*limits.CONTROL_DT_RANGE, limits.CONTROL_DT_REASON))
     max_lateral_error: float = param(2.0, "m", "run ends 'off-path' when |e| exceeds this", positive)
     max_sideslip: float = param(math.radians(20.0), "rad", "run ends 'spun' when |beta| exceeds this", positive)
-    max_time: float = param(0.0, "s", "run ends 'timeout' after this (0 = 2.5x the reference travel time + 20 s)", non_negative)
-    stall_time: float = param(60.0, "s", "run ends 'timeout' when it gains less than 1 m along the path in this long (0 = off; not with duration)", non_negative)
-    duration: float = param(0.0, "s", "if > 0 the run is 'completed' at this time instead of at the path's end", non_negative)
+    max_time: float = param(0.0, "s", "run ends 'timeout' after this (0 = 2.5x the reference travel time + 20 s)", in_range(0.0, limits.MAX_RUN_TIME))
+    stall_time: float = param(60.0, "s", "run ends 'timeout' when it gains less than 1 m along the path in this long (0 = off; not with duration)", in_range(0.0, limits.MAX_RUN_TIME))
+    duration: float = param(0.0, "s", "if > 0 the run is 'completed' at this time instead of at the path's end", in_range(0.0, limits.MAX_RUN_TIME))
     initial_offset: float = param(0.0, "m", "initial lateral offset from the path, positive left", finite)
     initial_heading: float = param(0.0, "rad", "initial heading relative to the path, positive left", finite)
-    initial_speed: float = param(-1.0, "m/s", "initial speed (< 0: the speed profile's first value)", finite)
+    initial_speed: float = param(-1.0, "m/s", "initial speed (< 0: the speed profile's first value)", _initial_speed)
     seed: int = param(0, "-", "seed of every random stream of the run", non_negative_int)
     use_true_beta: bool = param(False, "-", "controllers get the true sideslip instead of the observer's estimate", boolean)
 

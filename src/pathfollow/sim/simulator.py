@@ -53,6 +53,7 @@ class SimResult:
     message: str = ""
     fault_log: list[str] = dataclasses.field(default_factory=list)
     trace_file: str | None = None  # where the full trace was streamed (then ``columns`` holds only the kept ones)
+    recorded_samples: int = 0
 
     @property
     def completed(self) -> bool:
@@ -75,7 +76,7 @@ class SimResult:
 
     @property
     def n_samples(self) -> int:
-        return int(self.columns["t"].shape[0])
+        return int(self.columns["t"].shape[0]) if "t" in self.columns else self.recorded_samples
 
 
 # trace columns read from the kernel's observation vector, by slot name
@@ -110,6 +111,8 @@ class _TraceBuffer:
         self.diag_names, self.sink, self.chunk = diag_names, sink, chunk
         self.keep = None if keep is None else tuple(name for name in (*TRACE_COLUMNS, *diag_names) if name in set(keep))
         self.chunks: list[dict[str, np.ndarray]] = []
+        self.samples = 0
+        self.last_t = 0.0
 
     def flush(self, obs_rows: list, extra_rows: list) -> None:
         if not obs_rows:
@@ -117,9 +120,12 @@ class _TraceBuffer:
         columns = _trace_columns(obs_rows, extra_rows, self.diag_names)
         obs_rows.clear()
         extra_rows.clear()
+        self.samples += columns["t"].size
+        self.last_t = float(columns["t"][-1])
         if self.sink is not None:
             self.sink.write(columns)
-        self.chunks.append(columns if self.keep is None else {k: columns[k] for k in self.keep})
+        if self.keep is None or self.keep:
+            self.chunks.append(columns if self.keep is None else {k: columns[k] for k in self.keep})
 
     def columns(self) -> dict[str, np.ndarray]:
         names = (*TRACE_COLUMNS, *self.diag_names) if self.keep is None else self.keep
@@ -248,6 +254,7 @@ def simulate(
     buffer = _TraceBuffer(tuple(controller.diagnostic_names), trace_sink, keep_columns if trace_sink is not None else None)
     status, message, wall = _loop(run, ends, controller, observer, tuple(faults), use_true_beta, buffer)
     result = _result(status, message, buffer.columns(), wall, controller, faults)
+    result.sim_time_s, result.recorded_samples = buffer.last_t, buffer.samples
     result.trace_file = str(getattr(trace_sink, "path", "")) or None if trace_sink is not None else None
     return result
 
@@ -355,7 +362,7 @@ def _end_status(end: str, o: list[float], ends: _Ends, progress: float) -> tuple
 
 def _result(status: str, message: str, columns: dict[str, np.ndarray], wall: float, controller: Controller, faults: Sequence[Fault]) -> SimResult:
     diag_names = tuple(controller.diagnostic_names)
-    sim_time = float(columns["t"][-1]) if columns["t"].size else 0.0
+    sim_time = float(columns["t"][-1]) if "t" in columns and columns["t"].size else 0.0
     fault_log: list[str] = []
     for f in faults:
         fault_log.extend(f.log)
