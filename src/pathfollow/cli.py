@@ -17,6 +17,7 @@ from typing import Any, Sequence
 
 from pathfollow import __version__
 from pathfollow.errors import OutputError, ValidationError
+from pathfollow.params import limits
 
 
 class _Parser(argparse.ArgumentParser):
@@ -32,6 +33,32 @@ def _parse_assignment(text: str, option: str) -> tuple[str, str]:
     if not name or not name.replace("_", "a").replace("-", "a").isalnum():
         raise ValidationError(option, text, "NAME must be a parameter name (letters, digits, _)")
     return name, value.strip()
+
+
+def _parse_assignments(items: Sequence[str], option: str) -> dict[str, str]:
+    """Repeated NAME=VALUE options as a dict; one rule for every such option: a name given twice is an error."""
+    out: dict[str, str] = {}
+    for text in items:
+        name, value = _parse_assignment(text, option)
+        if name in out:
+            raise ValidationError(option, text, f"{name} is given twice ({name}={out[name]} and {name}={value}): give each name once")
+        out[name] = value
+    return out
+
+
+# case options that a --spec already spells: (dest, option); given with --spec they are refused
+_SPEC_EXCLUSIVE = (("speed_kmh", "--speed-kmh"), ("controller", "--controller"), ("gain", "--gain"), ("plant", "--plant"), ("mass", "--mass"),
+                   ("tire", "--tire"), ("mu", "--mu"), ("initial_offset_m", "--initial-offset-m"), ("initial_heading_deg", "--initial-heading-deg"),
+                   ("plant_dt", "--plant-dt"), ("control_dt", "--control-dt"), ("seed", "--seed"), ("true_beta", "--true-beta"),
+                   ("observer", "--observer"), ("fault", "--fault"), ("steer_lag", "--steer-lag"))
+_CASE_DEFAULTS: dict[str, Any] = {}
+
+
+def _refuse_with_spec(args: argparse.Namespace) -> None:
+    """A spec is the whole case: an option beside it would be silently ignored or silently win, so it is refused."""
+    given = [option for dest, option in _SPEC_EXCLUSIVE if hasattr(args, dest) and getattr(args, dest) != _CASE_DEFAULTS.get(dest)]
+    if given:
+        raise ValidationError("--spec", args.spec, f"cannot be combined with {', '.join(given)}: a spec is the whole case; put them in the spec file")
 
 
 def _finite(option: str, value: float | None, *, positive: bool = False, non_negative: bool = False) -> None:
@@ -65,6 +92,8 @@ def _add_case_options(p: argparse.ArgumentParser, *, controller: bool = True) ->
     p.add_argument("--observer", default="sto", help="sideslip observer for controllers that need beta (default sto)")
     p.add_argument("--fault", action="append", default=[], metavar="NAME[:PARAM=VALUE,...]", help="inject a fault (repeatable; see `pathfollow faults`)")
     p.add_argument("--steer-lag", type=float, help="steering actuator time constant (s)")
+    if not _CASE_DEFAULTS:
+        _CASE_DEFAULTS.update({dest: p.get_default(dest) for dest, _ in _SPEC_EXCLUSIVE})
 
 
 def _case_from_args(args: argparse.Namespace, controller: str | None = None):
@@ -74,11 +103,14 @@ def _case_from_args(args: argparse.Namespace, controller: str | None = None):
     if getattr(args, "spec", None):
         from pathfollow.experiments.spec import load_spec
 
+        _refuse_with_spec(args)
         return load_spec(args.spec)
     if controller is None and not getattr(args, "controller", None):
         raise ValidationError("--controller", None, "required (or give --spec)")
 
     _finite("--speed-kmh", args.speed_kmh, positive=True)
+    if args.speed_kmh is not None and args.speed_kmh > limits.MAX_SPEED_KMH:
+        raise ValidationError("--speed-kmh", args.speed_kmh, limits.speed_kmh_text())
     _finite("--mass", args.mass, positive=True)
     _finite("--mu", args.mu, positive=True)
     _finite("--initial-offset-m", args.initial_offset_m)
@@ -97,15 +129,17 @@ def _case_from_args(args: argparse.Namespace, controller: str | None = None):
         "seed": args.seed,
         "use_true_beta": bool(args.true_beta),
     }
-    if args.path_file is not None and not Path(args.path_file).is_file():
-        raise ValidationError("--path", args.path_file, "file does not exist")
+    if args.path_file is not None:
+        from pathfollow.paths.builders import check_input_file
+
+        check_input_file("--path", args.path_file)
     tire = str(args.tire).upper() if str(args.tire).upper() in ("A", "B") else args.tire
     data = {
         "scenario": args.scenario,
         "path_file": args.path_file,
         "speed_kmh": args.speed_kmh,
         "controller": controller or args.controller,
-        "gains": dict(_parse_assignment(g, "--gain") for g in getattr(args, "gain", [])),
+        "gains": _parse_assignments(getattr(args, "gain", []), "--gain"),
         "plant": args.plant,
         "vehicle": vehicle,
         "tire": tire,
@@ -190,9 +224,9 @@ def cmd_gains(args: argparse.Namespace) -> int:
     from pathfollow.analysis.gains import format_gains_report, gains_report
 
     kw = {k: getattr(args, k) for k in ("k1", "k2", "lambda1", "lambda2", "xi_plus") if getattr(args, k) is not None}
-    for k, v in kw.items():
-        _finite(f"--{k.replace('_', '-')}", v)
-    rate_gains = dict(_parse_assignment(g, "--sta-rate-gain") for g in args.sta_rate_gain)
+    for k, v in kw.items():  # gains and Lyapunov parameters > 0, the perturbation bound >= 0 (eqs. 27-41)
+        _finite(f"--{k.replace('_', '-')}", v, positive=k != "xi_plus", non_negative=k == "xi_plus")
+    rate_gains = _parse_assignments(args.sta_rate_gain, "--sta-rate-gain")
     report = gains_report(**kw, sta_rate_gains=rate_gains or None)
     if args.json:
         from pathfollow.io import clean_json
@@ -216,7 +250,7 @@ def cmd_scenario(args: argparse.Namespace) -> int:
         for e in entries:
             print(f"{e['name']:<12} v{e.get('version', '')}  {e.get('description', '')}")
         return 0
-    params = dict(_parse_assignment(p, "--param") for p in args.param)
+    params = _parse_assignments(args.param, "--param")
     scenario = get_scenario(args.name, **{k: _num(v) for k, v in params.items()})
     from pathfollow.io import write_frame_csv
 

@@ -84,7 +84,6 @@ def cmd_compare(args: argparse.Namespace, h: CliHelpers) -> int:
 def cmd_robustness(args: argparse.Namespace, h: CliHelpers) -> int:
     import pandas as pd
 
-    from pathfollow.experiments.case import build_path_and_cones
     from pathfollow.experiments.compare import write_comparison
     from pathfollow.experiments.robustness import MASSES_KG, TIRES, robustness
     from pathfollow.io import write_frame_csv
@@ -92,7 +91,6 @@ def cmd_robustness(args: argparse.Namespace, h: CliHelpers) -> int:
 
     names = _controllers(args.controllers)
     base = h.case_from_args(args, controller=names[0])
-    build_path_and_cones(base)
     prog = Progress(len(names) * len(MASSES_KG) * len(TIRES))
     comp, per_rows = robustness(base, names, workers=_workers(args.workers), on_done=prog)
     out = Path(args.out)
@@ -102,6 +100,9 @@ def cmd_robustness(args: argparse.Namespace, h: CliHelpers) -> int:
     write_frame_csv(out / "variants.csv", pd.DataFrame(comp.rows))
     iwpei_bars(comp.rows, out / "figures" / "iwpei_bars.png")
     h.print_table(per_rows, ["controller", "per", "iwpei_min", "iwpei_max", "n_completed", "n_variants"])
+    for r in per_rows:
+        if r["note"]:
+            print(f"{r['controller']}: {r['note']}")
     print(f"wrote {out / 'table.csv'} (Per per controller), variants.csv and figures/iwpei_bars.png")
     return 0
 

@@ -197,6 +197,12 @@ def gains_report(
     although eq. 27 calls it the bound of xi itself. ``s0`` is the initial
     sliding variable used for the finite-time bound (rho0 = (|s0|^0.5 sign s0, 0)).
     """
+    from pathfollow.params.base import in_range
+
+    for name, value in (("k1", k1), ("k2", k2), ("lambda1", lambda1), ("lambda2", lambda2)):  # P and the gains must be > 0
+        in_range(1e-6, 1e6)(name, value)
+    in_range(0.0, 1e6)("xi_plus", xi_plus)
+    in_range(-1e6, 1e6)("s0", s0)
     l1, l2, xi = lambda1, lambda2, xi_plus
     k2_rel = 0.5 * l2 * k1
     rho0 = (math.copysign(math.sqrt(abs(s0)), s0), 0.0)

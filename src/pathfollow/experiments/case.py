@@ -226,7 +226,20 @@ def resolve(case: Case) -> ResolvedCase:
 
 def validate_case(case: Case) -> ResolvedCase:
     """:func:`resolve` under the name callers validate with."""
+    if not isinstance(case, Case):
+        raise ValidationError("case", type(case).__name__, "must be a pathfollow Case")
     return resolve(case)
+
+
+def check_cases(cases, what: str = "cases") -> list[Case]:
+    """Every case of a batch resolved before the first is dispatched: one bad case is a
+    ValidationError naming it, never an error row in the batch's results."""
+    cases = list(cases)
+    if not cases:
+        raise ValidationError(what, [], "give at least one")
+    for case in cases:
+        validate_case(case)
+    return cases
 
 
 @dataclasses.dataclass

@@ -64,7 +64,9 @@ def table_row(o: RunOutput, extra: dict[str, Any] | None = None) -> dict[str, An
 
 def compare(base: Case, controllers: Sequence[str], *, workers: int = 1, on_done: Callable | None = None,
             norm_error: float | None = None, norm_steer: float | None = None) -> Comparison:
-    cases = [dataclasses.replace(base, controller=name, label=name) for name in controllers]
+    from pathfollow.experiments.case import check_cases
+
+    cases = check_cases([dataclasses.replace(base, controller=name, label=name) for name in controllers], "controllers")
     results = run_cases(cases, workers=workers, on_done=on_done)
     outputs = [r for r in results if isinstance(r, RunOutput)]
     errors = {c.controller: f"{type(r).__name__}: {r}" for c, r in zip(cases, results) if not isinstance(r, RunOutput)}

@@ -12,6 +12,7 @@ from __future__ import annotations
 import dataclasses
 from typing import Any, Callable, Sequence
 
+from pathfollow.errors import ValidationError
 from pathfollow.experiments.case import MATCHED_TIRE_SUFFIX, Case, RunOutput
 from pathfollow.experiments.compare import Comparison, rescore, table_row
 from pathfollow.experiments.executor import run_cases
@@ -40,23 +41,38 @@ def robustness(base: Case, controllers: Sequence[str], *, masses: Sequence[float
                workers: int = 1, on_done: Callable | None = None) -> tuple[Comparison, list[dict[str, Any]]]:
     from pathfollow.metrics.iwpei import per as per_fluctuation
 
-    cases = robustness_cases(base, controllers, masses, tires)
+    from pathfollow.experiments.case import check_cases
+
+    if isinstance(controllers, str) or not controllers:
+        raise ValidationError("controllers", controllers, "give a non-empty list of controller names")
+    cases = check_cases(robustness_cases(base, controllers, masses, tires), "variants")  # --fault/--plant/--observer nosuch: exit 2 here
     results = run_cases(cases, workers=workers, on_done=on_done)
     outputs = [r for r in results if isinstance(r, RunOutput)]
     errors = {c.label: f"{type(r).__name__}: {r}" for c, r in zip(cases, results) if not isinstance(r, RunOutput)}
     ne, ns = rescore(outputs) if outputs else (None, None)
     rows = [table_row(o, {"mass_kg": o.case.vehicle.mass, "tire": o.case.tire, "variant": o.case.label}) for o in outputs]
-    per_rows = []
-    for name in controllers:
-        vals = [o.metrics.get("iwpei") for o in outputs if o.case.controller == name]
-        finite = [v for v in vals if v is not None]
-        statuses = [o.metrics.get("status") for o in outputs if o.case.controller == name]
-        per_rows.append({
-            "controller": name,
-            "per": per_fluctuation(finite) if len(finite) == len(vals) and finite else None,
-            "iwpei_min": min(finite) if finite else None,
-            "iwpei_max": max(finite) if finite else None,
-            "n_variants": len(vals),
-            "n_completed": sum(1 for s in statuses if s == "completed"),
-        })
-    return Comparison(outputs, rows, ne, ns, errors), per_rows
+    rows += [{"controller": c.controller, "status": "error", "message": errors[c.label], "mass_kg": c.vehicle.mass, "tire": c.tire, "variant": c.label}
+             for c in cases if c.label in errors]
+    return Comparison(outputs, rows, ne, ns, errors), [_per_row(name, cases, outputs, errors, per_fluctuation) for name in controllers]
+
+
+def _per_row(name: str, cases: Sequence[Case], outputs: Sequence[RunOutput], errors: dict[str, str], per_fluctuation) -> dict[str, Any]:
+    """Per of one controller over all its variants: a variant that failed (an error) or has no IWPEI
+    counts as not completed and leaves Per undefined, and the note says which (never a silent drop-out)."""
+    mine = [c for c in cases if c.controller == name]
+    by_label = {o.case.label: o for o in outputs}
+    vals = [by_label[c.label].metrics.get("iwpei") if c.label in by_label else None for c in mine]
+    finite = [v for v in vals if v is not None]
+    failed = [c.label for c in mine if c.label in errors]
+    no_index = [c.label for c, v in zip(mine, vals) if v is None and c.label not in errors]
+    note = "; ".join(part for part in (f"failed: {', '.join(failed)}" if failed else "",
+                                       f"no IWPEI: {', '.join(no_index)}" if no_index else "") if part)
+    return {
+        "controller": name,
+        "per": per_fluctuation(finite) if len(finite) == len(mine) and finite else None,
+        "iwpei_min": min(finite) if finite else None,
+        "iwpei_max": max(finite) if finite else None,
+        "n_variants": len(mine),
+        "n_completed": sum(1 for c in mine if c.label in by_label and by_label[c.label].metrics.get("status") == "completed"),
+        "note": (f"Per needs all {len(mine)} variants; " + note) if note else "",
+    }

@@ -50,14 +50,33 @@ def case_from_mapping(data: dict[str, Any], source: str = "spec") -> Case:
         raise ValidationError(source, data, str(exc)) from None
 
 
+MAX_DEPTH = 8  # tables and arrays inside each other; a case needs 2
+
+
+def _depth(value: Any, level: int = 0) -> int:
+    if level > MAX_DEPTH:
+        return level
+    if isinstance(value, dict):
+        return max((_depth(v, level + 1) for v in value.values()), default=level + 1)
+    if isinstance(value, list):
+        return max((_depth(v, level + 1) for v in value), default=level + 1)
+    return level
+
+
 def load_spec(filename: str | Path) -> Case:
-    path = Path(filename)
-    if not path.is_file():
-        raise ValidationError("--spec", str(filename), "file does not exist")
+    from pathfollow.paths.builders import check_input_file
+
+    path = check_input_file("--spec", filename)
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
+        data = tomllib.loads(path.read_text(encoding="utf-8-sig"))  # a UTF-8 BOM is accepted
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
         raise ValidationError("--spec", str(filename), f"is not valid TOML ({exc})") from None
+    except RecursionError:  # the parser recurses per nesting level
+        raise ValidationError("--spec", str(filename), f"nests tables or arrays too deeply (a spec nests at most {MAX_DEPTH} levels)") from None
+    except OSError as exc:
+        raise ValidationError("--spec", str(filename), f"cannot be read ({exc.strerror or exc})") from None
+    if _depth(data) > MAX_DEPTH:
+        raise ValidationError("--spec", str(filename), f"nests tables or arrays too deeply (a spec nests at most {MAX_DEPTH} levels)")
     case = case_from_mapping(data, source=path.name)
     if case.path_file is not None and not Path(case.path_file).is_absolute():
         import dataclasses

@@ -11,6 +11,7 @@
 from __future__ import annotations
 
 import math
+import os
 from pathlib import Path
 
 import numpy as np
@@ -213,15 +214,34 @@ def _dense_arc(sx, sy, total: float, n_dense: int, chord: np.ndarray, ds: float)
     return s_out, u_out, arc_way, ds_out
 
 
+def check_input_file(field: str, filename) -> Path:
+    """``filename`` as a readable regular file, or a ValidationError saying what it is instead."""
+    if not isinstance(filename, (str, os.PathLike)) or os.fspath(filename) == "":
+        raise ValidationError(field, filename, "must be a file name")
+    path = Path(filename)
+    if "\x00" in os.fspath(filename):
+        raise ValidationError(field, str(filename), "must not contain a NUL character")
+    try:
+        exists = path.exists()
+    except OSError as exc:  # a name too long, a loop of links
+        raise ValidationError(field, str(filename), f"cannot be read ({exc.strerror or exc})") from None
+    if not exists:
+        raise ValidationError(field, str(filename), "file does not exist")
+    if path.is_dir():
+        raise ValidationError(field, str(filename), "is a directory, not a file")
+    if not path.is_file():
+        kind = "a device" if (path.is_char_device() or path.is_block_device()) else "a pipe" if path.is_fifo() else "not a regular file"
+        raise ValidationError(field, str(filename), f"is {kind}, not a regular file")
+    return path
+
+
 def load_waypoints_csv(cls, filename, speed_kmh=None, *, closed=None, ds: float):
-    """Read x, y and optional v (km/h) columns; ``speed_kmh`` overrides v."""
+    """Read x, y and optional v (km/h) columns; ``speed_kmh`` overrides v. A UTF-8 BOM is accepted."""
     import csv
 
-    path = Path(filename)
-    if not path.is_file():
-        raise ValidationError("path", str(filename), "file does not exist")
+    path = check_input_file("path", filename)
     try:
-        with path.open(newline="") as fh:
+        with path.open(newline="", encoding="utf-8-sig") as fh:
             rows = list(csv.reader(fh))
     except (OSError, UnicodeDecodeError) as exc:
         raise ValidationError("path", str(filename), f"cannot be read as CSV text ({exc})") from None

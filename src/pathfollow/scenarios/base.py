@@ -129,6 +129,9 @@ class ScenarioBuilder:
     def resolve(self, params: dict[str, Any]) -> dict[str, Any]:
         known = {p.name: p for p in self.parameters}
         for key, value in params.items():
+            if key == "speed_kmh" and key not in known:
+                raise ValidationError(f"{self.name}.speed_kmh", value, f"{self.name} has its own speed profile (see `pathfollow scenario export {self.name}`): "
+                                      "a constant speed (--speed-kmh) does not apply to it")
             if key not in known:
                 raise ValidationError(f"{self.name}.{key}", value, f"unknown parameter; known: {', '.join(sorted(known)) or '(none)'}")
         return {p.name: p.check(self.name, params.get(p.name, p.default)) for p in self.parameters}
