@@ -58,6 +58,10 @@ def controller_class(name: str) -> type[Controller]:
 
 def make_controller(name: str, gains: dict[str, Any] | None = None) -> Controller:
     """Build a controller with its default parameters changed by ``gains``."""
+    if not isinstance(name, str):
+        raise ValidationError("controller", name, "must be a controller name (str)")
+    if gains is not None and (not isinstance(gains, dict) or not all(isinstance(k, str) for k in gains)):
+        raise ValidationError("gains", gains, "must be a dict of parameter name -> value")
     cls = controller_class(name)
     params = cls.params_type()
     if gains:

@@ -191,6 +191,47 @@ class ResolvedCase:
     plant: Any  # PlantSetup
 
 
+def _is_name(value: Any) -> bool:
+    return isinstance(value, str) and value != "" and "\x00" not in value
+
+
+def check_case_fields(case: Any) -> Case:
+    """The type of every field of a case (an API caller can put anything in a dataclass), as ValidationErrors."""
+    import os
+
+    if not isinstance(case, Case):
+        raise ValidationError("case", type(case).__name__, "must be a pathfollow Case")
+    for name in ("controller", "plant", "tire"):
+        if not _is_name(getattr(case, name)):
+            raise ValidationError(f"case.{name}", getattr(case, name), "must be a non-empty name (str)")
+    for name in ("scenario", "observer"):
+        value = getattr(case, name)
+        if value is not None and not _is_name(value):
+            raise ValidationError(f"case.{name}", value, "must be a non-empty name (str) or None")
+    if case.path_file is not None and not (isinstance(case.path_file, (str, os.PathLike)) and os.fspath(case.path_file) != ""):
+        raise ValidationError("case.path_file", case.path_file, "must be a file name or None")
+    if case.speed is not None:
+        from pathfollow.params.base import positive
+        from pathfollow.params.limits import MAX_SPEED, speed_kmh_text
+
+        if positive("case.speed", case.speed) > MAX_SPEED:
+            raise ValidationError("case.speed", f"{case.speed:g} m/s", speed_kmh_text())
+    for name in ("scenario_params", "gains"):
+        value = getattr(case, name)
+        if not isinstance(value, dict) or not all(isinstance(k, str) for k in value):
+            raise ValidationError(f"case.{name}", value, "must be a dict with str keys")
+    for name in ("vehicle", "nominal_vehicle"):
+        if not isinstance(getattr(case, name), VehicleParams):
+            raise ValidationError(f"case.{name}", type(getattr(case, name)).__name__, "must be a VehicleParams")
+    if not isinstance(case.sim, SimConfig):
+        raise ValidationError("case.sim", type(case.sim).__name__, "must be a SimConfig")
+    if not isinstance(case.faults, (tuple, list)) or not all(isinstance(f, str) for f in case.faults):
+        raise ValidationError("case.faults", case.faults, "must be a tuple of fault specs NAME[:PARAM=VALUE,...]")
+    if not isinstance(case.label, str):
+        raise ValidationError("case.label", case.label, "must be a str")
+    return case
+
+
 def resolve(case: Case) -> ResolvedCase:
     """Build every object a case names, raising ValidationError before any work starts.
 
@@ -198,6 +239,7 @@ def resolve(case: Case) -> ResolvedCase:
     even where the run does not use it (the controller needs no beta, or the run
     gives the true one), so a misspelt name never passes silently.
     """
+    check_case_fields(case)
     from pathfollow.controllers.registry import make_controller
     from pathfollow.models.registry import get_model
     from pathfollow.sim.simulator import PlantSetup
@@ -263,6 +305,11 @@ def run_case(case: Case | ResolvedCase, *, norm_error: float | None = None, norm
 
     r = case if isinstance(case, ResolvedCase) else resolve(case)
     c = r.case
+    for name, value in (("norm_error", norm_error), ("norm_steer", norm_steer)):
+        if value is not None:
+            from pathfollow.params.base import positive
+
+            positive(name, value)
     keep: tuple[str, ...] = (*TRACE_INPUTS, *(CONE_INPUTS if r.cones is not None else ()))
     folded = None
     if trace_sink is not None and streaming.supported():

@@ -64,8 +64,15 @@ def table_row(o: RunOutput, extra: dict[str, Any] | None = None) -> dict[str, An
 
 def compare(base: Case, controllers: Sequence[str], *, workers: int = 1, on_done: Callable | None = None,
             norm_error: float | None = None, norm_steer: float | None = None) -> Comparison:
-    from pathfollow.experiments.case import check_cases
+    from pathfollow.experiments.case import check_case_fields, check_cases
+    from pathfollow.params.base import name_list, positive, worker_count
 
+    check_case_fields(base)
+    controllers = name_list("controllers", controllers)
+    worker_count("workers", workers)
+    for name, value in (("norm_error", norm_error), ("norm_steer", norm_steer)):
+        if value is not None:
+            positive(name, value)
     cases = check_cases([dataclasses.replace(base, controller=name, label=name) for name in controllers], "controllers")
     results = run_cases(cases, workers=workers, on_done=on_done)
     outputs = [r for r in results if isinstance(r, RunOutput)]

@@ -84,8 +84,15 @@ def fault_matrix(
     from pathfollow.experiments.case import validate_case
     from pathfollow.experiments.compare import rescore
 
-    controllers = list(controller_names() if controllers is None else controllers)
-    faults = list(default_faults() if faults is None else faults)
+    from pathfollow.experiments.case import Case, check_case_fields
+    from pathfollow.params.base import instance_of, name_list, worker_count
+
+    controllers = list(controller_names() if controllers is None else name_list("controllers", controllers))
+    faults = list(default_faults() if faults is None else name_list("faults", faults))
+    instance_of("scenario", scenario, str, "a scenario name (str)")
+    worker_count("workers", workers)
+    if base is not None:
+        check_case_fields(instance_of("base", base, Case, "a Case or None"))
     cases = matrix_cases(controllers, faults, scenario, base)
     for case in cases:  # bad names or specs fail here, before any run
         validate_case(case)

@@ -12,7 +12,6 @@ from __future__ import annotations
 import dataclasses
 from typing import Any, Callable, Sequence
 
-from pathfollow.errors import ValidationError
 from pathfollow.experiments.case import MATCHED_TIRE_SUFFIX, Case, RunOutput
 from pathfollow.experiments.compare import Comparison, rescore, table_row
 from pathfollow.experiments.executor import run_cases
@@ -41,10 +40,14 @@ def robustness(base: Case, controllers: Sequence[str], *, masses: Sequence[float
                workers: int = 1, on_done: Callable | None = None) -> tuple[Comparison, list[dict[str, Any]]]:
     from pathfollow.metrics.iwpei import per as per_fluctuation
 
-    from pathfollow.experiments.case import check_cases
+    from pathfollow.experiments.case import check_case_fields, check_cases
+    from pathfollow.params.base import name_list, number_list, positive, worker_count
 
-    if isinstance(controllers, str) or not controllers:
-        raise ValidationError("controllers", controllers, "give a non-empty list of controller names")
+    check_case_fields(base)
+    controllers = name_list("controllers", controllers)
+    masses = number_list("masses", masses, positive)
+    tires = name_list("tires", tires)
+    worker_count("workers", workers)
     cases = check_cases(robustness_cases(base, controllers, masses, tires), "variants")  # --fault/--plant/--observer nosuch: exit 2 here
     results = run_cases(cases, workers=workers, on_done=on_done)
     outputs = [r for r in results if isinstance(r, RunOutput)]

@@ -82,6 +82,36 @@ positive_int = integer_at_least(1)
 non_negative_int = integer_at_least(0)
 
 
+def instance_of(name: str, value: Any, cls: type | tuple[type, ...], what: str) -> Any:
+    """``value`` if it is a ``cls``, else a ValidationError saying ``what`` is expected."""
+    if not isinstance(value, cls):
+        raise ValidationError(name, type(value).__name__, f"must be {what}")
+    return value
+
+
+def name_list(name: str, value: Any, *, allow_empty: bool = False) -> list[str]:
+    """A list or tuple of non-empty names (str), as a list."""
+    if isinstance(value, str) or not isinstance(value, (list, tuple)) or not all(isinstance(v, str) and v and "\x00" not in v for v in value):
+        raise ValidationError(name, value, "must be a list of names (non-empty str)")
+    if not value and not allow_empty:
+        raise ValidationError(name, value, "give at least one name")
+    return list(value)
+
+
+def number_list(name: str, value: Any, check: Check = finite) -> list[float]:
+    """A non-empty list or tuple of numbers, each passing ``check``."""
+    if isinstance(value, (str, bytes)) or not isinstance(value, (list, tuple)) or not value:
+        raise ValidationError(name, value, "must be a non-empty list of numbers")
+    return [check(f"{name}[{i}]", v) for i, v in enumerate(value)]
+
+
+def worker_count(name: str, value: Any) -> int:
+    """Worker processes: an integer in [1, 256]."""
+    if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= 256:
+        raise ValidationError(name, value, "must be an integer in [1, 256]")
+    return value
+
+
 def boolean(name: str, value: Any) -> bool:
     if not isinstance(value, bool):
         raise ValidationError(name, value, "must be true or false")

@@ -31,10 +31,31 @@ def sample_spacing(length: float, ds: float) -> float:
     return max(ds, length / MAX_PATH_POINTS)
 
 
+def float_array(field: str, value) -> np.ndarray:
+    """``value`` as a float array, or a ValidationError (not numpy's TypeError or ValueError)."""
+    if isinstance(value, (str, bytes, dict)):
+        raise ValidationError(field, value, "must be numbers (an array or list)")
+    try:
+        return np.asarray(value, dtype=float)
+    except (TypeError, ValueError, OverflowError):
+        raise ValidationError(field, value, "must be numbers (an array or list)") from None
+
+
+def check_builder_options(closed, ds, name) -> None:
+    from pathfollow.params.base import boolean, in_range
+
+    boolean("closed", closed)
+    in_range(1e-3, 10.0)("ds", ds)
+    if not isinstance(name, str):
+        raise ValidationError("name", name, "must be a str")
+
+
 def _speed_array(speed, n: int, field: str = "speed") -> np.ndarray:
     if speed is None:
         return np.zeros(n)
-    arr = np.asarray(speed, dtype=float)
+    arr = float_array(field, speed)
+    if arr.ndim > 1:
+        raise ValidationError(field, arr.shape, "must be a number or a 1-D array")
     if arr.ndim == 0:
         arr = np.full(n, float(arr))
     if not np.all(np.isfinite(arr)):
@@ -45,8 +66,13 @@ def _speed_array(speed, n: int, field: str = "speed") -> np.ndarray:
 
 
 def integrate_curvature(cls, s_knots, kappa_knots, speed, *, x0, y0, heading0, ds, closed, name, speed_s=None):
-    s_knots = np.asarray(s_knots, dtype=float)
-    kappa_knots = np.asarray(kappa_knots, dtype=float)
+    from pathfollow.params.base import finite
+
+    check_builder_options(closed, ds, name)
+    for field, value in (("x0", x0), ("y0", y0), ("heading0", heading0)):
+        finite(field, value)
+    s_knots = float_array("s_knots", s_knots)
+    kappa_knots = float_array("kappa_knots", kappa_knots)
     if s_knots.ndim != 1 or s_knots.shape != kappa_knots.shape or s_knots.size < 2:
         raise ValidationError("curvature profile", s_knots.shape, "s and kappa must be 1-D arrays of the same length >= 2")
     if not (np.all(np.isfinite(s_knots)) and np.all(np.isfinite(kappa_knots))):
@@ -82,7 +108,7 @@ def integrate_curvature(cls, s_knots, kappa_knots, speed, *, x0, y0, heading0, d
         if arr.ndim == 0:
             sp = np.full(n_seg + 1, float(arr))
         else:
-            grid = s_knots if speed_s is None else np.asarray(speed_s, dtype=float)
+            grid = s_knots if speed_s is None else float_array("speed_s", speed_s)
             if grid.shape != arr.shape:
                 raise ValidationError("speed", arr.shape, f"needs one value per point of speed_s {grid.shape}")
             sp = np.interp(s_out, grid, arr)
@@ -134,8 +160,9 @@ def validate_waypoints(x: np.ndarray, y: np.ndarray, closed: bool = False) -> No
 def spline_waypoints(cls, x, y, speed, *, closed: bool, ds: float, name: str):
     from scipy.interpolate import CubicSpline
 
-    x = np.asarray(x, dtype=float)
-    y = np.asarray(y, dtype=float)
+    check_builder_options(closed, ds, name)
+    x = float_array("waypoints.x", x)
+    y = float_array("waypoints.y", y)
     validate_waypoints(x, y, closed)
     sp_way = _speed_array(speed, x.size)
     if closed and math.hypot(x[-1] - x[0], y[-1] - y[0]) < 1e-6:

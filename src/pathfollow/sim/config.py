@@ -25,7 +25,7 @@ def _ranged(low: float, high: float, reason: str):
 def _initial_speed(name: str, value) -> float:
     value = finite(name, value)
     if value > limits.MAX_SPEED:
-        raise ValidationError(name, value, f"m/s {limits.speed_kmh_text()}")
+        raise ValidationError(name, f"{value:g} m/s", limits.speed_kmh_text())
     return value
 
 

@@ -248,6 +248,7 @@ def simulate(
     ``keep_columns`` the result then holds only those columns in memory (the metrics'
     inputs), so a long run's memory is a few columns, not the whole trace.
     """
+    faults = _check_arguments(path, controller, plant, config, observer, nominal_vehicle, faults, trace_sink, keep_columns)
     run = _set_up(path, controller, plant, config, observer, nominal_vehicle, faults)
     ends = _end_conditions(path, config, run.speed0)
     use_true_beta = config.use_true_beta or observer is None
@@ -257,6 +258,30 @@ def simulate(
     result.sim_time_s, result.recorded_samples = buffer.last_t, buffer.samples
     result.trace_file = str(getattr(trace_sink, "path", "")) or None if trace_sink is not None else None
     return result
+
+
+def _check_arguments(path, controller, plant, config, observer, nominal_vehicle, faults, trace_sink, keep_columns) -> tuple:
+    """simulate()'s arguments by type, as ValidationErrors (an API caller gets the CLI's named errors)."""
+    from pathfollow.errors import ValidationError
+    from pathfollow.paths.reference_path import ReferencePath
+    from pathfollow.params.base import instance_of
+
+    instance_of("path", path, ReferencePath, "a ReferencePath")
+    instance_of("controller", controller, Controller, "a Controller (see pathfollow.controllers.registry.make_controller)")
+    instance_of("plant", plant, PlantSetup, "a PlantSetup")
+    instance_of("config", config, SimConfig, "a SimConfig")
+    instance_of("nominal_vehicle", nominal_vehicle, VehicleParams, "a VehicleParams")
+    if observer is not None and not (callable(getattr(observer, "update", None)) and callable(getattr(observer, "reset", None))):
+        raise ValidationError("observer", type(observer).__name__, "must be a sideslip observer (reset, update) or None")
+    if isinstance(faults, (str, bytes)) or not isinstance(faults, (list, tuple)) or not all(isinstance(f, Fault) for f in faults):
+        raise ValidationError("faults", faults, "must be a list of Fault objects (see pathfollow.sim.faults.parse_fault)")
+    if trace_sink is not None and not callable(getattr(trace_sink, "write", None)):
+        raise ValidationError("trace_sink", type(trace_sink).__name__, "must have write(columns)")
+    if keep_columns is not None and (isinstance(keep_columns, str) or not all(isinstance(c, str) for c in keep_columns)):
+        raise ValidationError("keep_columns", keep_columns, "must be a list of column names")
+    if not isinstance(plant.vehicle, VehicleParams) or not isinstance(plant.model, str):
+        raise ValidationError("plant", plant, "needs a model name and a VehicleParams")
+    return tuple(faults)
 
 
 def _loop(run: _Run, ends: _Ends, controller: Controller, observer, faults: tuple, use_true_beta: bool, buffer: _TraceBuffer):
