@@ -110,9 +110,10 @@ def cmd_reproduce(args: argparse.Namespace, h: CliHelpers) -> int:
     from pathfollow.experiments.reproduce import reproduce
     from pathfollow.reports.reproduce_report import write_reproduce
 
+    workers = _workers(args.workers)  # checked before the first stage line
     prog = Progress()
     prog.stage(f"reproduce ({'quick' if args.quick else 'full'}) -> {args.out}")
-    res = reproduce(quick=args.quick, workers=_workers(args.workers), on_done=prog, on_stage=prog.stage, stability_dir=Path(args.out) / "stability")
+    res = reproduce(quick=args.quick, workers=workers, on_done=prog, on_stage=prog.stage, stability_dir=Path(args.out) / "stability")
     report = write_reproduce(Path(args.out), res)
     print("Table III (handling): IWPEI % ours vs paper")
     h.print_table(res.table3, ["reading", "controller", "status", "iwpei_pct", "iwpei_pct_paper", "compute_time_median_us", "compute_time_paper_ms"])

@@ -35,6 +35,8 @@ def stop_before_work(monkeypatch) -> None:
 
     if hasattr(stability, "run_cases"):
         monkeypatch.setattr(stability, "run_cases", reached)
+    monkeypatch.setattr(stability, "run_stability", reached)
+    monkeypatch.setattr(sweep, "run_sweep", reached)
     monkeypatch.setattr(reproduce, "reproduce", reached)
 
 

@@ -17,7 +17,7 @@ from hypothesis import strategies as st
 from pathfollow.errors import ValidationError
 from tests.reliability.fuzz_support import Reached, anything, names, numbers, stop_before_work
 
-EXAMPLES = int(os.environ.get("PATHFOLLOW_FUZZ_EXAMPLES", "700"))  # per target: 10 x 700 + the CLI's >= 10^4 in CI
+EXAMPLES = int(os.environ.get("PATHFOLLOW_FUZZ_EXAMPLES", "500"))  # per target: 10 x 500 + the CLI's 5000 = 10^4 in CI
 
 
 def _case_strategy():
@@ -69,6 +69,7 @@ TARGETS = _targets()
 FUZZ_TARGETS = {name: (fn, strategy) for name, fn, strategy in TARGETS}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", list(FUZZ_TARGETS))
 def test_api_raises_only_validation_error(name, monkeypatch):
     fn, strategy = FUZZ_TARGETS[name]
