@@ -15,13 +15,16 @@ def test_validation_error_pickle_round_trip():
 
 
 def test_every_package_exception_class_pickles():
+    """Every exception class of pathfollow.errors has a sample here (a new class without one fails) and round-trips."""
     import pathfollow.errors as errors_module
 
-    classes = [value for value in vars(errors_module).values()
-               if isinstance(value, type) and issubclass(value, BaseException)
-               and value.__module__ == errors_module.__name__]
-    assert classes, "no exception classes found"
-    for cls in classes:
-        error = cls("field", 1, "allowed")
+    samples = {
+        errors_module.ValidationError: errors_module.ValidationError("field", 1, "allowed"),
+        errors_module.OutputError: errors_module.OutputError("cannot write out: No space left on device"),
+    }
+    classes = {value for value in vars(errors_module).values()
+               if isinstance(value, type) and issubclass(value, BaseException) and value.__module__ == errors_module.__name__}
+    assert classes == set(samples)
+    for cls, error in samples.items():
         copy = pickle.loads(pickle.dumps(error))
-        assert str(copy) == str(error)
+        assert type(copy) is cls and str(copy) == str(error) and copy.args == error.args

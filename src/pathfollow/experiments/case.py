@@ -375,8 +375,10 @@ def run_to_dir(case: Case | ResolvedCase, out_dir: Path) -> RunOutput:
         writer = pio.TraceWriter(staging.file("trace.csv"))
         try:
             output = run_case(case, trace_sink=writer)
-        finally:
-            writer.close()
+        except BaseException:
+            writer.abort()  # the staging directory goes with it
+            raise
+        writer.close()
         pio.write_json(staging.file("metrics.json"), {**output.metrics, **run_record(output.case)})
         staging.commit(("trace.csv", "metrics.json"))
     output.result.trace_file = str(Path(out_dir) / "trace.csv")
