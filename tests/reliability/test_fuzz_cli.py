@@ -82,6 +82,7 @@ def test_cli_parser_fuzz(fuzz_dir, monkeypatch, capsys):
     import pathfollow.cli as cli
 
     stop_before_work(monkeypatch)
+    monkeypatch.chdir(fuzz_dir)  # a relative --out (scenario export writes) lands in the fuzz directory, not the tree
     parser = build_parser()
     monkeypatch.setattr(cli, "build_parser", lambda: parser)  # main() as it is, less 6 ms of parser building per example
 
@@ -107,6 +108,7 @@ def test_cli_parser_fuzz(fuzz_dir, monkeypatch, capsys):
 def test_the_fuzz_reaches_every_command_and_past_validation(fuzz_dir, monkeypatch, capsys):
     """The strategy is not all noise: for each command a plain valid argv reaches work (or exits 0)."""
     stop_before_work(monkeypatch)
+    monkeypatch.chdir(fuzz_dir)
     assert {c[0] for c in COMMANDS} >= {"run", "compare", "robustness", "sweep", "faults", "stability", "reproduce", "scenario", "gains"}
     valid = [["run", "--scenario", "straight", "--controller", "stanley", "--out", str(fuzz_dir / "out")],
              ["compare", "--scenario", "straight", "--controllers", "stanley", "--out", str(fuzz_dir / "out")],
