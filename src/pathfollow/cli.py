@@ -10,18 +10,23 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import sys
 from pathlib import Path
 from typing import Any, Sequence
 
 from pathfollow import __version__
-from pathfollow.cli_args import assignments as _assignments, finite_option as _finite, lanelet_ids as _lanelet_ids, parse_assignment as _parse_assignment
-from pathfollow.errors import ValidationError
+from pathfollow.cli_args import SPEC_EXCLUSIVE as _SPEC_EXCLUSIVE, assignments as _assignments, refuse_with_spec, finite_option as _finite, lanelet_ids as _lanelet_ids, parse_assignment as _parse_assignment
+from pathfollow.errors import OutputError, ValidationError
+from pathfollow.params import limits
 
 
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> None:  # one line, exit 2
         self.exit(2, f"pathfollow: error: {message}\n")
+
+
+_CASE_DEFAULTS: dict[str, Any] = {}  # the case options' defaults: given with --spec, anything else is refused
 
 
 def _add_case_options(p: argparse.ArgumentParser, *, controller: bool = True) -> None:
@@ -56,6 +61,8 @@ def _add_case_options(p: argparse.ArgumentParser, *, controller: bool = True) ->
     p.add_argument("--observer", default="sto", help="sideslip observer for controllers that need beta (default sto; none: no observer)")
     p.add_argument("--fault", action="append", default=[], metavar="NAME[:PARAM=VALUE,...]", help="inject a fault (repeatable; see `pathfollow faults list`)")
     p.add_argument("--steer-lag", type=float, help="steering actuator time constant (s)")
+    if not _CASE_DEFAULTS:
+        _CASE_DEFAULTS.update({dest: p.get_default(dest) for dest, _ in _SPEC_EXCLUSIVE})
 
 
 def _case_from_args(args: argparse.Namespace, controller: str | None = None):
@@ -81,11 +88,14 @@ def _plain_case_from_args(args: argparse.Namespace, controller: str | None = Non
     if getattr(args, "spec", None):
         from pathfollow.experiments.spec import load_spec
 
+        refuse_with_spec(args, _CASE_DEFAULTS)
         return load_spec(args.spec)
     if controller is None and not getattr(args, "controller", None):
         raise ValidationError("--controller", None, "required (or give --spec)")
 
     _finite("--speed-kmh", args.speed_kmh, positive=True)
+    if args.speed_kmh is not None and args.speed_kmh > limits.MAX_SPEED_KMH:
+        raise ValidationError("--speed-kmh", args.speed_kmh, limits.speed_kmh_text())
     _finite("--mass", args.mass, positive=True)
     _finite("--mu", args.mu, positive=True)
     _finite("--initial-offset-m", args.initial_offset_m)
@@ -111,6 +121,10 @@ def _plain_case_from_args(args: argparse.Namespace, controller: str | None = Non
         "seed": args.seed,
         "use_true_beta": bool(args.true_beta),
     }
+    if args.path_file is not None:
+        from pathfollow.paths.builders import check_input_file
+
+        check_input_file("--path", args.path_file)
     tire = str(args.tire).upper() if str(args.tire).upper() in ("A", "B") else args.tire
     data = {
         "scenario": args.scenario,
@@ -118,7 +132,7 @@ def _plain_case_from_args(args: argparse.Namespace, controller: str | None = Non
         "lanelets": _lanelet_ids(args.lanelet),
         "speed_kmh": args.speed_kmh,
         "controller": controller or args.controller,
-        "gains": dict(_parse_assignment(g, "--gain") for g in getattr(args, "gain", [])),
+        "gains": _assignments("--gain", getattr(args, "gain", [])),
         "plant": args.plant,
         "vehicle": vehicle,
         "nominal_vehicle": _assignments("--nominal", args.nominal, numbers=True),
@@ -171,12 +185,11 @@ def _print_table(rows: list[dict[str, Any]], columns: Sequence[str]) -> None:
 
 # ---------------------------------------------------------------------- commands
 def cmd_run(args: argparse.Namespace) -> int:
-    from pathfollow.experiments.case import resolve, run_case, write_run
+    from pathfollow.experiments.case import resolve, run_to_dir
 
     case = _case_from_args(args)
     resolved = resolve(case)  # every bad name, value, scenario or path file fails before any simulation
-    output = run_case(resolved)
-    write_run(Path(args.out), output)
+    output = run_to_dir(resolved, Path(args.out))  # the trace streams to disk: memory stays flat
     from pathfollow.metrics.registry import view
 
     m = output.metrics
@@ -230,9 +243,9 @@ def cmd_gains(args: argparse.Namespace) -> int:
     from pathfollow.analysis.gains import format_gains_report, gains_report
 
     kw = {k: getattr(args, k) for k in ("k1", "k2", "lambda1", "lambda2", "xi_plus") if getattr(args, k) is not None}
-    for k, v in kw.items():
-        _finite(f"--{k.replace('_', '-')}", v)
-    rate_gains = dict(_parse_assignment(g, "--sta-rate-gain") for g in args.sta_rate_gain)
+    for k, v in kw.items():  # gains and Lyapunov parameters > 0, the perturbation bound >= 0 (eqs. 27-41)
+        _finite(f"--{k.replace('_', '-')}", v, positive=k != "xi_plus", non_negative=k == "xi_plus")
+    rate_gains = _assignments("--sta-rate-gain", args.sta_rate_gain)
     report = gains_report(**kw, sta_rate_gains=rate_gains or None)
     if args.json:
         from pathfollow.io import clean_json
@@ -256,7 +269,7 @@ def cmd_scenario(args: argparse.Namespace) -> int:
         for e in entries:
             print(f"{e['name']:<12} v{e.get('version', '')}  {e.get('description', '')}")
         return 0
-    params = dict(_parse_assignment(p, "--param") for p in args.param)
+    params = _assignments("--param", args.param)
     scenario = get_scenario(args.name, **{k: _num(v) for k, v in params.items()})
     from pathfollow.io import write_frame_csv
 
@@ -340,6 +353,17 @@ def _show_warning(message, category, filename, lineno, file=None, line=None) -> 
     print(f"pathfollow: warning: {message}", file=sys.stderr if file is None else file, flush=True)
 
 
+def _check_out(args: argparse.Namespace) -> None:
+    """Every command's ``--out``, checked before any work (a file for commands that set ``out_kind="file"``)."""
+    from pathfollow.outputs import check_output_dir, check_output_file
+
+    if hasattr(args, "out"):
+        (check_output_file if getattr(args, "out_kind", "dir") == "file" else check_output_dir)("--out", args.out)
+
+
+_OUT_OF_MEMORY = b"pathfollow: internal error: out of memory (MemoryError); give the run more memory or a shorter path\n"
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     import warnings
 
@@ -351,6 +375,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     previous, warnings.showwarning = warnings.showwarning, _show_warning
     show_library_messages()
     try:
+        _check_out(args)
         if args.plugin:
             from pathfollow.plugins import load_plugin
 
@@ -364,6 +389,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     except ValidationError as exc:
         print(f"pathfollow: error: {exc}", file=sys.stderr)
         return 2
+    except OutputError as exc:  # disk full, I/O error while writing results: one line
+        print(f"pathfollow: error: {exc}", file=sys.stderr)
+        return 1
+    except MemoryError:  # no traceback: printing one can itself run out of memory
+        os.write(2, _OUT_OF_MEMORY)
+        return 1
     except KeyboardInterrupt:
         print("pathfollow: interrupted", file=sys.stderr)
         return 130

@@ -47,3 +47,19 @@ def lanelet_ids(text: str | None) -> list[int]:
     if text is not None and (not ids or not all(t.lstrip("-").isdigit() for t in ids)):
         raise ValidationError("--lanelet", text, "must be lanelet IDs ID[,ID...] (integers)")
     return [int(t) for t in ids]
+
+
+# case options that a --spec already spells: (dest, option); given with --spec they are refused
+SPEC_EXCLUSIVE = (("speed_kmh", "--speed-kmh"), ("controller", "--controller"), ("gain", "--gain"), ("plant", "--plant"), ("mass", "--mass"),
+                  ("tire", "--tire"), ("mu", "--mu"), ("initial_offset_m", "--initial-offset-m"), ("initial_heading_deg", "--initial-heading-deg"),
+                  ("plant_dt", "--plant-dt"), ("control_dt", "--control-dt"), ("seed", "--seed"), ("true_beta", "--true-beta"),
+                  ("observer", "--observer"), ("fault", "--fault"), ("steer_lag", "--steer-lag"), ("vehicle", "--vehicle"),
+                  ("nominal", "--nominal"), ("reading", "--reading"), ("cones_file", "--cones"), ("smooth_path", "--smooth-path"),
+                  ("lanelet", "--lanelet"))
+
+
+def refuse_with_spec(args, defaults: dict[str, Any]) -> None:
+    """A spec is the whole case: an option beside it would be silently ignored or silently win, so it is refused."""
+    given = [option for dest, option in SPEC_EXCLUSIVE if hasattr(args, dest) and getattr(args, dest) != defaults.get(dest)]
+    if given:
+        raise ValidationError("--spec", args.spec, f"cannot be combined with {', '.join(given)}: a spec is the whole case; put them in the spec file")

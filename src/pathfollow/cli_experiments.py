@@ -64,7 +64,6 @@ def cmd_compare(args: argparse.Namespace, h: CliHelpers) -> int:
 def cmd_robustness(args: argparse.Namespace, h: CliHelpers) -> int:
     import pandas as pd
 
-    from pathfollow.experiments.case import build_path_and_cones
     from pathfollow.experiments.compare import write_comparison
     from pathfollow.experiments.robustness import MASSES_KG, TIRES, robustness
     from pathfollow.io import write_frame_csv
@@ -72,7 +71,6 @@ def cmd_robustness(args: argparse.Namespace, h: CliHelpers) -> int:
 
     names = _controllers(args.controllers)
     base = h.case_from_args(args, controller=names[0])
-    build_path_and_cones(base)
     prog = Progress(len(names) * len(MASSES_KG) * len(TIRES))
     try:
         comp, per_rows = robustness(base, names, workers=_workers(args.workers), on_done=prog)
@@ -86,6 +84,9 @@ def cmd_robustness(args: argparse.Namespace, h: CliHelpers) -> int:
     write_frame_csv(out / "variants.csv", pd.DataFrame(comp.rows))
     iwpei_bars(comp.rows, out / "figures" / "iwpei_bars.png")
     h.print_table(per_rows, ["controller", "per", "iwpei_min", "iwpei_max", "n_completed", "n_variants"])
+    for r in per_rows:
+        if r["note"]:
+            print(f"{r['controller']}: {r['note']}")
     finished(f"wrote {out / 'table.csv'} (Per per controller), variants.csv and figures/iwpei_bars.png")
     return 0
 
@@ -95,10 +96,11 @@ def cmd_reproduce(args: argparse.Namespace, h: CliHelpers) -> int:
 
     from pathfollow.experiments.reproduce import run_count
 
+    workers = _workers(args.workers)  # checked before the first stage line
     prog = Progress(run_count(quick=args.quick, stability=True))
     try:
         prog.stage(f"reproduce ({'quick' if args.quick else 'full'}) -> {args.out}")
-        res = reproduce(quick=args.quick, workers=_workers(args.workers), on_done=prog, on_stage=prog.stage, stability_dir=Path(args.out) / "stability")
+        res = reproduce(quick=args.quick, workers=workers, on_done=prog, on_stage=prog.stage, stability_dir=Path(args.out) / "stability")
         prog.stage(f"writing tables, figures, report.md and report.html to {args.out}")
     finally:
         prog.close()
@@ -179,6 +181,7 @@ def add_commands(sub, add_case_options: Callable, case_from_args: Callable, prin
     q.add_argument("--controllers", help="comma-separated (default: every registered controller)")
     q.add_argument("--faults", help="comma-separated fault specs (default: every fault with its defaults)")
     q.add_argument("--out", default="docs/fault-matrix.md", help="markdown file written (default docs/fault-matrix.md)")
+    q.set_defaults(out_kind="file")
     q.add_argument("--workers", type=int, help=WORKERS_HELP)
     p.set_defaults(func=functools.partial(cmd_faults, h=h))
 

@@ -3,7 +3,8 @@
 Convention (README "Commands"): each command line carries ``# expect: OUTCOME (why)``:
 ``completed`` / ``spun`` / ``off-path`` / ... (every run the command makes ends so; any other
 than completed must say why in parentheses), ``NAME=STATUS ...`` (per controller of a
-comparison) or ``exit 0`` (only the exit status: listings, and batches whose runs differ).
+comparison) or ``exit N`` (only the exit status: listings, batches whose runs differ, and
+refused input, exit 2).
 Commands are run in a temporary folder beside a link to ``examples/`` (``pathfollow`` in this
 process, as ``main``; ``python`` scripts in a new one); the outputs are read back from the
 ``--out`` directory of the last command of a line.
@@ -56,7 +57,7 @@ def test_every_readme_command_states_its_outcome():
     assert missing == []
     for command, expect in COMMANDS:
         outcome = expect.split("(")[0].strip()
-        if outcome not in ("completed", "exit 0") and "=" not in outcome:
+        if outcome not in ("completed", "exit 0") and "=" not in outcome and not re.fullmatch(r"exit \d+", outcome):
             assert "(" in expect, f"{command}: says it is expected not to complete, but not why"
 
 
@@ -115,10 +116,12 @@ def test_readme_command(command, expect, workdir, capsys):
         if skipped:
             pytest.skip(skipped)
         code, err = _run(argv, workdir, capsys)
-        assert code == 0, f"{command}\n{err[-2000:]}"
+        outcome = expect.split("(")[0].strip()
+        wanted_code = int(outcome.split()[1]) if re.fullmatch(r"exit \d+", outcome) else 0
+        assert code == wanted_code, f"{command}\n{err[-2000:]}"
         assert "Traceback" not in err
     outcome = expect.split("(")[0].strip()
-    if outcome == "exit 0":
+    if outcome.startswith("exit "):
         return
     argv = parts[-1]
     out_dir = workdir / argv[argv.index("--out") + 1]

@@ -58,6 +58,10 @@ def controller_class(name: str) -> type[Controller]:
 
 def make_controller(name: str, gains: dict[str, Any] | None = None) -> Controller:
     """Build a controller with its default parameters changed by ``gains``."""
+    if not isinstance(name, str):
+        raise ValidationError("controller", name, "must be a controller name (str)")
+    if gains is not None and (not isinstance(gains, dict) or not all(isinstance(k, str) for k in gains)):
+        raise ValidationError("gains", gains, "must be a dict of parameter name -> value")
     cls = controller_class(name)
     params = cls.params_type()
     if gains:
@@ -77,7 +81,12 @@ def _coerce(params: Any, key: str, value: Any) -> Any:
             raise ValidationError(f"{params.kind}.{key}", value, "must be true or false")
         if isinstance(current, (int, float)):
             try:
-                return type(current)(float(value)) if isinstance(current, int) else float(value)
+                number = float(value)
             except ValueError:
                 raise ValidationError(f"{params.kind}.{key}", value, "must be a number") from None
+            if isinstance(current, int):  # an integer parameter takes a whole number, never a rounded one
+                if not number.is_integer():
+                    raise ValidationError(f"{params.kind}.{key}", value, "must be a whole number (an integer parameter)")
+                return int(number)
+            return number
     return value

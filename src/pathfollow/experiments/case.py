@@ -219,6 +219,47 @@ class ResolvedCase:
     plant: Any  # PlantSetup
 
 
+def _is_name(value: Any) -> bool:
+    return isinstance(value, str) and value != "" and "\x00" not in value
+
+
+def check_case_fields(case: Any) -> Case:
+    """The type of every field of a case (an API caller can put anything in a dataclass), as ValidationErrors."""
+    import os
+
+    if not isinstance(case, Case):
+        raise ValidationError("case", type(case).__name__, "must be a pathfollow Case")
+    for name in ("controller", "plant", "tire"):
+        if not _is_name(getattr(case, name)):
+            raise ValidationError(f"case.{name}", getattr(case, name), "must be a non-empty name (str)")
+    for name in ("scenario", "observer"):
+        value = getattr(case, name)
+        if value is not None and not _is_name(value):
+            raise ValidationError(f"case.{name}", value, "must be a non-empty name (str) or None")
+    if case.path_file is not None and not (isinstance(case.path_file, (str, os.PathLike)) and os.fspath(case.path_file) != ""):
+        raise ValidationError("case.path_file", case.path_file, "must be a file name or None")
+    if case.speed is not None:
+        from pathfollow.params.base import positive
+        from pathfollow.params.limits import MAX_SPEED, speed_kmh_text
+
+        if positive("case.speed", case.speed) > MAX_SPEED:
+            raise ValidationError("case.speed", f"{case.speed:g} m/s", speed_kmh_text())
+    for name in ("scenario_params", "gains"):
+        value = getattr(case, name)
+        if not isinstance(value, dict) or not all(isinstance(k, str) for k in value):
+            raise ValidationError(f"case.{name}", value, "must be a dict with str keys")
+    for name in ("vehicle", "nominal_vehicle"):
+        if not isinstance(getattr(case, name), VehicleParams):
+            raise ValidationError(f"case.{name}", type(getattr(case, name)).__name__, "must be a VehicleParams")
+    if not isinstance(case.sim, SimConfig):
+        raise ValidationError("case.sim", type(case.sim).__name__, "must be a SimConfig")
+    if not isinstance(case.faults, (tuple, list)) or not all(isinstance(f, str) for f in case.faults):
+        raise ValidationError("case.faults", case.faults, "must be a tuple of fault specs NAME[:PARAM=VALUE,...]")
+    if not isinstance(case.label, str):
+        raise ValidationError("case.label", case.label, "must be a str")
+    return case
+
+
 def resolve(case: Case) -> ResolvedCase:
     """Build every object a case names, raising ValidationError before any work starts.
 
@@ -226,6 +267,7 @@ def resolve(case: Case) -> ResolvedCase:
     even where the run does not use it (the controller needs no beta, or the run
     gives the true one), so a misspelt name never passes silently.
     """
+    check_case_fields(case)
     from pathfollow.controllers.registry import make_controller
     from pathfollow.models.registry import get_model
     from pathfollow.sim.simulator import PlantSetup
@@ -258,7 +300,20 @@ def resolve(case: Case) -> ResolvedCase:
 
 def validate_case(case: Case) -> ResolvedCase:
     """:func:`resolve` under the name callers validate with."""
+    if not isinstance(case, Case):
+        raise ValidationError("case", type(case).__name__, "must be a pathfollow Case")
     return resolve(case)
+
+
+def check_cases(cases, what: str = "cases") -> list[Case]:
+    """Every case of a batch resolved before the first is dispatched: one bad case is a
+    ValidationError naming it, never an error row in the batch's results."""
+    cases = list(cases)
+    if not cases:
+        raise ValidationError(what, [], "give at least one")
+    for case in cases:
+        validate_case(case)
+    return cases
 
 
 @dataclasses.dataclass
@@ -269,22 +324,51 @@ class RunOutput:
     cones: Any = None
 
 
-def run_case(case: Case | ResolvedCase, *, norm_error: float | None = None, norm_steer: float | None = None) -> RunOutput:
-    """Simulate a case (resolving it first unless it is resolved already) and score it."""
+def run_case(case: Case | ResolvedCase, *, norm_error: float | None = None, norm_steer: float | None = None, trace_sink=None) -> RunOutput:
+    """Simulate a case (resolving it first unless it is resolved already) and score it.
+
+    With ``trace_sink`` (:class:`pathfollow.io.TraceWriter`) the trace streams to it and the
+    metrics are folded chunk by chunk (:mod:`pathfollow.metrics.streaming`): no trace column
+    stays in memory (where a user-registered metric needs the columns, only its inputs do).
+    """
+    from pathfollow.metrics import streaming
+    from pathfollow.metrics.registry import CONE_INPUTS, TRACE_INPUTS
     from pathfollow.sim.simulator import simulate
 
     r = case if isinstance(case, ResolvedCase) else resolve(case)
     c = r.case
-    result = simulate(r.path, r.controller, r.plant, c.sim, observer=r.observer, nominal_vehicle=c.nominal_vehicle, faults=list(r.faults))
-    metrics = score(c, result, r.cones, norm_error=norm_error, norm_steer=norm_steer)
+    for name, value in (("norm_error", norm_error), ("norm_steer", norm_steer)):
+        if value is not None:
+            from pathfollow.params.base import positive
+
+            positive(name, value)
+    keep: tuple[str, ...] = (*TRACE_INPUTS, *(CONE_INPUTS if r.cones is not None else ()))
+    folded = None
+    if trace_sink is not None and streaming.supported():
+        folded = streaming.StreamingMetrics(vehicle=c.vehicle, control_dt=c.sim.control_dt, cones=r.cones, norm_error=norm_error, norm_steer=norm_steer)
+        trace_sink, keep = _Tee(trace_sink, folded, keep), ()
+    result = simulate(r.path, r.controller, r.plant, c.sim, observer=r.observer, nominal_vehicle=c.nominal_vehicle, faults=list(r.faults),
+                      trace_sink=trace_sink, keep_columns=keep)
+    metrics = score(c, result, r.cones, norm_error=norm_error, norm_steer=norm_steer, trace_metrics=None if folded is None else folded.result())
     return RunOutput(c, result, metrics, r.cones)
 
 
-def score(case: Case, result, cones, *, norm_error=None, norm_steer=None) -> dict[str, Any]:
+class _Tee:
+    """A trace sink that writes each chunk and folds its metric inputs into the running metrics."""
+
+    def __init__(self, writer, metrics, inputs: tuple[str, ...]) -> None:
+        self.writer, self.metrics, self.inputs, self.path = writer, metrics, inputs, getattr(writer, "path", None)
+
+    def write(self, columns) -> None:
+        self.writer.write(columns)
+        self.metrics.update({k: columns[k] for k in self.inputs})
+
+
+def score(case: Case, result, cones, *, norm_error=None, norm_steer=None, trace_metrics=None) -> dict[str, Any]:
     from pathfollow.metrics.summary import score_run
 
     return score_run(result, controller=case.controller, vehicle=case.vehicle, control_dt=case.sim.control_dt, cones=cones,
-                     norm_error=norm_error, norm_steer=norm_steer)
+                     norm_error=norm_error, norm_steer=norm_steer, trace_metrics=trace_metrics)
 
 
 def run_record(case: Case) -> dict[str, Any]:
@@ -298,12 +382,36 @@ def run_record(case: Case) -> dict[str, Any]:
 
 
 def write_run(out_dir: Path, output: RunOutput, *, parquet: bool = False) -> None:
-    """``trace.csv`` (one row per controller sample) and ``metrics.json`` in ``out_dir``."""
-    from pathfollow.io import write_frame_parquet, write_json, write_text
+    """``trace.csv`` (one row per controller sample) and ``metrics.json`` in ``out_dir``, replaced as a set
+    (:class:`pathfollow.outputs.RunStaging`: written beside, metrics.json renamed in last)."""
+    from pathfollow import io as pio
+    from pathfollow.outputs import RunStaging
 
-    out_dir = Path(out_dir)
-    out_dir.mkdir(parents=True, exist_ok=True)
-    write_text(out_dir / "trace.csv", output.result.to_csv_text())  # no pandas import for one run
-    if parquet:
-        write_frame_parquet(out_dir / "trace.parquet", output.result.to_frame())
-    write_json(out_dir / "metrics.json", {**output.metrics, **run_record(output.case)})
+    with RunStaging(Path(out_dir)) as staging:
+        names = ["trace.csv"]
+        pio.write_trace(staging.file("trace.csv"), output.result.columns)
+        if parquet:
+            pio.write_frame_parquet(staging.file("trace.parquet"), output.result.to_frame())
+            names.append("trace.parquet")
+        pio.write_json(staging.file("metrics.json"), {**output.metrics, **run_record(output.case)})
+        staging.commit((*names, "metrics.json"))
+
+
+def run_to_dir(case: Case | ResolvedCase, out_dir: Path) -> RunOutput:
+    """Run a case with its trace streamed to ``out_dir/trace.csv`` in chunks (memory flat in the trace),
+    then ``metrics.json``; the pair replaces an older one as a set, or not at all."""
+    from pathfollow import io as pio
+    from pathfollow.outputs import RunStaging
+
+    with RunStaging(Path(out_dir)) as staging:
+        writer = pio.TraceWriter(staging.file("trace.csv"))
+        try:
+            output = run_case(case, trace_sink=writer)
+        except BaseException:
+            writer.abort()  # the staging directory goes with it
+            raise
+        writer.close()
+        pio.write_json(staging.file("metrics.json"), {**output.metrics, **run_record(output.case)})
+        staging.commit(("trace.csv", "metrics.json"))
+    output.result.trace_file = str(Path(out_dir) / "trace.csv")
+    return output

@@ -11,21 +11,51 @@
 from __future__ import annotations
 
 import math
+import os
 from pathlib import Path
 
 import numpy as np
 
 from pathfollow.errors import ValidationError
+from pathfollow.params.limits import MAX_SPEED_KMH, speed_kmh_text
 
 MAX_TURN_PER_WAYPOINT = math.radians(120.0)  # a sharper corner is a cusp or reversal
 MAX_PATH_LENGTH = 200_000.0  # m: 200 km of samples at 0.1 m is 2e6 points
 MAX_COORDINATE = 1e7  # m
+MAX_PATH_POINTS = 500_000  # samples: a path longer than 50 km is sampled every length/MAX_PATH_POINTS m, not every ds
+DENSE_BLOCK = 1 << 18  # dense arc-length samples evaluated at a time (bounded memory whatever the length)
+
+
+def sample_spacing(length: float, ds: float) -> float:
+    """The sample spacing actually used: ``ds``, widened so a path has at most MAX_PATH_POINTS samples."""
+    return max(ds, length / MAX_PATH_POINTS)
+
+
+def float_array(field: str, value) -> np.ndarray:
+    """``value`` as a float array, or a ValidationError (not numpy's TypeError or ValueError)."""
+    if isinstance(value, (str, bytes, dict)):
+        raise ValidationError(field, value, "must be numbers (an array or list)")
+    try:
+        return np.asarray(value, dtype=float)
+    except (TypeError, ValueError, OverflowError):
+        raise ValidationError(field, value, "must be numbers (an array or list)") from None
+
+
+def check_builder_options(closed, ds, name) -> None:
+    from pathfollow.params.base import boolean, in_range
+
+    boolean("closed", closed)
+    in_range(1e-3, 10.0)("ds", ds)
+    if not isinstance(name, str):
+        raise ValidationError("name", name, "must be a str")
 
 
 def _speed_array(speed, n: int, field: str = "speed") -> np.ndarray:
     if speed is None:
         return np.zeros(n)
-    arr = np.asarray(speed, dtype=float)
+    arr = float_array(field, speed)
+    if arr.ndim > 1:
+        raise ValidationError(field, arr.shape, "must be a number or a 1-D array")
     if arr.ndim == 0:
         arr = np.full(n, float(arr))
     if not np.all(np.isfinite(arr)):
@@ -36,8 +66,13 @@ def _speed_array(speed, n: int, field: str = "speed") -> np.ndarray:
 
 
 def integrate_curvature(cls, s_knots, kappa_knots, speed, *, x0, y0, heading0, ds, closed, name, speed_s=None):
-    s_knots = np.asarray(s_knots, dtype=float)
-    kappa_knots = np.asarray(kappa_knots, dtype=float)
+    from pathfollow.params.base import finite
+
+    check_builder_options(closed, ds, name)
+    for field, value in (("x0", x0), ("y0", y0), ("heading0", heading0)):
+        finite(field, value)
+    s_knots = float_array("s_knots", s_knots)
+    kappa_knots = float_array("kappa_knots", kappa_knots)
     if s_knots.ndim != 1 or s_knots.shape != kappa_knots.shape or s_knots.size < 2:
         raise ValidationError("curvature profile", s_knots.shape, "s and kappa must be 1-D arrays of the same length >= 2")
     if not (np.all(np.isfinite(s_knots)) and np.all(np.isfinite(kappa_knots))):
@@ -73,7 +108,7 @@ def integrate_curvature(cls, s_knots, kappa_knots, speed, *, x0, y0, heading0, d
         if arr.ndim == 0:
             sp = np.full(n_seg + 1, float(arr))
         else:
-            grid = s_knots if speed_s is None else np.asarray(speed_s, dtype=float)
+            grid = s_knots if speed_s is None else float_array("speed_s", speed_s)
             if grid.shape != arr.shape:
                 raise ValidationError("speed", arr.shape, f"needs one value per point of speed_s {grid.shape}")
             sp = np.interp(s_out, grid, arr)
@@ -125,8 +160,9 @@ def validate_waypoints(x: np.ndarray, y: np.ndarray, closed: bool = False) -> No
 def spline_waypoints(cls, x, y, speed, *, closed: bool, ds: float, name: str):
     from scipy.interpolate import CubicSpline
 
-    x = np.asarray(x, dtype=float)
-    y = np.asarray(y, dtype=float)
+    check_builder_options(closed, ds, name)
+    x = float_array("waypoints.x", x)
+    y = float_array("waypoints.y", y)
     validate_waypoints(x, y, closed)
     sp_way = _speed_array(speed, x.size)
     if closed and math.hypot(x[-1] - x[0], y[-1] - y[0]) < 1e-6:
@@ -147,26 +183,83 @@ def spline_waypoints(cls, x, y, speed, *, closed: bool, ds: float, name: str):
     else:
         sx = CubicSpline(chord, xc, bc_type=bc)
         sy = CubicSpline(chord, yc, bc_type=bc)
-    # dense arc length of the spline
+    ds = sample_spacing(chord[-1], ds)
     n_dense = max(2000, int(chord[-1] / ds) * 8)
-    u = np.linspace(0.0, chord[-1], n_dense + 1)
-    speed_u = np.hypot(sx(u, 1), sy(u, 1))
-    arc = np.concatenate(([0.0], np.cumsum(0.5 * (speed_u[1:] + speed_u[:-1]) * np.diff(u))))
-    length = float(arc[-1])
-    n_seg = max(1, int(round(length / ds)))
-    ds_out = length / n_seg
-    s_out = np.arange(n_seg + 1) * ds_out
-    u_out = np.interp(s_out, arc, u)
+    s_out, u_out, arc_way, ds_out = _dense_arc(sx, sy, float(chord[-1]), n_dense, chord, ds)
     dx, dy = sx(u_out, 1), sy(u_out, 1)
     ddx, ddy = sx(u_out, 2), sy(u_out, 2)
     px, py = sx(u_out), sy(u_out)
     heading = np.unwrap(np.arctan2(dy, dx))
     kappa = (dx * ddy - dy * ddx) / np.power(dx * dx + dy * dy, 1.5)
-    arc_way = np.interp(chord, u, arc)
     sp = np.interp(s_out, arc_way, spc)
     if closed:
         px, py, heading, kappa, sp = px[:-1], py[:-1], heading[:-1], kappa[:-1], sp[:-1]
     return cls(np.ascontiguousarray(px), np.ascontiguousarray(py), np.ascontiguousarray(heading), np.ascontiguousarray(kappa), np.ascontiguousarray(sp), ds_out, closed, name)
+
+
+def _dense_blocks(sx, sy, total: float, n_dense: int):
+    """(u, arc) of the dense arc-length table in blocks that share their end sample: the values of
+    ``u = linspace(0, total, n_dense + 1)`` and the trapezoidal ``arc = cumsum`` over the whole table,
+    bit for bit, without holding it (the running sum is carried into each block's cumsum)."""
+    step = total / n_dense
+    carry = 0.0
+    for i0 in range(0, n_dense, DENSE_BLOCK):
+        i1 = min(n_dense, i0 + DENSE_BLOCK)
+        u = np.arange(i0, i1 + 1) * 1.0 * step
+        if i1 == n_dense:
+            u[-1] = total
+        speed_u = np.hypot(sx(u, 1), sy(u, 1))
+        arc = np.cumsum(np.concatenate(([carry], 0.5 * (speed_u[1:] + speed_u[:-1]) * np.diff(u))))
+        carry = float(arc[-1])
+        yield u, arc
+
+
+def _interp_blocks(sx, sy, total: float, n_dense: int, queries: np.ndarray, by_arc: bool) -> np.ndarray:
+    """np.interp of sorted ``queries`` over the dense table (arc -> u when ``by_arc``, else u -> arc), blockwise:
+    each query is interpolated between the same two table samples as over the whole table."""
+    out = np.empty_like(queries)
+    start = 0
+    for u, arc in _dense_blocks(sx, sy, total, n_dense):
+        xp, fp = (arc, u) if by_arc else (u, arc)
+        stop = queries.size if u[-1] == total else int(np.searchsorted(queries, xp[-1], side="left"))
+        out[start:stop] = np.interp(queries[start:stop], xp, fp)
+        start = stop
+    return out
+
+
+def _dense_arc(sx, sy, total: float, n_dense: int, chord: np.ndarray, ds: float):
+    """Arc length of the spline on a dense table, in bounded memory: (s at the output samples,
+    u there, arc length at the waypoints, output spacing)."""
+    length = 0.0
+    for _, arc in _dense_blocks(sx, sy, total, n_dense):
+        length = float(arc[-1])
+    n_seg = max(1, int(round(length / ds)))
+    ds_out = length / n_seg
+    s_out = np.arange(n_seg + 1) * ds_out
+    u_out = _interp_blocks(sx, sy, total, n_dense, s_out, by_arc=True)
+    arc_way = _interp_blocks(sx, sy, total, n_dense, chord, by_arc=False)
+    return s_out, u_out, arc_way, ds_out
+
+
+def check_input_file(field: str, filename) -> Path:
+    """``filename`` as a readable regular file, or a ValidationError saying what it is instead."""
+    if not isinstance(filename, (str, os.PathLike)) or os.fspath(filename) == "":
+        raise ValidationError(field, filename, "must be a file name")
+    path = Path(filename)
+    if "\x00" in os.fspath(filename):
+        raise ValidationError(field, str(filename), "must not contain a NUL character")
+    try:
+        exists = path.exists()
+    except OSError as exc:  # a name too long, a loop of links
+        raise ValidationError(field, str(filename), f"cannot be read ({exc.strerror or exc})") from None
+    if not exists:
+        raise ValidationError(field, str(filename), "file does not exist")
+    if path.is_dir():
+        raise ValidationError(field, str(filename), "is a directory, not a file")
+    if not path.is_file():
+        kind = "a device" if (path.is_char_device() or path.is_block_device()) else "a pipe" if path.is_fifo() else "not a regular file"
+        raise ValidationError(field, str(filename), f"is {kind}, not a regular file")
+    return path
 
 
 SPEED_COLUMNS = {"v_mps": 1.0, "v_kmh": 1.0 / 3.6, "v": 1.0 / 3.6}  # header -> m/s per unit; a bare v is km/h
@@ -219,9 +312,7 @@ def load_waypoints_csv(cls, filename, speed_kmh=None, *, closed=None, ds: float)
     export`` writes it) at uniform s is read as is, not splined again: an exported
     scenario replays on the very samples it was built on.
     """
-    path = Path(filename)
-    if not path.is_file():
-        raise ValidationError("path", str(filename), "file does not exist")
+    path = check_input_file("path", filename)
     data = _read_columns(path)
     unit = next((c for c in SPEED_COLUMNS if c in data), None)
     v = None
@@ -229,6 +320,8 @@ def load_waypoints_csv(cls, filename, speed_kmh=None, *, closed=None, ds: float)
         if np.any(data[unit] < 0):
             raise ValidationError(f"{path.name}: column {unit!r}", float(data[unit].min()), "speeds must be >= 0")
         v = data[unit] * SPEED_COLUMNS[unit]
+        if np.any(v * 3.6 > MAX_SPEED_KMH):
+            raise ValidationError(f"{path.name}: line {int(np.argmax(v * 3.6 > MAX_SPEED_KMH)) + 2}, column {unit!r}", float(data[unit].max()), speed_kmh_text())
         if unit == "v":
             import warnings
 
