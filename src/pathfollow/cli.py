@@ -357,7 +357,7 @@ def _check_out(args: argparse.Namespace) -> None:
     """Every command's ``--out``, checked before any work (a file for commands that set ``out_kind="file"``)."""
     from pathfollow.outputs import check_output_dir, check_output_file
 
-    if hasattr(args, "out"):
+    if getattr(args, "out", None) is not None:  # None: an optional --out not given (its default is decided later)
         (check_output_file if getattr(args, "out_kind", "dir") == "file" else check_output_dir)("--out", args.out)
 
 

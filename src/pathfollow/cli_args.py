@@ -50,11 +50,12 @@ def lanelet_ids(text: str | None) -> list[int]:
 
 
 # case options that a --spec already spells: (dest, option); given with --spec they are refused
+# (--reading is not among them: it transforms a whole case, a spec's as any other, as reproduce does)
 SPEC_EXCLUSIVE = (("speed_kmh", "--speed-kmh"), ("controller", "--controller"), ("gain", "--gain"), ("plant", "--plant"), ("mass", "--mass"),
                   ("tire", "--tire"), ("mu", "--mu"), ("initial_offset_m", "--initial-offset-m"), ("initial_heading_deg", "--initial-heading-deg"),
                   ("plant_dt", "--plant-dt"), ("control_dt", "--control-dt"), ("seed", "--seed"), ("true_beta", "--true-beta"),
                   ("observer", "--observer"), ("fault", "--fault"), ("steer_lag", "--steer-lag"), ("vehicle", "--vehicle"),
-                  ("nominal", "--nominal"), ("reading", "--reading"), ("cones_file", "--cones"), ("smooth_path", "--smooth-path"),
+                  ("nominal", "--nominal"), ("cones_file", "--cones"), ("smooth_path", "--smooth-path"),
                   ("lanelet", "--lanelet"))
 
 

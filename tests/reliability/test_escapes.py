@@ -54,14 +54,14 @@ def test_a_failed_variant_counts_as_not_completed_and_voids_per(monkeypatch):
     from pathfollow.experiments.case import Case
     from pathfollow.experiments.robustness import robustness
 
-    real = executor._run
+    real = executor.run_case
 
     def flaky(case):
         if case.vehicle.mass == 1470.0 and case.tire == "B":
-            return RuntimeError("worker lost")
+            raise RuntimeError("worker lost")
         return real(case)
 
-    monkeypatch.setattr(executor, "_run", flaky)
+    monkeypatch.setattr(executor, "run_case", flaky)
     base = Case(scenario="straight", scenario_params={"length_m": 40.0, "speed_kmh": 40.0}, controller="stanley")
     comp, per_rows = robustness(base, ["stanley"], workers=1)
     (row,) = per_rows

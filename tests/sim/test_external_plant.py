@@ -98,8 +98,8 @@ def test_rk4_order_on_the_python_path(kinematic):
     name = kinematic()
     steer = math.radians(20.0)
     errors = []
-    for dt in (0.05, 0.025):
-        cfg = SimConfig(plant_dt=dt, control_dt=0.05, duration=2.0, max_lateral_error=1e6, max_sideslip=1.0)
+    for dt in (0.01, 0.005):
+        cfg = SimConfig(plant_dt=dt, control_dt=0.01, duration=2.0, max_lateral_error=1e6, max_sideslip=1.0)
         # a rate limit this large applies the angle within the first plant step: the exact path is a circle
         plant = PlantSetup(model=name, vehicle=VehicleParams(max_steer_rate=1e3))
         r = simulate(_straight(20.0), ConstantSteer(ConstantSteerParams(steer=steer)), plant, cfg)
