@@ -77,7 +77,7 @@ def cmd_compare(args: argparse.Namespace, h: CliHelpers) -> int:
     prog = Progress(len(names))
     comp = compare(base, names, workers=_workers(args.workers), on_done=prog)
     write_comparison_with_figures(Path(args.out), comp, base.scenario or Path(base.path_file).stem)
-    h.print_table(comp.rows, list(TABLE_COLUMNS))
+    h.print_table(comp.rows, [c if c != "iwpei" else "iwpei_shared_pct" for c in TABLE_COLUMNS])  # IWPEI in % wherever a person reads it
     print(f"wrote {Path(args.out) / 'table.csv'}, runs/ and figures/")
     return 0
 
@@ -101,7 +101,7 @@ def cmd_robustness(args: argparse.Namespace, h: CliHelpers) -> int:
     write_frame_csv(out / "table.csv", pd.DataFrame(per_rows))
     write_frame_csv(out / "variants.csv", pd.DataFrame(comp.rows))
     iwpei_bars(comp.rows, out / "figures" / "iwpei_bars.png")
-    h.print_table(per_rows, ["controller", "per", "iwpei_min", "iwpei_max", "n_completed", "n_variants"])
+    h.print_table(per_rows, ["controller", "per_pct", "iwpei_shared_min_pct", "iwpei_shared_max_pct", "n_completed", "n_variants"])
     print(f"wrote {out / 'table.csv'} (Per per controller), variants.csv and figures/iwpei_bars.png")
     return 0
 

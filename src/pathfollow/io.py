@@ -85,3 +85,78 @@ def write_frame_parquet(path: Path, frame) -> None:
     buf = _io.BytesIO()
     frame.to_parquet(buf, index=False)
     write_bytes(path, buf.getvalue())
+
+
+# ---------------------------------------------------------------- compressed traces
+# trace.parquet: each float column stored as integers in units of 10**exponent, where
+# exponent = floor(log10(peak |value|)) - TRACE_DIGITS: 8 significant digits at the column's peak,
+# an absolute error of at most 5e-8 of the peak. Delta encoding of smooth signals plus zstd makes
+# a trace about 10x smaller than trace.csv (a lossless float64 Parquet is only 2x: the low
+# mantissa bits of integrated signals are noise). read_trace_parquet restores float64.
+TRACE_DIGITS = 7
+TRACE_FORMAT = "pathfollow-fixed-point-1"
+
+
+def _column_exponent(values: np.ndarray) -> int:
+    finite = values[np.isfinite(values)]
+    peak = float(np.max(np.abs(finite))) if finite.size else 0.0
+    return 0 if peak == 0.0 else math.floor(math.log10(peak)) - TRACE_DIGITS
+
+
+def trace_parquet_bytes(columns: dict[str, Any]) -> bytes:
+    """A trace (column name -> 1-D array) as compressed Parquet bytes (format above; non-finite -> null)."""
+    import io as _io
+
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    arrays, exponents = {}, {}
+    for name, col in columns.items():
+        values = np.asarray(col, dtype=np.float64)
+        exp = _column_exponent(values)
+        finite = np.isfinite(values)
+        scaled = np.where(finite, values, 0.0) / 10.0**exp if exp >= 0 else np.where(finite, values, 0.0) * 10.0 ** (-exp)
+        arrays[name] = pa.array(np.rint(scaled).astype(np.int64), mask=~finite)
+        exponents[name] = exp
+    table = pa.table(arrays).replace_schema_metadata({"pathfollow.format": TRACE_FORMAT, "pathfollow.exponents": json.dumps(exponents)})
+    buf = _io.BytesIO()
+    pq.write_table(table, buf, compression="zstd", compression_level=9, use_dictionary=False,
+                   column_encoding={name: "DELTA_BINARY_PACKED" for name in arrays})
+    return buf.getvalue()
+
+
+def write_trace_parquet(path: Path, columns: dict[str, Any]) -> None:
+    """Write ``trace.parquet`` atomically (see :func:`trace_parquet_bytes`)."""
+    write_bytes(path, trace_parquet_bytes(columns))
+
+
+def read_trace_parquet(path: Path) -> dict[str, np.ndarray]:
+    """Columns of a ``trace.parquet`` as float64 arrays (NaN where a value was not finite)."""
+    import pyarrow.parquet as pq
+
+    table = pq.read_table(path)
+    meta = table.schema.metadata or {}
+    if meta.get(b"pathfollow.format") != TRACE_FORMAT.encode():  # a plain float Parquet
+        return {name: table.column(name).to_numpy(zero_copy_only=False).astype(np.float64) for name in table.column_names}
+    exponents = json.loads(meta[b"pathfollow.exponents"])
+    out = {}
+    for name in table.column_names:
+        ints = table.column(name).to_numpy(zero_copy_only=False)  # float64 with NaN where null
+        exp = int(exponents[name])
+        out[name] = ints * 10.0**exp if exp >= 0 else ints / 10.0 ** (-exp)
+    return out
+
+
+def read_trace(run_dir: Path) -> dict[str, np.ndarray]:
+    """A run directory's trace: ``trace.parquet`` if there is one, else ``trace.csv``."""
+    run_dir = Path(run_dir)
+    if (run_dir / "trace.parquet").is_file():
+        return read_trace_parquet(run_dir / "trace.parquet")
+    if not (run_dir / "trace.csv").is_file():
+        from pathfollow.errors import ValidationError
+
+        raise ValidationError("RUN_DIR", str(run_dir), "has no trace.parquet or trace.csv")
+    import pandas as pd
+
+    frame = pd.read_csv(run_dir / "trace.csv")
+    return {name: frame[name].to_numpy(dtype=np.float64) for name in frame.columns}

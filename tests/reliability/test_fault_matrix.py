@@ -98,7 +98,8 @@ def test_small_matrix_rows_and_markdown(tmp_path, monkeypatch):
     assert all(ln.count("|") == 5 for ln in lines)
     assert "**CRASH**" in lines[2] and "Crashes:" in text
     r0 = rows[0]
-    assert f"{r0['status']} / {r0['iwpei']:.3f}" in lines[2]
+    assert f"{r0['status']} / {100 * r0['iwpei']:.1f} %" in lines[2]
+    assert r0["iwpei_shared_pct"] == pytest.approx(100 * r0["iwpei"])
     assert not list(tmp_path.rglob("*.tmp"))
 
 

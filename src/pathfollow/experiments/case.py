@@ -265,13 +265,16 @@ def run_record(case: Case) -> dict[str, Any]:
     }
 
 
-def write_run(out_dir: Path, output: RunOutput, *, parquet: bool = False) -> None:
-    """``trace.csv`` (one row per controller sample) and ``metrics.json`` in ``out_dir``."""
-    from pathfollow.io import write_frame_parquet, write_json, write_text
+def write_run(out_dir: Path, output: RunOutput, *, trace_format: str = "csv") -> None:
+    """The trace (``trace.csv``, or the compressed ``trace.parquet`` of :func:`pathfollow.io.write_trace_parquet`) and ``metrics.json``."""
+    from pathfollow.io import write_json, write_text, write_trace_parquet
 
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    write_text(out_dir / "trace.csv", output.result.to_csv_text())  # no pandas import for one run
-    if parquet:
-        write_frame_parquet(out_dir / "trace.parquet", output.result.to_frame())
+    if trace_format == "parquet":
+        write_trace_parquet(out_dir / "trace.parquet", output.result.columns)
+    elif trace_format == "csv":
+        write_text(out_dir / "trace.csv", output.result.to_csv_text())  # no pandas import for one run
+    else:
+        raise ValidationError("trace_format", trace_format, "must be csv or parquet")
     write_json(out_dir / "metrics.json", {**output.metrics, **run_record(output.case)})

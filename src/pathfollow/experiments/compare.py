@@ -75,8 +75,9 @@ def compare(base: Case, controllers: Sequence[str], *, workers: int = 1, on_done
     return Comparison(outputs, rows, ne, ns, errors)
 
 
-def write_comparison(out_dir: Path, comp: Comparison, *, subdir: str = "runs", label: Callable[[RunOutput], str] | None = None) -> None:
-    """``table.csv``/``.json``/``.md`` and each run's trace and metrics in ``runs/<label>/``."""
+def write_comparison(out_dir: Path, comp: Comparison, *, subdir: str = "runs", label: Callable[[RunOutput], str] | None = None,
+                     trace_format: str = "csv") -> None:
+    """``table.csv``/``.json``/``.md`` and each run's trace (``trace_format``: csv or parquet) and metrics in ``runs/<label>/``."""
     import pandas as pd
 
     from pathfollow.experiments.case import write_run
@@ -84,7 +85,7 @@ def write_comparison(out_dir: Path, comp: Comparison, *, subdir: str = "runs", l
 
     out_dir = Path(out_dir)
     for o in comp.outputs:
-        write_run(out_dir / subdir / (label(o) if label else o.case.controller), o)
+        write_run(out_dir / subdir / (label(o) if label else o.case.controller), o, trace_format=trace_format)
     frame = pd.DataFrame(comp.rows)
     write_frame_csv(out_dir / "table.csv", frame)
     write_json(out_dir / "table.json", {"rows": comp.rows, "iwpei_norm_error": comp.norm_error, "iwpei_norm_steer": comp.norm_steer,

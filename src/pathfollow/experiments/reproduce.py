@@ -83,7 +83,9 @@ def scenario_table(comp: Comparison, paper: dict[str, tuple[float, float]]) -> l
         rows.append({
             "controller": name,
             "status": m.get("status", "error" if name in comp.errors else "missing"),
-            "iwpei_pct": _pct(m.get("iwpei")),
+            "iwpei_pct": _pct(m.get("iwpei")),  # kept as a contract: the same number as iwpei_shared_pct
+            "iwpei_shared_pct": _pct(m.get("iwpei")),
+            "iwpei_own_pct": m.get("iwpei_own_pct"),
             "iwpei_pct_paper": paper.get(name, (None, None))[0],
             "compute_time_total_ms": m.get("step_time_total_ms"),
             "compute_time_median_us": m.get("step_time_median_us"),
@@ -149,7 +151,7 @@ def reproduce(*, quick: bool = False, workers: int = 1, controllers=REPRODUCE_CO
         t5 = []
         for scen in robust_scenarios:
             for r in robust[f"{reading}/{scen}"][1]:
-                t5.append({"reading": reading, "scenario": scen, **r, "per_pct": _pct(r["per"]), "per_pct_paper": PAPER_TABLE5.get(r["controller"])})
+                t5.append({"reading": reading, "scenario": scen, **r, "per_pct_paper": PAPER_TABLE5.get(r["controller"])})
         table3 += t3
         table4 += t4
         table5 += t5

@@ -56,6 +56,12 @@ def robustness(base: Case, controllers: Sequence[str], *, masses: Sequence[float
             "per": per_fluctuation(finite) if len(finite) == len(vals) and finite else None,
             "iwpei_min": min(finite) if finite else None,
             "iwpei_max": max(finite) if finite else None,
+            # the same in percent under names that say so (docs/paper-notes.md 7); the fractions above are kept as contracts
+            "per_pct": 100.0 * per_fluctuation(finite) if len(finite) == len(vals) and finite else None,
+            "iwpei_shared_min_pct": 100.0 * min(finite) if finite else None,
+            "iwpei_shared_max_pct": 100.0 * max(finite) if finite else None,
+            "iwpei_norm_error": ne,
+            "iwpei_norm_steer": ns,
             "n_variants": len(vals),
             "n_completed": sum(1 for s in statuses if s == "completed"),
         })

@@ -104,6 +104,11 @@ def _iwpei(s: TraceSignals, m: dict[str, Any]) -> float | None:
     return iw.iwpei(m["iate"], m["iape"], m["iasa"], duration, ne, nd, s.weights) if (ne > 0 and nd > 0 and duration > 0) else None
 
 
+def _iwpei_own_pct(s: TraceSignals, m: dict[str, Any]) -> float | None:
+    ne, nd, duration = m["iwpei_own_norm_error"], m["iwpei_own_norm_steer"], m["duration_s"]
+    return 100.0 * iw.iwpei(m["iate"], m["iape"], m["iasa"], duration, ne, nd, s.weights) if (ne > 0 and nd > 0 and duration > 0) else None
+
+
 def _cone_hits(s: TraceSignals, m: dict[str, Any]) -> int | None:
     if s.cones is None:
         return None
@@ -136,7 +141,15 @@ _spec("iwpei_norm_error", "SI", "IWPEI normaliser E = max(|e_trc|, |e_yawrate|) 
       lambda s, m: s.own_normalisers[0] if s.norm_error is None else float(s.norm_error), better=None)
 _spec("iwpei_norm_steer", "rad", "IWPEI normaliser D = max|delta_f| (the run's own unless shared)", "normaliser",
       lambda s, m: s.own_normalisers[1] if s.norm_steer is None else float(s.norm_steer), better=None)
-_spec("iwpei", "-", "eq. 50: weighted performance index of IATE, IAPE and IASA", "index", _iwpei)
+_spec("iwpei", "-", "eq. 50 as a fraction, on the normalisers in use (iwpei_normalisation): the run's own in a run, the comparison's in a comparison",
+      "index", _iwpei)
+_spec("iwpei_own_norm_error", "SI", "this run's own E = max(max|e_trc|, max|e_yawrate|), never shared", "normaliser",
+      lambda s, m: s.own_normalisers[0], better=None)
+_spec("iwpei_own_norm_steer", "rad", "this run's own D = max|delta_f|, never shared", "normaliser", lambda s, m: s.own_normalisers[1], better=None)
+_spec("iwpei_own_pct", "%", "eq. 50 in percent on this run's own normalisers: comparable only with itself (a bad run is scored against its own large errors)",
+      "index", _iwpei_own_pct)
+_spec("iwpei_shared_pct", "%", "eq. 50 in percent on normalisers shared by every run of a comparison (None in a single run): comparable within that comparison only",
+      "index", lambda s, m: None if (s.norm_error is None and s.norm_steer is None) or m["iwpei"] is None else 100.0 * m["iwpei"])
 _spec("max_abs_lateral_error_m", "m", "largest |lateral error| at the CG", "max", lambda s, m: tr.max_abs(s.errors[0]))
 _spec("rms_lateral_error_m", "m", "time-weighted RMS lateral error at the CG", "rms", lambda s, m: tr.time_rms(s.t, s.errors[0]))
 _spec("rms_heading_error_rad", "rad", "time-weighted RMS heading error", "rms", lambda s, m: tr.time_rms(s.t, s.columns["heading_error"]))
@@ -164,18 +177,19 @@ _spec("samples_over_control_period", "-", "samples whose compute time exceeded t
 _spec("solver_failures", "-", "samples where the controller's solver failed and its fallback steered", "count",
       lambda r: int(r.controller_stats.get("solver_failures", 0)), source="run")
 
-# Metrics that depend on the IWPEI normalisers: rescaled when a comparison shares them.
+# Metrics that depend on the IWPEI normalisers: rescaled when a comparison shares them
+# (renormalise also sets iwpei_shared_pct and iwpei_normalisation; the iwpei_own_* never change).
 NORMALISED = ("iwpei_norm_error", "iwpei_norm_steer", "iwpei")
 
 # Named column lists of the tables (metric names only; each table adds its own labels).
 VIEWS: dict[str, tuple[str, ...]] = {
     # `pathfollow run` summary line
-    "run": ("status", "sim_time_s", "wall_time_s", "max_abs_lateral_error_m", "rms_lateral_error_m", "iwpei", "steer_tv_per_s",
+    "run": ("status", "sim_time_s", "wall_time_s", "max_abs_lateral_error_m", "rms_lateral_error_m", "iwpei_own_pct", "steer_tv_per_s",
             "cone_hits", "step_time_median_us"),
     # compare/robustness table.csv: the printed columns, then the detail columns
     "compare": ("status", "iwpei", "iate", "iape", "iasa", "max_abs_lateral_error_m", "rms_lateral_error_m", "steer_tv_per_s",
                 "cone_hits", "step_time_median_us"),
-    "compare-detail": ("iwpei_norm_error", "iwpei_norm_steer", "rms_heading_error_rad", "max_abs_beta_rad", "max_abs_ay_mps2",
+    "compare-detail": ("iwpei_shared_pct", "iwpei_norm_error", "iwpei_norm_steer", "iwpei_own_pct", "iwpei_own_norm_error", "iwpei_own_norm_steer", "rms_heading_error_rad", "max_abs_beta_rad", "max_abs_ay_mps2",
                        "step_time_p99_us", "step_time_max_us", "step_time_total_ms", "solver_failures", "share_at_rate_limit",
                        "sim_time_s", "wall_time_s", "share_at_angle_limit", "oscillation", "oscillation_share"),
     # sweep results.csv (tidy: one row per case and metric)

@@ -34,7 +34,9 @@ def score_run(result, *, controller: str, vehicle, control_dt: float, cones=None
               norm_steer: float | None = None) -> dict[str, Any]:
     """``metrics.json`` of one run: its record fields, every registered metric, controller counters, fault log."""
     trace = compute_metrics(result.columns, vehicle=vehicle, cones=cones, norm_error=norm_error, norm_steer=norm_steer, control_dt=control_dt)
-    metrics: dict[str, Any] = {"completed": result.completed, "status": result.status, "message": result.message, "controller": controller}
+    metrics: dict[str, Any] = {"completed": result.completed, "status": result.status, "message": result.message, "controller": controller,
+                               # which normalisers iwpei (a fraction) and iwpei_norm_* hold: "own" (this run's) or "shared" (a comparison's)
+                               "iwpei_normalisation": "own" if norm_error is None and norm_steer is None else "shared"}
     for spec in METRICS.values():
         metrics[spec.name] = _plain(spec.compute(result)) if spec.source == "run" else trace[spec.name]
     metrics["controller_stats"] = {k: v for k, v in result.controller_stats.items() if k != "solver_failures"}
@@ -57,4 +59,7 @@ def renormalise(metrics: dict[str, Any], norm_error: float, norm_steer: float, w
         value = iw.iwpei(*parts, ne, nd, iw.check_weights(weights))
     for name, v in zip(NORMALISED, (ne, nd, value)):
         out[name] = _plain(v)
+    if "iwpei_normalisation" in out:  # a run's metrics.json (score_run), not the bare trace metrics
+        out["iwpei_normalisation"] = "shared"
+    out["iwpei_shared_pct"] = None if out["iwpei"] is None else 100.0 * out["iwpei"]
     return out

@@ -22,8 +22,9 @@ FIGS = {
 }
 
 
-def write_comparison_with_figures(out_dir: Path, comp, scenario: str, figure_numbers: dict[str, str] | None = None) -> list[Path]:
-    write_comparison(out_dir, comp)
+def write_comparison_with_figures(out_dir: Path, comp, scenario: str, figure_numbers: dict[str, str] | None = None,
+                                  trace_format: str = "csv") -> list[Path]:
+    write_comparison(out_dir, comp, trace_format=trace_format)
     if not comp.outputs:
         return []
     from pathfollow.experiments.case import build_path_and_cones
@@ -46,12 +47,12 @@ def write_reproduce(out_dir: Path, res: ReproduceResult) -> Path:
     out_dir.mkdir(parents=True, exist_ok=True)
     figures: dict[str, list[Path]] = {}
     for scen, comp in res.scenarios.items():
-        figures[scen] = write_comparison_with_figures(out_dir / scen, comp, scen, FIGS.get(scen))
+        figures[scen] = write_comparison_with_figures(out_dir / scen, comp, scen, FIGS.get(scen), trace_format="parquet")
     robust_figs = {}
     for scen, (comp, per_rows) in res.robustness.items():
         reading, _, name = scen.rpartition("/")
         rdir = out_dir / reading / f"robustness-{name}"
-        write_comparison(rdir, comp, label=lambda o: o.case.label.replace("/", "_"))
+        write_comparison(rdir, comp, label=lambda o: o.case.label.replace("/", "_"), trace_format="parquet")
         write_frame_csv(rdir / "per.csv", pd.DataFrame(per_rows))
         robust_figs[scen] = iwpei_bars(comp.rows, rdir / "figures" / "iwpei_bars.png", f"IWPEI in the robustness test, {scen} (Fig. 15)")
     write_frame_csv(out_dir / "table3.csv", pd.DataFrame(res.table3))
