@@ -274,6 +274,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_scenario)
 
     _add_experiment_commands(sub)
+    __import__("pathfollow.cli_plots").cli_plots.add_commands(sub)  # plot, animate
     return parser
 
 

@@ -30,14 +30,12 @@ def write_comparison_with_figures(out_dir: Path, comp, scenario: str, figure_num
     from pathfollow.experiments.case import build_path_and_cones
 
     path, _ = build_path_and_cones(comp.outputs[0].case)
-    cones = comp.outputs[0].cones
-    cones_frame = None
-    if cones is not None:
-        from pathfollow.scenarios.registry import get_scenario
+    cone_points = None
+    if comp.outputs[0].cones is not None:
+        from pathfollow.metrics.cones import cone_xy
 
-        o = comp.outputs[0].case
-        cones_frame = get_scenario(o.scenario, **dict(o.scenario_params)).cones_frame()
-    return comparison_figures(comp.outputs, path, cones_frame, Path(out_dir) / "figures", scenario, figure_numbers or {})
+        cone_points = cone_xy(comp.outputs[0].cones)
+    return comparison_figures(comp.outputs, path, cone_points, Path(out_dir) / "figures", scenario, figure_numbers or {})
 
 
 def write_reproduce(out_dir: Path, res: ReproduceResult) -> Path:
