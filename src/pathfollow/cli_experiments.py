@@ -130,13 +130,16 @@ def cmd_faults(args: argparse.Namespace, h: CliHelpers) -> int:
             params = ", ".join(f"{q['name']}={q['default']!r} {q['unit']}".strip() for q in entry["parameters"])
             print(f"{entry['name']:<13} {params}")
         return 0
-    from pathfollow.experiments.fault_matrix import fault_matrix, write_fault_matrix_markdown
+    from pathfollow.experiments.fault_matrix import fault_matrix, matrix_meta
+    from pathfollow.reports.docs import write_fault_matrix_doc
 
     names = _controllers(args.controllers) if args.controllers else None
     faults = [f.strip() for f in args.faults.split(",")] if args.faults else None
-    rows = fault_matrix(controllers=names, faults=faults, scenario=args.scenario, workers=_workers(args.workers), on_done=Progress())
+    outputs: list = []
+    rows = fault_matrix(controllers=names, faults=faults, scenario=args.scenario, workers=_workers(args.workers), on_done=Progress(), outputs=outputs)
     command = f"pathfollow faults matrix --scenario {args.scenario}" + (f" --controllers {args.controllers}" if args.controllers else "") + (f" --faults {args.faults}" if args.faults else "")
-    write_fault_matrix_markdown(rows, Path(args.out), scenario=args.scenario, command=command)
+    # the rows and their settings go to <out dir>/data/<out stem>/ and the document is rendered from them (pathfollow docs --check)
+    write_fault_matrix_doc(rows, Path(args.out), matrix_meta(outputs, scenario=args.scenario, command=command))
     crashed = [r for r in rows if r.get("crashed")]
     print(f"wrote {args.out}: {len(rows)} runs, {len(crashed)} crashed")
     for r in crashed:

@@ -1,0 +1,195 @@
+"""The reproduction report's content: a verdict generated from the numbers, then tables, then notes.
+
+Built from :class:`ReproduceTables` (the small result tables of a reproduce run, which
+``docs/reproduce-results.md`` is generated from too), so the report of a run and the
+committed document say the same thing in the same words. Figures are added by the
+caller (``report.md``/``report.html``); the document has none but the stability maps.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import datetime as _dt
+from pathlib import Path
+from typing import Any, Sequence
+
+from pathfollow.reports.html import Report, fmt
+
+TABLE_FILES = {"table3": "table3.csv", "table4": "table4.csv", "table5": "table5.csv", "reductions": "reductions.csv", "timing": "computation_time.csv",
+               "stability_summary": "stability_summary.csv"}
+HOW_FAILED = {"off-path": "left the path", "spun": "spun", "diverged": "diverged", "timeout": "ran out of time", "error": "raised an error",
+              "missing": "did not run"}
+SCENARIO_NAMES = {"handling": "handling course (Table III)", "dlc-120": "120 km/h double lane change (Table IV)"}
+
+IWPEI_NOTE = (
+    "IWPEI comes under two names. `iwpei_own_pct` (a single `pathfollow run`) divides by the run's own largest errors and steer, "
+    "so it is comparable with nothing but itself: a run that leaves the path is scored against its own large errors and can look good. "
+    "`iwpei_shared_pct` (`compare`, `robustness`, `reproduce`, the fault matrix; `iwpei_pct` in these tables is the same number) divides "
+    "by the largest errors and steer over every run of that comparison (`iwpei_norm_error`, `iwpei_norm_steer`, written beside it), so it "
+    "ranks the runs of one comparison and changes when a run is added or removed. Neither can be set against the paper's absolute values "
+    "(87.1 %, 46.6 %...): the paper never gives its normalisers E and D, its runs are CarSim's, and E adds metres to rad/s; only the "
+    "ranking within one table can be compared with the paper's ranking. Both are in percent everywhere; the fraction `iwpei` stays in "
+    "metrics.json and table.csv as a contract (docs/paper-notes.md 7).")
+
+
+@dataclasses.dataclass
+class ReproduceTables:
+    table3: list[dict[str, Any]]
+    table4: list[dict[str, Any]]
+    table5: list[dict[str, Any]]
+    reductions: list[dict[str, Any]]
+    timing: list[dict[str, Any]]
+    quick: bool
+    wall_time_s: float
+    version: str
+    date: str
+    stability_summary: list[dict[str, Any]] = dataclasses.field(default_factory=list)
+    stability: dict[str, Any] = dataclasses.field(default_factory=dict)  # plant, reading, band_m, green_within_s, ...
+
+    @classmethod
+    def from_result(cls, res) -> "ReproduceTables":
+        from pathfollow import __version__
+
+        stab_rows, stab = [], {}
+        if res.stability is not None:
+            s, g = res.stability, res.stability.grid
+            stab_rows = [r for r in s.summary if r["road"] == "both"] + [r for r in s.summary if r["road"] != "both"]
+            stab = {"plant": s.plant, "reading": s.reading, "band_m": g.band_m, "green_within_s": g.green_within_s, "duration_s": g.duration_s,
+                    "radius_m": g.radius_m, "circle_speed_limit_kmh": s.circle_speed_limit_kmh, "friction_margin": g.friction_margin}
+        return cls(res.table3, res.table4, res.table5, res.reductions, res.timing, res.quick, res.wall_time_s, __version__,
+                   _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d"), stab_rows, stab)
+
+    def write(self, out_dir: Path) -> None:
+        """The tables as CSV and ``meta.json`` (what ``read`` and the generated docs take)."""
+        from pathfollow.io import write_json
+        from pathfollow.reports.docs import _write_rows
+
+        out_dir = Path(out_dir)
+        for attr, name in TABLE_FILES.items():
+            if getattr(self, attr) or attr != "stability_summary":
+                _write_rows(out_dir / name, getattr(self, attr))
+        write_json(out_dir / "meta.json", {"quick": self.quick, "wall_time_s": self.wall_time_s, "version": self.version, "date": self.date,
+                                           "stability": self.stability})
+
+    @classmethod
+    def read(cls, data_dir: Path) -> "ReproduceTables":
+        from pathfollow.reports.docs import _meta, _read_rows
+
+        data_dir = Path(data_dir)
+        meta = _meta(data_dir)
+        tables = {attr: _read_rows(data_dir / name) if (data_dir / name).is_file() else [] for attr, name in TABLE_FILES.items()}
+        return cls(**tables, quick=bool(meta["quick"]), wall_time_s=float(meta["wall_time_s"]), version=str(meta["version"]), date=str(meta["date"]),
+                   stability=meta.get("stability") or {})
+
+    from_results_dir = read  # a reproduce output directory holds the same files
+
+
+def _names(xs: Sequence[str]) -> str:
+    xs = list(xs)
+    return xs[0] if len(xs) == 1 else ", ".join(xs[:-1]) + " and " + xs[-1]
+
+
+def scenario_verdict(reading: str, scenario: str, rows: Sequence[dict[str, Any]]) -> str:
+    """One sentence: the best controller of one reading and scenario, and which failed and how."""
+    done = [r for r in rows if r.get("status") == "completed"]
+    steady = [r for r in done if not r.get("oscillation")]
+    pool = [r for r in (steady or done) if r.get("iwpei_shared_pct") is not None]
+    head = f"**{reading}, {SCENARIO_NAMES.get(scenario, scenario)}**: "
+    failed: dict[str, list[str]] = {}
+    for r in rows:
+        if r.get("status") != "completed":
+            failed.setdefault(HOW_FAILED.get(str(r.get("status")), str(r.get("status"))), []).append(r["controller"])
+    shaky = [r["controller"] for r in done if r.get("oscillation")]
+    tail = "; ".join([f"{_names(v)} {k}" for k, v in failed.items()] + ([f"{_names(shaky)} completed in a sustained steer oscillation"] if shaky else []))
+    if not pool:
+        return head + "no controller completed" + (f" ({tail})." if tail else ".")
+    best = min(pool, key=lambda r: r["iwpei_shared_pct"])
+    of = f"of the {len(pool)} that completed{' without oscillation' if steady and len(steady) < len(done) else ''}"
+    return (head + f"{best['controller']} is best {of} (IWPEI {fmt(best['iwpei_shared_pct'], 3)} %, max |e| {fmt(best.get('max_abs_lateral_error_m'), 2)} m)"
+            + (f"; {tail}." if tail else "; every controller completed."))
+
+
+def robustness_verdict(reading: str, scenario: str, rows: Sequence[dict[str, Any]]) -> str:
+    """One sentence on Table V: who held on every plant, who varies least among them, who failed everywhere."""
+    head = f"**{reading}, robustness on {scenario} (Table V)**: "
+    full = [r for r in rows if r.get("n_variants") and r.get("n_completed") == r.get("n_variants") and r.get("per_pct") is not None]
+    none = [r["controller"] for r in rows if not r.get("n_completed")]
+    part = [f"{r['controller']} ({r['n_completed']}/{r['n_variants']})" for r in rows if r.get("n_completed") and r.get("n_completed") != r.get("n_variants")]
+    out = head
+    if full:
+        best = min(full, key=lambda r: r["per_pct"])
+        out += f"{best['controller']} varies least (Per {fmt(best['per_pct'], 3)} %) of the {len(full)} that completed on every plant"
+    else:
+        out += "no controller completed on every plant"
+    extra = ([f"{_names(part)} completed on some plants"] if part else []) + ([f"{_names(none)} completed on none (their Per is not shown as a bar)"] if none else [])
+    return out + (f"; {'; '.join(extra)}." if extra else ".")
+
+
+def verdict(tables: ReproduceTables) -> list[str]:
+    lines = []
+    readings = list(dict.fromkeys(r["reading"] for r in tables.table3 + tables.table4))
+    for reading in readings:
+        for scenario, table in (("handling", tables.table3), ("dlc-120", tables.table4)):
+            rows = [r for r in table if r["reading"] == reading]
+            if rows:
+                lines.append(scenario_verdict(reading, scenario, rows))
+        for scenario in dict.fromkeys(r["scenario"] for r in tables.table5 if r["reading"] == reading):
+            lines.append(robustness_verdict(reading, scenario, [r for r in tables.table5 if r["reading"] == reading and r["scenario"] == scenario]))
+    return lines
+
+
+SCENARIO_COLUMNS = ["reading", "controller", "status", "iwpei_shared_pct", "iwpei_pct_paper", "iwpei_own_pct", "compute_time_total_ms", "compute_time_paper_ms",
+                    "compute_time_median_us", "max_abs_lateral_error_m", "rms_lateral_error_m", "steer_tv_per_s", "share_at_angle_limit",
+                    "share_at_rate_limit", "oscillation"]
+
+
+def build_report(tables: ReproduceTables, *, title: str, figures: Sequence[tuple[str, Sequence[tuple[Any, str]]]] = (),
+                 stability_figures: Sequence[tuple[Path, str]] = (), rel_to: Path | None = None) -> Report:
+    """Verdict, tables, figures (``(heading, [(file or plotly figure, caption)])``), stability maps, notes."""
+    from pathfollow.experiments.reproduce import OPEN_CHOICES
+
+    rep = Report(title)
+    rep.heading("Verdict")
+    rep.bullets(verdict(tables))
+    rep.para(f"Mode: {'quick (handling course truncated to 30 s, robustness on dlc-120 with 2 masses x 2 tyres)' if tables.quick else 'full'}; "
+             f"wall time {tables.wall_time_s:.1f} s; pathfollow {tables.version}, {tables.date}. Plant: dual-track model with Table II tyres "
+             "(our stand-in for CarSim); controllers use the nominal Table I parameters. IWPEI in percent on normalisers shared by each "
+             "comparison (`iwpei_shared_pct`; why none of them can be set against the paper's values: see the notes).")
+    rep.para("Readings: `eq14` applies the +-20 deg and +-25 deg/s limits as printed; `no-rate-limit` keeps the angle limit only; "
+             "`matched-tyres` is eq14 on plant tyres matched per axle to the design model's mu*Cf, mu*Cr (the Table I/II mismatch taken out).")
+    rep.heading("Table III: normal driving (handling course)")
+    rep.table(tables.table3, SCENARIO_COLUMNS)
+    rep.heading("Table IV: fierce driving (double lane change at 120 km/h)")
+    rep.table(tables.table4, SCENARIO_COLUMNS + ["cone_hits"])
+    rep.heading("Table V: fluctuation of IWPEI (Per) over the robustness plants")
+    rep.table(tables.table5, ["reading", "scenario", "controller", "n_completed", "n_variants", "per_pct", "per_pct_paper", "iwpei_shared_min_pct", "iwpei_shared_max_pct"])
+    rep.heading("The abstract's reductions (STA against each benchmark)")
+    rep.para("The paper's figures are percentage-point differences (e.g. 87.1 - 46.6 = 40.5); ours are given as points and as relative reductions.")
+    rep.table(tables.reductions, ["reading", "comparison", "subject", "sta_vs", "paper_points", "ours_points", "ours_relative_pct"])
+    rep.heading("Computation time")
+    rep.para("Each run's total controller compute time in ms beside the paper's column (also ms; the paper does not say whether per run or per step), "
+             "then the per-step median, p99 and max on this machine in us.")
+    rep.table(tables.timing, ["reading", "scenario", "controller", "total_ms", "paper_ms", "median_us", "p99_us", "max_us", "ratio_to_sta"])
+    for heading, items in figures:
+        rep.heading(heading)
+        for item, caption in items:
+            rep.figure(item, caption, rel_to) if isinstance(item, (str, Path)) else rep.plotly(item, caption)
+    if tables.stability_summary:
+        _stability(rep, tables, stability_figures, rel_to)
+    rep.heading("Notes")
+    rep.para(IWPEI_NOTE)
+    rep.heading("What the paper left open that shaped these numbers", level=3)
+    rep.bullets(list(OPEN_CHOICES))
+    return rep
+
+
+def _stability(rep: Report, tables: ReproduceTables, figures: Sequence[tuple[Path, str]], rel_to: Path | None) -> None:
+    s = tables.stability
+    rep.heading(f"Stability maps ({s.get('plant')}, reading {s.get('reading')})")
+    rep.para(f"Green: the run completed and |e| <= {100 * s['band_m']:g} cm from some t <= {s['green_within_s']:g} s to the end ({s['duration_s']:g} s). "
+             f"Target: |offset| <= 1 m or |heading| <= 5 deg at 30-120 km/h. Circle R = {s['radius_m']:g} m up to {s['circle_speed_limit_kmh']:.0f} km/h "
+             f"({s['friction_margin']:g}*mu*g). Cells: stability/stability.csv.")
+    rep.table(tables.stability_summary, ["controller", "grid", "road", "n_cells", "n_green", "green_share", "green_share_target"])
+    for path, caption in figures:
+        rep.figure(path, caption, rel_to)
+
