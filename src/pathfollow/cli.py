@@ -14,7 +14,7 @@ import sys
 from pathlib import Path
 from typing import Any, Sequence
 
-from pathfollow import __version__
+from pathfollow import __version__, cli_docs, cli_plots
 from pathfollow.errors import ValidationError
 
 
@@ -274,7 +274,8 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_scenario)
 
     _add_experiment_commands(sub)
-    __import__("pathfollow.cli_plots").cli_plots.add_commands(sub)  # plot, animate
+    cli_plots.add_commands(sub)  # plot, animate
+    cli_docs.add_commands(sub)  # docs --check / --write
     return parser
 
 

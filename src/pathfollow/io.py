@@ -88,12 +88,15 @@ def write_frame_parquet(path: Path, frame) -> None:
 
 
 # ---------------------------------------------------------------- compressed traces
-# trace.parquet: each float column stored as integers in units of 10**exponent, where
-# exponent = floor(log10(peak |value|)) - TRACE_DIGITS: 8 significant digits at the column's peak,
-# an absolute error of at most 5e-8 of the peak. Delta encoding of smooth signals plus zstd makes
-# a trace about 10x smaller than trace.csv (a lossless float64 Parquet is only 2x: the low
-# mantissa bits of integrated signals are noise). read_trace_parquet restores float64.
-TRACE_DIGITS = 7
+# trace.parquet: each column stored as integers in units of 10**exponent, where
+# exponent = floor(log10(peak |value|)) - TRACE_DIGITS: 7 significant digits at the column's
+# peak, an absolute error of at most 5e-7 of the peak. A column without non-finite values is
+# stored as first differences of those integers (exact: integer arithmetic), which the
+# Parquet delta encoding and zstd then pack tightly; a column with NaN/inf keeps its integers
+# and marks them null. A handling-course trace is about 15x smaller than trace.csv (a lossless
+# float64 Parquet is only 2x: the low mantissa bits of integrated signals are noise).
+# read_trace_parquet restores float64.
+TRACE_DIGITS = 6
 TRACE_FORMAT = "pathfollow-fixed-point-1"
 
 
@@ -110,15 +113,18 @@ def trace_parquet_bytes(columns: dict[str, Any]) -> bytes:
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-    arrays, exponents = {}, {}
+    arrays, layout = {}, {}
     for name, col in columns.items():
         values = np.asarray(col, dtype=np.float64)
         exp = _column_exponent(values)
         finite = np.isfinite(values)
-        scaled = np.where(finite, values, 0.0) / 10.0**exp if exp >= 0 else np.where(finite, values, 0.0) * 10.0 ** (-exp)
-        arrays[name] = pa.array(np.rint(scaled).astype(np.int64), mask=~finite)
-        exponents[name] = exp
-    table = pa.table(arrays).replace_schema_metadata({"pathfollow.format": TRACE_FORMAT, "pathfollow.exponents": json.dumps(exponents)})
+        clean = np.where(finite, values, 0.0)
+        ints = np.rint(clean / 10.0**exp if exp >= 0 else clean * 10.0 ** (-exp)).astype(np.int64)
+        if finite.all():
+            arrays[name], layout[name] = pa.array(np.diff(ints, prepend=np.int64(0))), [exp, 1]
+        else:
+            arrays[name], layout[name] = pa.array(ints, mask=~finite), [exp, 0]
+    table = pa.table(arrays).replace_schema_metadata({"pathfollow.format": TRACE_FORMAT, "pathfollow.columns": json.dumps(layout)})
     buf = _io.BytesIO()
     pq.write_table(table, buf, compression="zstd", compression_level=9, use_dictionary=False,
                    column_encoding={name: "DELTA_BINARY_PACKED" for name in arrays})
@@ -138,11 +144,15 @@ def read_trace_parquet(path: Path) -> dict[str, np.ndarray]:
     meta = table.schema.metadata or {}
     if meta.get(b"pathfollow.format") != TRACE_FORMAT.encode():  # a plain float Parquet
         return {name: table.column(name).to_numpy(zero_copy_only=False).astype(np.float64) for name in table.column_names}
-    exponents = json.loads(meta[b"pathfollow.exponents"])
+    layout = json.loads(meta[b"pathfollow.columns"])
     out = {}
     for name in table.column_names:
-        ints = table.column(name).to_numpy(zero_copy_only=False)  # float64 with NaN where null
-        exp = int(exponents[name])
+        exp, differenced = (int(v) for v in layout[name])
+        column = table.column(name)
+        if differenced:
+            ints = np.cumsum(column.to_numpy(zero_copy_only=False).astype(np.int64)).astype(np.float64)
+        else:
+            ints = column.to_numpy(zero_copy_only=False).astype(np.float64)  # NaN where null
         out[name] = ints * 10.0**exp if exp >= 0 else ints / 10.0 ** (-exp)
     return out
 
