@@ -7,7 +7,6 @@ import types
 import matplotlib.pyplot as plt
 import numpy as np
 import pytest
-from matplotlib.lines import Line2D
 from matplotlib.patches import Rectangle
 
 from pathfollow.reports import figures as F
