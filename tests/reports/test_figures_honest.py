@@ -75,6 +75,8 @@ def test_long_course_gets_zoomed_insets_on_its_sharpest_bends(outputs):
     i300 = np.argmin(np.abs(path.s - 300))
     x0, x1 = insets[0].get_xlim()
     assert x0 < path.x[i300] < x1
+    # runs that stopped at s = 600 m: the zoom goes where they drove, not to the bend at 900 m they never reached
+    assert [0.5 * (a + b) for a, b in F.hardest_sections(path, 2, s_max=600.0)] == pytest.approx([300.0, 600.0], abs=0.2)
 
 
 def test_failed_variants_are_hatched_and_no_per_bar_over_zero_completed_runs():

@@ -64,10 +64,12 @@ def mark_end(ax, x, y, status: str, color: str) -> None:
         ax.plot([x[-1]], [y[-1]], "x", color=color, ms=9, mew=2.0, zorder=5)
 
 
-def hardest_sections(path, n: int = 2, half_width_m: float = 40.0) -> list[tuple[float, float]]:
-    """Arc-length windows around the ``n`` highest-curvature points, at least two windows apart."""
+def hardest_sections(path, n: int = 2, half_width_m: float = 40.0, s_max: float | None = None) -> list[tuple[float, float]]:
+    """Arc-length windows around the ``n`` highest-curvature points (up to ``s_max``: as far as the runs drove), two windows apart."""
     k = np.abs(np.asarray(path.curvature))
     s = np.asarray(path.s)
+    if s_max is not None:
+        k = np.where(s <= s_max, k, 0.0)
     windows: list[tuple[float, float]] = []
     for i in np.argsort(-k):
         if len(windows) == n or k[i] == 0.0:
@@ -101,7 +103,8 @@ def fig_trajectory(outputs, path, cone_points, title: str, insets: int = 0):
     if cone_points is None:
         ax.set_aspect("equal", adjustable="datalim")
     ax.grid(alpha=0.3)
-    for j, (s0, s1) in enumerate(hardest_sections(path, insets) if insets else []):
+    driven = max((float(np.nanmax(o.result["s"])) for o in outputs if "s" in o.result.columns and len(o.result["s"])), default=None)
+    for j, (s0, s1) in enumerate(hardest_sections(path, insets, s_max=driven) if insets else []):
         sel = (path.s >= s0) & (path.s <= s1)
         px, py = path.x[sel], path.y[sel]
         inset = ax.inset_axes([0.02 + 0.5 * j, -0.62, 0.44, 0.5])
