@@ -64,5 +64,6 @@ def robustness(base: Case, controllers: Sequence[str], *, masses: Sequence[float
             "iwpei_norm_steer": ns,
             "n_variants": len(vals),
             "n_completed": sum(1 for s in statuses if s == "completed"),
+            "n_oscillating": sum(1 for o in outputs if o.case.controller == name and o.metrics.get("status") == "completed" and o.metrics.get("oscillation")),
         })
     return Comparison(outputs, rows, ne, ns, errors), per_rows
