@@ -144,6 +144,10 @@ def read_trace_parquet(path: Path) -> dict[str, np.ndarray]:
     meta = table.schema.metadata or {}
     if meta.get(b"pathfollow.format") != TRACE_FORMAT.encode():  # a plain float Parquet
         return {name: table.column(name).to_numpy(zero_copy_only=False).astype(np.float64) for name in table.column_names}
+    if b"pathfollow.columns" not in meta:
+        from pathfollow.errors import ValidationError
+
+        raise ValidationError("trace.parquet", str(path), "has no column layout (written by another version?)")
     layout = json.loads(meta[b"pathfollow.columns"])
     out = {}
     for name in table.column_names:
