@@ -89,14 +89,16 @@ def write_frame_parquet(path: Path, frame) -> None:
 
 # ---------------------------------------------------------------- compressed traces
 # trace.parquet: each column stored as integers in units of 10**exponent, where
-# exponent = floor(log10(peak |value|)) - TRACE_DIGITS: 7 significant digits at the column's
-# peak, an absolute error of at most 5e-7 of the peak. A column without non-finite values is
-# stored as first differences of those integers (exact: integer arithmetic), which the
-# Parquet delta encoding and zstd then pack tightly; a column with NaN/inf keeps its integers
-# and marks them null. A handling-course trace is about 15x smaller than trace.csv (a lossless
-# float64 Parquet is only 2x: the low mantissa bits of integrated signals are noise).
+# exponent = floor(log10(peak |value|)) - TRACE_DIGITS: 5 significant digits at the column's
+# peak, an absolute error of at most 5e-5 of the peak (lateral error peaking at 0.2 m: 10 um;
+# steer peaking at 20 deg: 0.001 deg) -- plenty for plots and re-scoring, and what keeps a full
+# reproduce's 1.2 million samples in about 17 MB. A column without non-finite values is stored
+# as first differences of those integers (exact: integer arithmetic), which the Parquet delta
+# encoding and zstd then pack tightly; a column with NaN/inf keeps its integers and marks them
+# null. A handling-course trace is about 30x smaller than trace.csv (a lossless float64
+# Parquet is only 2x: the low mantissa bits of integrated signals are noise).
 # read_trace_parquet restores float64.
-TRACE_DIGITS = 6
+TRACE_DIGITS = 4
 TRACE_FORMAT = "pathfollow-fixed-point-1"
 
 

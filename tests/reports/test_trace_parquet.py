@@ -26,7 +26,7 @@ def test_parquet_trace_round_trip_within_its_stated_precision(tmp_path, output):
         finite = np.isfinite(values)
         assert np.array_equal(np.isfinite(back[name]), finite), name  # non-finite -> NaN, as trace.csv's empty cells
         peak = np.max(np.abs(values[finite])) if finite.any() else 0.0
-        # stated: integers in units of 10**(floor(log10 peak) - TRACE_DIGITS), so |error| <= half a unit <= 5e-7 * peak
+        # stated: integers in units of 10**(floor(log10 peak) - TRACE_DIGITS), so |error| <= half a unit <= 5e-5 * peak
         assert np.max(np.abs(back[name][finite] - values[finite]), initial=0.0) <= 0.5 * 10.0 ** -TRACE_DIGITS * peak + 1e-300, name
     assert np.array_equal(back["t"], cols["t"]) or np.max(np.abs(back["t"] - cols["t"])) < 1e-12
 
@@ -38,9 +38,9 @@ def test_parquet_trace_is_much_smaller_than_the_csv(tmp_path, output):
     write_run(tmp_path / "pq", output, trace_format="parquet")
     assert sorted(p.name for p in (tmp_path / "pq").iterdir()) == ["metrics.json", "trace.parquet"]
     csv, pq = (tmp_path / "csv" / "trace.csv").stat().st_size, (tmp_path / "pq" / "trace.parquet").stat().st_size
-    assert pq * 6 < csv, (pq, csv)  # measured: 15x on a 139 s handling trace, 8x on this 6 s one
+    assert pq * 10 < csv, (pq, csv)  # measured: 30x on a 139 s handling trace, 13x on this 6 s one
     a, b = read_trace(tmp_path / "csv"), read_trace(tmp_path / "pq")
-    assert set(a) == set(b) and np.allclose(a["lateral_error"], b["lateral_error"], rtol=0, atol=5e-7 * np.max(np.abs(a["lateral_error"])))
+    assert set(a) == set(b) and np.allclose(a["lateral_error"], b["lateral_error"], rtol=0, atol=5e-5 * np.max(np.abs(a["lateral_error"])))
 
 
 def test_run_keeps_writing_trace_csv(tmp_path):

@@ -13,7 +13,7 @@ import plotly.graph_objects as go
 
 from pathfollow.reports.figures import DEG, _color, _status, longest, run_label
 
-MAX_POINTS = 1000
+MAX_POINTS = 600
 
 
 def _thin(*arrays):
