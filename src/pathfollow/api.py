@@ -58,18 +58,14 @@ class RunResult:
         return Path(out_dir)
 
     def plot(self, out: str | Path | None = None):
-        """Trajectory with path and cones, lateral error, steer with its limit, yaw rate with its
-        reference: written to ``out`` (PNG/SVG/PDF by suffix; returns the path) or returned as a Figure."""
-        from pathfollow.experiments.case import build_path_and_cones
-        from pathfollow.reports.figures import run_overview
+        """The run on one page (``pathfollow plot``'s figure: trajectory with path and cones, lateral and
+        heading error, steer with its limits, yaw rate with its reference, sideslip): written to ``out``
+        (PNG/SVG/PDF by suffix; returns the path) or, without ``out``, returned as a matplotlib Figure."""
+        from pathfollow.reports.run_plot import plot_run, save_run_plot
 
-        path, cones = build_path_and_cones(self.case)
-        cones_frame = None
-        if cones is not None:
-            cones_frame = {"x": cones.x, "y": cones.y}
-        title = f"{self.case.controller} on {self.case.scenario or Path(self.case.path_file).name}: {self.status}"
-        return run_overview(self.output.result.columns, path, cones_frame, title=title, max_steer=self.case.vehicle.max_steer_angle,
-                            status=self.status, out=None if out is None else Path(out))
+        if out is None:
+            return plot_run(self.output)
+        return save_run_plot(self.output, Path(out))
 
     def __repr__(self) -> str:
         m = self.output.metrics

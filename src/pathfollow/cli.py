@@ -15,7 +15,7 @@ import sys
 from pathlib import Path
 from typing import Any, Sequence
 
-from pathfollow import __version__
+from pathfollow import __version__, cli_docs, cli_plots
 from pathfollow.cli_args import SPEC_EXCLUSIVE as _SPEC_EXCLUSIVE, assignments as _assignments, refuse_with_spec, finite_option as _finite, lanelet_ids as _lanelet_ids, parse_assignment as _parse_assignment
 from pathfollow.errors import OutputError, ValidationError
 from pathfollow.params import limits
@@ -335,6 +335,8 @@ def build_parser() -> argparse.ArgumentParser:
     from pathfollow.cli_commonroad import add_commands as add_commonroad_commands
     add_commonroad_commands(sub)
     __import__("pathfollow.cli_plants", fromlist=["add_commands"]).add_commands(sub)
+    cli_plots.add_commands(sub)  # plot, animate
+    cli_docs.add_commands(sub)  # docs --check / --write
     return parser
 
 

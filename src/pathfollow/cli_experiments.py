@@ -57,7 +57,7 @@ def cmd_compare(args: argparse.Namespace, h: CliHelpers) -> int:
     finally:
         prog.close()
     write_comparison_with_figures(Path(args.out), comp, base.scenario or Path(base.path_file).stem)
-    h.print_table(comp.rows, list(TABLE_COLUMNS))
+    h.print_table(comp.rows, [c if c != "iwpei" else "iwpei_shared_pct" for c in TABLE_COLUMNS])  # IWPEI in % wherever a person reads it
     finished(f"wrote {Path(args.out) / 'table.csv'}, runs/ and figures/")
     return 0
 
@@ -83,7 +83,7 @@ def cmd_robustness(args: argparse.Namespace, h: CliHelpers) -> int:
     write_frame_csv(out / "table.csv", pd.DataFrame(per_rows))
     write_frame_csv(out / "variants.csv", pd.DataFrame(comp.rows))
     iwpei_bars(comp.rows, out / "figures" / "iwpei_bars.png")
-    h.print_table(per_rows, ["controller", "per", "iwpei_min", "iwpei_max", "n_completed", "n_variants"])
+    h.print_table(per_rows, ["controller", "per_pct", "iwpei_shared_min_pct", "iwpei_shared_max_pct", "n_completed", "n_variants"])
     for r in per_rows:
         if r["note"]:
             print(f"{r['controller']}: {r['note']}")
@@ -127,21 +127,24 @@ def cmd_faults(args: argparse.Namespace, h: CliHelpers) -> int:
               "each signal's typical noise level times scale; mu-step length_m 1e9 means to the end of the path. "
               "Give a fault as NAME or NAME:PARAM=VALUE,... (e.g. --fault sensor-noise:std=0.01,signal=yaw_rate)")
         return 0
-    from pathfollow.experiments.fault_matrix import fault_matrix, write_fault_matrix_markdown
+    from pathfollow.experiments.fault_matrix import fault_matrix, matrix_meta
+    from pathfollow.reports.docs import write_fault_matrix_doc
 
     names = _controllers(args.controllers) if args.controllers else None
     faults = [f.strip() for f in args.faults.split(",")] if args.faults else None
     from pathfollow.controllers.registry import controller_names
     from pathfollow.experiments.fault_matrix import default_faults, matrix_cases
 
+    outputs: list = []
     prog = Progress(len(matrix_cases(names or controller_names(), faults or default_faults(), args.scenario, None)), "cells")
     try:
-        rows = fault_matrix(controllers=names, faults=faults, scenario=args.scenario, workers=_workers(args.workers), on_done=prog)
+        rows = fault_matrix(controllers=names, faults=faults, scenario=args.scenario, workers=_workers(args.workers), on_done=prog, outputs=outputs)
         prog.stage(f"writing {args.out}")
     finally:
         prog.close()
     command = f"pathfollow faults matrix --scenario {args.scenario}" + (f" --controllers {args.controllers}" if args.controllers else "") + (f" --faults {args.faults}" if args.faults else "")
-    write_fault_matrix_markdown(rows, Path(args.out), scenario=args.scenario, command=command)
+    # the rows and their settings go to <out dir>/data/<out stem>/ and the document is rendered from them (pathfollow docs --check)
+    write_fault_matrix_doc(rows, Path(args.out), matrix_meta(outputs, scenario=args.scenario, command=command))
     crashed = [r for r in rows if r.get("crashed")]
     finished(f"wrote {args.out}: {len(rows)} runs, {len(crashed)} crashed")
     for r in crashed:

@@ -381,18 +381,21 @@ def run_record(case: Case) -> dict[str, Any]:
     }
 
 
-def write_run(out_dir: Path, output: RunOutput, *, parquet: bool = False) -> None:
-    """``trace.csv`` (one row per controller sample) and ``metrics.json`` in ``out_dir``, replaced as a set
+def write_run(out_dir: Path, output: RunOutput, *, trace_format: str = "csv") -> None:
+    """The trace (``trace.csv``, one row per controller sample, or the compressed ``trace.parquet`` of
+    :func:`pathfollow.io.write_trace_parquet`) and ``metrics.json`` in ``out_dir``, replaced as a set
     (:class:`pathfollow.outputs.RunStaging`: written beside, metrics.json renamed in last)."""
     from pathfollow import io as pio
     from pathfollow.outputs import RunStaging
 
+    if trace_format not in ("csv", "parquet"):
+        raise ValidationError("trace_format", trace_format, "must be csv or parquet")
     with RunStaging(Path(out_dir)) as staging:
-        names = ["trace.csv"]
-        pio.write_trace(staging.file("trace.csv"), output.result.columns)
-        if parquet:
-            pio.write_frame_parquet(staging.file("trace.parquet"), output.result.to_frame())
-            names.append("trace.parquet")
+        names = [f"trace.{trace_format}"]
+        if trace_format == "parquet":
+            pio.write_trace_parquet(staging.file("trace.parquet"), output.result.columns)
+        else:
+            pio.write_trace(staging.file("trace.csv"), output.result.columns)
         pio.write_json(staging.file("metrics.json"), {**output.metrics, **run_record(output.case)})
         staging.commit((*names, "metrics.json"))
 

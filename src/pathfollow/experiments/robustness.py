@@ -56,10 +56,11 @@ def robustness(base: Case, controllers: Sequence[str], *, masses: Sequence[float
     rows = [table_row(o, {"mass_kg": o.case.vehicle.mass, "tire": o.case.tire, "variant": o.case.label}) for o in outputs]
     rows += [{"controller": c.controller, "status": "error", "message": errors[c.label], "mass_kg": c.vehicle.mass, "tire": c.tire, "variant": c.label}
              for c in cases if c.label in errors]
-    return Comparison(outputs, rows, ne, ns, errors), [_per_row(name, cases, outputs, errors, per_fluctuation) for name in controllers]
+    return Comparison(outputs, rows, ne, ns, errors), [_per_row(name, cases, outputs, errors, per_fluctuation, ne, ns) for name in controllers]
 
 
-def _per_row(name: str, cases: Sequence[Case], outputs: Sequence[RunOutput], errors: dict[str, str], per_fluctuation) -> dict[str, Any]:
+def _per_row(name: str, cases: Sequence[Case], outputs: Sequence[RunOutput], errors: dict[str, str], per_fluctuation,
+             norm_error: float, norm_steer: float) -> dict[str, Any]:
     """Per of one controller over all its variants: a variant that failed (an error) or has no IWPEI
     counts as not completed and leaves Per undefined, and the note says which (never a silent drop-out)."""
     mine = [c for c in cases if c.controller == name]
@@ -75,7 +76,15 @@ def _per_row(name: str, cases: Sequence[Case], outputs: Sequence[RunOutput], err
         "per": per_fluctuation(finite) if len(finite) == len(mine) and finite else None,
         "iwpei_min": min(finite) if finite else None,
         "iwpei_max": max(finite) if finite else None,
+        # the same in percent under names that say so (docs/paper-notes.md 7); the fractions above are kept as contracts
+        "per_pct": 100.0 * per_fluctuation(finite) if len(finite) == len(mine) and finite else None,
+        "iwpei_shared_min_pct": 100.0 * min(finite) if finite else None,
+        "iwpei_shared_max_pct": 100.0 * max(finite) if finite else None,
+        "iwpei_norm_error": norm_error,
+        "iwpei_norm_steer": norm_steer,
         "n_variants": len(mine),
         "n_completed": sum(1 for c in mine if c.label in by_label and by_label[c.label].metrics.get("status") == "completed"),
+        "n_oscillating": sum(1 for c in mine if c.label in by_label and by_label[c.label].metrics.get("status") == "completed"
+                             and by_label[c.label].metrics.get("oscillation")),
         "note": (f"Per needs all {len(mine)} variants; " + note) if note else "",
     }

@@ -1,0 +1,177 @@
+"""Generated docs that cannot go stale: ``docs/reproduce-results.md`` and ``docs/fault-matrix.md``.
+
+Each generated document is rendered from small committed result tables under
+``docs/data/<document stem>/`` (CSV plus a ``meta.json``: the command, date, version
+and settings that produced them) by the same code that writes ``report.md`` and
+the fault matrix. ``pathfollow docs --check`` renders every document again and
+fails where the committed copy differs (a hand edit, or a renderer, note or verdict
+that changed in the code); ``pathfollow docs --write`` rewrites them. New numbers
+come in with ``pathfollow docs --write --from-reproduce results/reproduce`` (after a
+full ``pathfollow reproduce``) and with ``pathfollow faults matrix --out
+docs/fault-matrix.md`` (which writes the data and the document). Running the
+experiments themselves is left to those commands: a test cannot afford them; the
+slow tests re-run a few cells and compare them with the committed numbers.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any, Callable, Sequence
+
+from pathfollow.errors import ValidationError
+
+FAULT_MATRIX_COLUMNS = ("controller", "fault", "status", "iwpei", "iwpei_shared_pct", "max_abs_lateral_error_m", "crashed", "error", "message", "sim_time_s")
+
+
+def data_dir_for(doc: Path) -> Path:
+    """``docs/fault-matrix.md`` -> ``docs/data/fault-matrix/``."""
+    doc = Path(doc)
+    return doc.parent / "data" / doc.stem
+
+
+def _read_rows(path: Path) -> list[dict[str, Any]]:
+    import pandas as pd
+
+    if Path(path).stat().st_size <= 1:  # an empty table is written as a lone newline
+        return []
+    frame = pd.read_csv(path, keep_default_na=False, na_values=[""])
+    rows = frame.astype(object).where(frame.notna(), None).to_dict("records")
+    for r in rows:  # CSV booleans and integers back to Python values
+        for k, v in r.items():
+            if isinstance(v, str) and v in ("True", "False"):
+                r[k] = v == "True"
+            elif hasattr(v, "item"):
+                r[k] = v.item()
+    return rows
+
+
+def _write_rows(path: Path, rows: Sequence[dict[str, Any]], columns: Sequence[str] | None = None) -> None:
+    import pandas as pd
+
+    from pathfollow.io import write_frame_csv
+
+    write_frame_csv(path, pd.DataFrame(list(rows), columns=list(columns) if columns else None))
+
+
+def _meta(data: Path) -> dict[str, Any]:
+    if not (data / "meta.json").is_file():
+        raise ValidationError("docs data", str(data), "has no meta.json")
+    return json.loads((data / "meta.json").read_text())
+
+
+# ---------------------------------------------------------------- fault matrix
+def write_fault_matrix_data(rows: Sequence[dict[str, Any]], data: Path, meta: dict[str, Any]) -> None:
+    from pathfollow.io import write_json
+
+    _write_rows(Path(data) / "rows.csv", [{k: r.get(k) for k in FAULT_MATRIX_COLUMNS} for r in rows], FAULT_MATRIX_COLUMNS)
+    write_json(Path(data) / "meta.json", meta)
+
+
+def render_fault_matrix_doc(data: Path) -> str:
+    from pathfollow.experiments.fault_matrix import fault_matrix_markdown
+
+    meta = _meta(Path(data))
+    text = fault_matrix_markdown(_read_rows(Path(data) / "rows.csv"), scenario=meta["scenario"], command=meta["command"], date=meta["date"],
+                                 version=meta["version"])
+    norms = f"IWPEI normalisers shared by the matrix: E = {meta['iwpei_norm_error']:.6g}, D = {meta['iwpei_norm_steer']:.6g} rad." \
+        if meta.get("iwpei_norm_error") else ""
+    return text + (f"\n{norms}\n" if norms else "") + _footer(data)
+
+
+def write_fault_matrix_doc(rows: Sequence[dict[str, Any]], out: Path, meta: dict[str, Any]) -> Path:
+    """Data under docs/data/<stem>/, then the document rendered from that data (so --check agrees at once)."""
+    from pathfollow.io import write_text
+
+    data = data_dir_for(out)
+    write_fault_matrix_data(rows, data, meta)
+    write_text(Path(out), render_fault_matrix_doc(data))
+    return Path(out)
+
+
+# ---------------------------------------------------------------- reproduce results
+def render_reproduce_doc(data: Path) -> str:
+    from pathfollow.reports.report_body import ReproduceTables, build_report
+
+    tables = ReproduceTables.read(Path(data))
+    doc_dir = Path(data).parent.parent
+    # the maps' file names follow from the summary (stability_<controller>_<grid>.png), not from what happens to be on disk
+    pairs = dict.fromkeys((r["controller"], r["grid"]) for r in tables.stability_summary)
+    stability_figures = [doc_dir / "figures" / "stability" / f"stability_{c}_{g}.png" for c, g in pairs]
+    rep = build_report(tables, title="Reproduction of 'Robust Backstepping Super-Twisting Sliding Mode Control for Autonomous Vehicle Path Following'",
+                       stability_figures=[(p, p.stem.replace("_", " ")) for p in stability_figures], rel_to=doc_dir)
+    head = (f"# Reproduction results (generated by `pathfollow reproduce`, {'quick' if tables.quick else 'full'} mode, {tables.date}, "
+            f"pathfollow {tables.version}; figures in the generated report.html)\n\n"
+            "Reproduction of 'Robust Backstepping Super-Twisting Sliding Mode Control for Autonomous Vehicle Path Following'.\n\n")
+    body = rep.markdown().split("\n", 1)[1]  # the document's own title replaces the report's
+    return head + body.lstrip("\n") + "\n" + _footer(data)
+
+
+def import_reproduce(results_dir: Path, docs_dir: Path) -> Path:
+    """Copy a reproduce run's tables (``table3.csv``... and ``reproduce.json``) into docs/data/reproduce-results/."""
+    from pathfollow.reports.report_body import ReproduceTables
+
+    import shutil
+
+    tables = ReproduceTables.from_results_dir(Path(results_dir))
+    data = data_dir_for(Path(docs_dir) / "reproduce-results.md")
+    tables.write(data)
+    maps = sorted((Path(results_dir) / "stability" / "figures").glob("stability_*.png"))
+    if maps:  # the document shows the stability maps of the same run
+        target = Path(docs_dir) / "figures" / "stability"
+        target.mkdir(parents=True, exist_ok=True)
+        for old in target.glob("stability_*.png"):
+            old.unlink()
+        for f in maps:
+            shutil.copy(f, target / f.name)
+    return data
+
+
+def _footer(data: Path) -> str:
+    rel = Path(data).as_posix().split("docs/", 1)[-1]
+    return f"\n<!-- generated from docs/{rel} by `pathfollow docs --write`; `pathfollow docs --check` fails when this copy differs -->\n"
+
+
+GENERATED: dict[str, Callable[[Path], str]] = {
+    "reproduce-results.md": render_reproduce_doc,
+    "fault-matrix.md": render_fault_matrix_doc,
+}
+
+
+def render_all(docs_dir: Path) -> dict[Path, str]:
+    docs_dir = Path(docs_dir)
+    if not docs_dir.is_dir():
+        raise ValidationError("--docs", str(docs_dir), "is not a directory")
+    out = {}
+    for name, render in GENERATED.items():
+        data = data_dir_for(docs_dir / name)
+        if not data.is_dir():
+            raise ValidationError("docs data", str(data), f"missing: {name} is generated from it")
+        out[docs_dir / name] = render(data)
+    return out
+
+
+def stale_docs(docs_dir: Path) -> list[tuple[Path, str]]:
+    """Every generated document whose committed copy differs from what the code renders now, with the first differing line."""
+    stale = []
+    for path, text in render_all(docs_dir).items():
+        if not path.is_file():
+            stale.append((path, "missing"))
+            continue
+        have = path.read_text()
+        if have != text:
+            a, b = have.splitlines(), text.splitlines()
+            i = next((i for i, (x, y) in enumerate(zip(a, b)) if x != y), min(len(a), len(b)))
+            stale.append((path, f"line {i + 1}: committed {a[i] if i < len(a) else '<end>'!r} != generated {b[i] if i < len(b) else '<end>'!r}"))
+    return stale
+
+
+def write_docs(docs_dir: Path) -> list[Path]:
+    from pathfollow.io import write_text
+
+    written = []
+    for path, text in render_all(docs_dir).items():
+        if not path.is_file() or path.read_text() != text:
+            write_text(path, text)
+            written.append(path)
+    return written
