@@ -194,3 +194,13 @@ def test_no_progress_ends_timeout_quickly():
     assert res.status == "timeout" and "no progress" in res.message
     assert res.sim_time_s == pytest.approx(20.0, abs=0.02)
     assert time.perf_counter() - t0 < 10
+
+
+def test_every_registered_trace_metric_streams():
+    """A trace metric the streaming fold does not know makes long runs keep their inputs in memory:
+    a new metric must be folded in metrics/streaming.py too (this caught iwpei_own_* once)."""
+    from pathfollow.metrics import streaming
+    from pathfollow.metrics.registry import METRICS
+
+    missing = sorted(spec.name for spec in METRICS.values() if spec.source == "trace" and spec.name not in streaming.KNOWN)
+    assert missing == [] and streaming.supported()

@@ -31,6 +31,7 @@ from pathfollow.metrics.registry import METRICS
 _MAX = {"max_abs_lateral_error_m": "e", "max_abs_heading_error_rad": "heading", "max_abs_yaw_rate_error_radps": "eyaw",
         "max_abs_beta_rad": "beta", "max_abs_ay_mps2": "ay", "max_abs_steer_rad": "steer"}
 KNOWN = frozenset({"duration_s", "iate", "iape", "iasa", "iwpei_norm_error", "iwpei_norm_steer", "iwpei", *_MAX,
+                   "iwpei_own_norm_error", "iwpei_own_norm_steer", "iwpei_own_pct", "iwpei_shared_pct",
                    "rms_lateral_error_m", "rms_heading_error_rad", "steer_tv_per_s", "share_at_angle_limit", "share_at_rate_limit",
                    "oscillation", "oscillation_share", "cone_hits", "step_time_median_us", "step_time_p99_us", "step_time_max_us",
                    "step_time_total_ms", "step_count", "samples_over_control_period"})
@@ -112,8 +113,13 @@ class StreamingMetrics:
         self.t_parts = []
         duration = float(t[-1] - t[0]) if t.size else 0.0
         s, mx = self.sums, self.maxima
-        e_norm = max(mx["e"], mx["eyaw"]) if self.norm_error is None else float(self.norm_error)
-        d_norm = mx["steer"] if self.norm_steer is None else float(self.norm_steer)
+        own_e, own_d = max(mx["e"], mx["eyaw"]), mx["steer"]
+        e_norm = own_e if self.norm_error is None else float(self.norm_error)
+        d_norm = own_d if self.norm_steer is None else float(self.norm_steer)
+
+        def index(ne: float, nd: float) -> float | None:
+            return iw.iwpei(s["iate"], s["iape"], s["iasa"], duration, ne, nd, self.weights) if (ne > 0 and nd > 0 and duration > 0) else None
+
         n_t = t.size
 
         def rms(trapz_key: str, plain_key: str) -> float:
@@ -128,7 +134,10 @@ class StreamingMetrics:
         values: dict[str, Any] = {
             "duration_s": duration, "iate": s["iate"], "iape": s["iape"], "iasa": s["iasa"],
             "iwpei_norm_error": e_norm, "iwpei_norm_steer": d_norm,
-            "iwpei": iw.iwpei(s["iate"], s["iape"], s["iasa"], duration, e_norm, d_norm, self.weights) if (e_norm > 0 and d_norm > 0 and duration > 0) else None,
+            "iwpei": index(e_norm, d_norm),
+            "iwpei_own_norm_error": own_e, "iwpei_own_norm_steer": own_d,
+            "iwpei_own_pct": None if index(own_e, own_d) is None else 100.0 * index(own_e, own_d),
+            "iwpei_shared_pct": None if (self.norm_error is None and self.norm_steer is None) or index(e_norm, d_norm) is None else 100.0 * index(e_norm, d_norm),
             **{name: mx[key] for name, key in _MAX.items()},
             "rms_lateral_error_m": rms("e2", "e2_plain"), "rms_heading_error_rad": rms("heading2", "heading2_plain"),
             "steer_tv_per_s": s["tv"] / duration if duration > 0 else 0.0,
