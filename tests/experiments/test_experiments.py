@@ -64,27 +64,16 @@ def test_robustness_table_five(tmp_path):
     assert (out / "figures" / "iwpei_bars.png").is_file()
 
 
-RECORDED = Path(__file__).resolve().parents[2] / "docs" / "reproduce-results.md"
-# the recorded tables print 4 significant digits: half a unit in the last place is at most 5e-4 relative
+RECORDED = Path(__file__).resolve().parents[2] / "docs" / "data" / "reproduce-results"
+# the tables of the full run that docs/reproduce-results.md is rendered from (tests/reports/test_docs.py
+# holds the document to them); recorded with every digit, compared to 1e-3 relative as before
 RECORDED_RTOL = 1e-3
+_RECORDED_FILES = {"Table III": "table3.csv", "Table IV": "table4.csv", "Table V": "table5.csv"}
 
 
 def recorded_table(title: str) -> pd.DataFrame:
-    """The markdown table under the heading starting with ``title`` in docs/reproduce-results.md (a full run)."""
-    lines = RECORDED.read_text().splitlines()
-    start = next(i for i, ln in enumerate(lines) if ln.startswith(f"## {title}"))
-    rows = []
-    for ln in lines[start + 1:]:
-        if ln.startswith("## "):
-            break
-        if ln.startswith("|") and not ln.startswith("|---"):
-            rows.append([c.strip() for c in ln.strip().strip("|").split("|")])
-    frame = pd.DataFrame(rows[1:], columns=rows[0])
-    for col in frame.columns:
-        numbers = pd.to_numeric(frame[col], errors="coerce")
-        if numbers.notna().all():
-            frame[col] = numbers
-    return frame
+    """A table of the recorded full run, by its title in docs/reproduce-results.md."""
+    return pd.read_csv(RECORDED / _RECORDED_FILES[title])
 
 
 def _by_run(frame, *keys):
