@@ -235,3 +235,24 @@ def read_trace(run_dir: Path) -> dict[str, np.ndarray]:
 
     frame = pd.read_csv(run_dir / "trace.csv")
     return {name: frame[name].to_numpy(dtype=np.float64) for name in frame.columns}
+
+
+def check_input_dir(field: str, name) -> Path:
+    """``name`` as an existing directory to read from, or a ValidationError saying what it is instead
+    (a name too long or with a NUL byte is bad input, not an OSError)."""
+    from pathfollow.errors import ValidationError
+
+    if not isinstance(name, (str, os.PathLike)) or os.fspath(name) == "":
+        raise ValidationError(field, name, "must be a directory name")
+    if "\x00" in os.fspath(name):
+        raise ValidationError(field, str(name), "must not contain a NUL character")
+    path = Path(name)
+    try:
+        exists, is_dir = path.exists(), path.is_dir()
+    except OSError as exc:  # a name too long, a loop of links
+        raise ValidationError(field, str(name), f"cannot be read ({exc.strerror or exc})") from None
+    if not exists:
+        raise ValidationError(field, str(name), "does not exist")
+    if not is_dir:
+        raise ValidationError(field, str(name), "is not a directory")
+    return path

@@ -102,6 +102,7 @@ def _run(argv: list[str], cwd: Path, capsys) -> tuple[int, str]:
 def workdir(tmp_path_factory):
     d = tmp_path_factory.mktemp("readme")
     (d / "examples").symlink_to(ROOT / "examples")
+    (d / "docs").symlink_to(ROOT / "docs")  # `pathfollow docs --check` reads the committed documents
     return d
 
 

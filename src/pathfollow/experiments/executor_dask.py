@@ -55,7 +55,10 @@ def _connect(scheduler: str | None, n_workers: int | None):
             raise ValidationError("--scheduler", scheduler, f"no Dask scheduler answers there ({exc})") from None
     if not isinstance(n_workers, int) or isinstance(n_workers, bool) or not 1 <= n_workers <= 256:
         raise ValidationError("--dask-local", n_workers, "must be an integer in [1, 256]")
-    with dask.config.set({"distributed.scheduler.allowed-failures": RETRIES_ON_DEATH, "distributed.worker.daemon": False}):
+    # worker-saturation 1.0: a worker holds only the case it runs, so a dying worker takes only that
+    # case's retry with it (at the default 1.1 a queued case is counted as killed too)
+    with dask.config.set({"distributed.scheduler.allowed-failures": RETRIES_ON_DEATH, "distributed.worker.daemon": False,
+                          "distributed.scheduler.worker-saturation": 1.0}):
         cluster = LocalCluster(n_workers=n_workers, threads_per_worker=1, processes=True, dashboard_address=None)
         return Client(cluster), cluster
 

@@ -33,9 +33,9 @@ OBSTACLE_ID = 1000
 
 def load_run(run_dir: Path) -> tuple[dict[str, np.ndarray], dict]:
     """Trace columns (trace.csv, or trace.parquet) and metrics.json of a run directory."""
-    run_dir = Path(run_dir)
-    if not run_dir.is_dir():
-        raise ValidationError("RUN_DIR", str(run_dir), "is not a directory")
+    from pathfollow.io import check_input_dir
+
+    run_dir = check_input_dir("RUN_DIR", run_dir)
     metrics_file = run_dir / "metrics.json"
     if not metrics_file.is_file():
         raise ValidationError("RUN_DIR", str(run_dir), "has no metrics.json: not a finished run (pathfollow run --out DIR)")

@@ -65,9 +65,9 @@ def load_run(run: Any) -> LoadedRun:
     if isinstance(run, (str, Path)):
         from pathfollow.io import read_trace
 
-        run_dir = Path(run)
-        if not run_dir.is_dir():
-            raise ValidationError("RUN_DIR", str(run), "is not a directory")
+        from pathfollow.io import check_input_dir
+
+        run_dir = check_input_dir("RUN_DIR", run)
         if not (run_dir / "metrics.json").is_file():
             raise ValidationError("RUN_DIR", str(run), "has no metrics.json (not a run directory)")
         columns = read_trace(run_dir)

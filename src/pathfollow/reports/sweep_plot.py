@@ -30,7 +30,9 @@ FIXED = ("case_id", "metric", "value", "status", "controller", "case", "error", 
 def load_results(sweep_dir: Path):
     import pandas as pd
 
-    path = Path(sweep_dir) / "results.parquet"
+    from pathfollow.io import check_input_dir
+
+    path = check_input_dir("DIR", sweep_dir) / "results.parquet"
     if not path.is_file():
         raise ValidationError("DIR", str(sweep_dir), "holds no results.parquet (run `pathfollow sweep ... --out DIR` first)")
     table = pd.read_parquet(path)
