@@ -64,6 +64,7 @@ def _add_case_options(p: argparse.ArgumentParser, *, controller: bool = True) ->
     p.add_argument("--observer", default="sto", help="sideslip observer for controllers that need beta (default sto)")
     p.add_argument("--fault", action="append", default=[], metavar="NAME[:PARAM=VALUE,...]", help="inject a fault (repeatable; see `pathfollow faults`)")
     p.add_argument("--steer-lag", type=float, help="steering actuator time constant (s)")
+    p.add_argument("--gains", metavar="FILE", help="gains file (TOML/JSON, one table per controller, e.g. from `pathfollow tune`); --gain changes a file value")
 
 
 def _case_from_args(args: argparse.Namespace, controller: str | None = None):
@@ -72,6 +73,9 @@ def _case_from_args(args: argparse.Namespace, controller: str | None = None):
 
     if getattr(args, "spec", None):
         from pathfollow.experiments.spec import load_spec
+
+        if getattr(args, "gains", None):
+            raise ValidationError("--gains", args.gains, "not with --spec: put the gains in the spec's [gains] table")
 
         return load_spec(args.spec)
     if controller is None and not getattr(args, "controller", None):
@@ -104,7 +108,7 @@ def _case_from_args(args: argparse.Namespace, controller: str | None = None):
         "path_file": args.path_file,
         "speed_kmh": args.speed_kmh,
         "controller": controller or args.controller,
-        "gains": dict(_parse_assignment(g, "--gain") for g in getattr(args, "gain", [])),
+        "gains": {**_file_gains(args, controller), **dict(_parse_assignment(g, "--gain") for g in getattr(args, "gain", []))},
         "plant": args.plant,
         "vehicle": vehicle,
         "tire": tire,
@@ -113,6 +117,15 @@ def _case_from_args(args: argparse.Namespace, controller: str | None = None):
         "faults": list(args.fault),
     }
     return case_from_user(data)
+
+
+def _file_gains(args: argparse.Namespace, controller: str | None) -> dict[str, Any]:
+    """--gains FILE for run and sweep: the table of the case's controller (compare and the like pass per-controller tables themselves)."""
+    if not getattr(args, "gains", None) or controller is not None:
+        return {}
+    from pathfollow.experiments.gains_file import gains_for, load_gains_file
+
+    return gains_for(load_gains_file(args.gains), [args.controller])[args.controller]
 
 
 def _fmt(value: Any, digits: int = 4) -> str:
@@ -274,6 +287,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(func=cmd_scenario)
 
     _add_experiment_commands(sub)
+    __import__("pathfollow.cli_tune", fromlist=["add_commands"]).add_commands(sub, _print_table)
     return parser
 
 

@@ -70,12 +70,16 @@ def cmd_compare(args: argparse.Namespace, h: CliHelpers) -> int:
     from pathfollow.experiments.compare import TABLE_COLUMNS, compare
     from pathfollow.reports.reproduce_report import write_comparison_with_figures
 
+    from pathfollow.experiments.case import with_controller
+    from pathfollow.experiments.gains_file import option_gains
+
     names = _controllers(args.controllers)
     base = h.case_from_args(args, controller=names[0])
+    gains = option_gains(args.gains, names)
     for n in names:  # resolving a case builds its path too: every name and the path are checked here
-        validate_case(dataclasses.replace(base, controller=n))
+        validate_case(with_controller(base, n, gains))
     prog = Progress(len(names))
-    comp = compare(base, names, workers=_workers(args.workers), on_done=prog)
+    comp = compare(base, names, workers=_workers(args.workers), on_done=prog, gains=gains)
     write_comparison_with_figures(Path(args.out), comp, base.scenario or Path(base.path_file).stem)
     h.print_table(comp.rows, list(TABLE_COLUMNS))
     print(f"wrote {Path(args.out) / 'table.csv'}, runs/ and figures/")
@@ -90,11 +94,14 @@ def cmd_robustness(args: argparse.Namespace, h: CliHelpers) -> int:
     from pathfollow.io import write_frame_csv
     from pathfollow.reports.figures import iwpei_bars
 
+    from pathfollow.experiments.gains_file import option_gains
+
     names = _controllers(args.controllers)
     base = h.case_from_args(args, controller=names[0])
+    gains = option_gains(args.gains, names)
     build_path_and_cones(base)
     prog = Progress(len(names) * len(MASSES_KG) * len(TIRES))
-    comp, per_rows = robustness(base, names, workers=_workers(args.workers), on_done=prog)
+    comp, per_rows = robustness(base, names, workers=_workers(args.workers), on_done=prog, gains=gains)
     out = Path(args.out)
     write_comparison(out, comp, label=lambda o: o.case.label.replace("/", "_"))
     # Table V: one row per controller
@@ -109,10 +116,21 @@ def cmd_reproduce(args: argparse.Namespace, h: CliHelpers) -> int:
     from pathfollow.experiments.reproduce import reproduce
     from pathfollow.reports.reproduce_report import write_reproduce
 
+    from pathfollow.experiments.gains_file import option_gains
+    from pathfollow.experiments.reproduce import REPRODUCE_CONTROLLERS, STABILITY_CONTROLLERS
+
+    gains = option_gains(args.gains, list(dict.fromkeys(REPRODUCE_CONTROLLERS + STABILITY_CONTROLLERS)))
+    sections, tuned = [], None
+    if args.tuned:  # the fair table (issue 12), checked before anything runs
+        from pathfollow.cli_tune import reproduce_tuned
+
+        tuned = reproduce_tuned(args, h.print_table)
     prog = Progress()
     prog.stage(f"reproduce ({'quick' if args.quick else 'full'}) -> {args.out}")
-    res = reproduce(quick=args.quick, workers=_workers(args.workers), on_done=prog, on_stage=prog.stage, stability_dir=Path(args.out) / "stability")
-    report = write_reproduce(Path(args.out), res)
+    res = reproduce(quick=args.quick, workers=_workers(args.workers), on_done=prog, on_stage=prog.stage, stability_dir=Path(args.out) / "stability", gains=gains)
+    if tuned is not None:
+        sections.append(tuned(prog.stage, _workers(args.workers)))
+    report = write_reproduce(Path(args.out), res, sections=sections)
     print("Table III (handling): IWPEI % ours vs paper")
     h.print_table(res.table3, ["reading", "controller", "status", "iwpei_pct", "iwpei_pct_paper", "compute_time_median_us", "compute_time_paper_ms"])
     print("\nTable IV (dlc-120): IWPEI % ours vs paper")
@@ -198,6 +216,10 @@ def add_commands(sub, add_case_options: Callable, case_from_args: Callable, prin
     p.add_argument("--out", default="results/reproduce", help="output directory (default results/reproduce)")
     p.add_argument("--quick", action="store_true", help="shorter runs and fewer variants (under 2 minutes)")
     p.add_argument("--workers", type=int)
+    p.add_argument("--gains", metavar="FILE", help="gains file (one table per controller) for every run; controllers without a table keep their defaults")
+    from pathfollow.cli_tune import add_reproduce_options
+
+    add_reproduce_options(p)
     p.set_defaults(func=functools.partial(cmd_reproduce, h=h))
 
     from pathfollow.cli_stability import add_command as add_stability_command

@@ -64,8 +64,12 @@ def add_command(sub, print_table: Callable, progress: Callable, workers: Callabl
         if args.jobs is not None and args.jobs < 1:
             raise ValidationError("--jobs", args.jobs, "must be >= 1")
         jobs = workers(args.jobs)
-        n = len({c.case.key() for c in stability_cells(names, grid, plant=args.plant, reading=args.reading, vehicle=vehicle)})
-        res = run_stability(Path(args.out), names, grid, plant=args.plant, reading=args.reading, vehicle=vehicle, workers=jobs, on_done=progress(n, "cells"))
+        from pathfollow.experiments.gains_file import option_gains
+
+        gains = option_gains(args.gains, names)
+        n = len({c.case.key() for c in stability_cells(names, grid, plant=args.plant, reading=args.reading, vehicle=vehicle, gains=gains)})
+        res = run_stability(Path(args.out), names, grid, plant=args.plant, reading=args.reading, vehicle=vehicle, workers=jobs, on_done=progress(n, "cells"),
+                            gains=gains)
         figures = write_stability_figures(Path(args.out), res)
         print_table(res.summary, SUMMARY_PRINT)
         if res.dropped_circle_speeds_kmh:
@@ -93,5 +97,6 @@ def add_command(sub, print_table: Callable, progress: Callable, workers: Callabl
     p.add_argument("--green-within-s", type=float, help="a cell is green if settled by this time (s, default 5)")
     p.add_argument("--friction-margin", type=float, help="circle speeds kept where V^2/R <= this * mu * g (default 0.7)")
     p.add_argument("--mu", type=float, help="road friction coefficient (default 0.85)")
+    p.add_argument("--gains", metavar="FILE", help="gains file (one table per controller); controllers without a table keep their defaults")
     p.add_argument("--jobs", "--workers", dest="jobs", type=int, help="worker processes (default: up to 2)")
     p.set_defaults(func=cmd_stability)

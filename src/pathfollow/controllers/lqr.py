@@ -40,7 +40,7 @@ import dataclasses
 
 from pathfollow.controllers.base import Controller, Measurement, clip_steer
 from pathfollow.models import design_model
-from pathfollow.params.base import Params, boolean, integer_at_least, non_negative, param, positive
+from pathfollow.params.base import Params, Tunable, boolean, integer_at_least, non_negative, param, positive
 
 _TABLE_CACHE: dict = {}
 
@@ -58,6 +58,10 @@ class LQRParams(Params):
     max_speed: float = param(50.0, "m/s", "highest speed of the gain-scheduling grid (gains held above)", positive)
     n_speeds: int = param(50, "-", "number of grid speeds (uniform in speed)", integer_at_least(2))
     feedforward: bool = param(True, "-", "add the curvature feed-forward delta_ff", boolean)
+
+    # r_steer stays fixed: only the ratio of Q to R matters
+    search_space = (Tunable("q_lateral", 0.01, 100.0, log=True), Tunable("q_lateral_rate", 0.0, 10.0), Tunable("q_heading", 0.01, 100.0, log=True),
+                    Tunable("q_heading_rate", 0.0, 10.0))
 
     def validate(self) -> None:
         from pathfollow.errors import ValidationError

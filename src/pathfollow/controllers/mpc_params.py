@@ -9,7 +9,7 @@ from __future__ import annotations
 import dataclasses
 
 from pathfollow.errors import ValidationError
-from pathfollow.params.base import Params, boolean, non_negative, non_negative_int, param, positive, positive_int
+from pathfollow.params.base import Params, Tunable, boolean, non_negative, non_negative_int, param, positive, positive_int
 
 
 @dataclasses.dataclass(frozen=True)
@@ -39,6 +39,11 @@ class MPCParams(Params):
     filter_time_heading: float = param(0.1, "s", "same, heading error", non_negative)
     filter_time_sideslip: float = param(10.0, "s", "same, sideslip: beta is integrated from the kinematics (beta' = ay/v - r) and pulled towards the observer's estimate with this time constant, so its model-mismatch bias barely enters (tuned on curvy, paper-notes 9.1)", non_negative)
     steer_from_command: bool = param(True, "-", "without a modelled actuator lag, start the plan (and the command's rate clip) from the previous command instead of the measured steer: identical for the ideal rate-limited actuator, robust to an unmodelled lag or a stale steer reading", boolean)
+
+    # the cost weights (parameters of the compiled solver: no recompilation per trial); horizon and timing stay fixed
+    search_space = (Tunable("weight_lateral", 1.0, 300.0, log=True), Tunable("weight_heading", 0.3, 100.0, log=True),
+                    Tunable("weight_steer", 0.03, 30.0, log=True), Tunable("weight_steer_rate", 1e-4, 1.0, log=True),
+                    Tunable("weight_lateral_accel", 1e-3, 1.0, log=True))
 
     def validate(self) -> None:
         if self.horizon < 2:

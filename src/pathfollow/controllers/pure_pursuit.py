@@ -13,7 +13,7 @@ import dataclasses
 import math
 
 from pathfollow.controllers.base import Controller, Measurement, clip_steer
-from pathfollow.params.base import Params, param, positive
+from pathfollow.params.base import Params, Tunable, param, positive
 
 
 @dataclasses.dataclass(frozen=True)
@@ -22,6 +22,8 @@ class PurePursuitParams(Params):
 
     lookahead_time: float = param(0.6, "s", "look-ahead distance per unit speed (L_d = k_v*vx)", positive)
     min_lookahead: float = param(4.0, "m", "smallest look-ahead distance", positive)
+
+    search_space = (Tunable("lookahead_time", 0.1, 3.0, log=True), Tunable("min_lookahead", 1.0, 20.0, log=True))
 
 
 class PurePursuit(Controller):

@@ -26,7 +26,7 @@ import dataclasses
 
 from pathfollow.controllers.base import Controller, Measurement, clip_steer
 from pathfollow.controllers.equivalent import SlidingSurfaceParams, equivalent_gains, sign, sliding_and_equivalent
-from pathfollow.params.base import non_negative, param
+from pathfollow.params.base import Tunable, non_negative, param
 
 
 @dataclasses.dataclass(frozen=True)
@@ -35,6 +35,8 @@ class SlidingModeParams(SlidingSurfaceParams):
 
     alpha1: float = param(4.5, "m/s^2", "switching gain alpha1 of eq. 19 (reaching rate of s)", non_negative)
     boundary_layer: float = param(0.0, "m/s", "boundary-layer width phi: sat(s/phi) instead of sign(s) (0 = pure sign)", non_negative)
+
+    search_space = (Tunable("lam", 0.5, 30.0, log=True), Tunable("alpha1", 0.1, 30.0, log=True), Tunable("boundary_layer", 0.0, 2.0))
 
 
 class SlidingModeController(Controller):

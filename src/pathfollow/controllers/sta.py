@@ -42,7 +42,7 @@ import math
 
 from pathfollow.controllers.base import Controller, Measurement, clip_steer
 from pathfollow.controllers.equivalent import SlidingSurfaceParams, equivalent_gains, sign, sliding_and_equivalent
-from pathfollow.params.base import finite, non_negative, param, positive
+from pathfollow.params.base import Tunable, finite, non_negative, param, positive
 
 
 @dataclasses.dataclass(frozen=True)
@@ -54,6 +54,9 @@ class SuperTwistingParams(SlidingSurfaceParams):
     lambda1: float = param(1.2, "-", "Lyapunov matrix parameter lambda1 of eq. 36 (gain conditions only)", positive)
     lambda2: float = param(1.2, "-", "Lyapunov matrix parameter lambda2 of eq. 36 (gain conditions only)", finite)
     xi_plus: float = param(5.0, "m/s^3", "perturbation bound xi+ of eq. 27 (gain conditions only)", positive)
+
+    # lambda1, lambda2, xi_plus enter the gain conditions only: not searched
+    search_space = (Tunable("lam", 0.5, 30.0, log=True), Tunable("k1", 0.1, 40.0, log=True), Tunable("k2", 0.1, 40.0, log=True))
 
 
 class SuperTwistingController(Controller):

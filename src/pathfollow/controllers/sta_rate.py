@@ -57,7 +57,7 @@ import numpy as np
 from pathfollow.controllers.base import Controller, Measurement
 from pathfollow.errors import ValidationError
 from pathfollow.models import design_model as dm
-from pathfollow.params.base import Params, boolean, in_range, non_negative, param, positive
+from pathfollow.params.base import Params, Tunable, boolean, in_range, non_negative, param, positive
 
 
 @dataclasses.dataclass(frozen=True)
@@ -83,6 +83,10 @@ class SuperTwistingRateParams(Params):
     estimator_min_ay: float = param(1.0, "m/s^2", "excitation threshold: the estimator updates only while |filtered a_y| >= this; rule: >= 10 x the a_y noise (0.1 m/s^2) so noise cannot bias K", positive)
     estimator_prior_ratio: float = param(3.0, "-", "prior standard deviation of K and D as a multiple of the design values (initial covariance); rule: >= 1 (the plant may be several times off), larger converges faster", positive)
     understeer_ratio_max: float = param(1.5, "-", "upper clamp of K as a multiple of the design model's; lower clamp is 0 (neutral steer: production cars understeer)", positive)
+
+    # the law's slopes, gains, preview and feed-forward scale; the gain-condition-only and estimator fields are not searched
+    search_space = (Tunable("lam", 0.3, 5.0, log=True), Tunable("c", 0.5, 8.0, log=True), Tunable("k1", 0.3, 30.0, log=True),
+                    Tunable("k2", 0.1, 20.0, log=True), Tunable("preview_time", 0.0, 0.5), Tunable("feedforward_gain", 0.5, 1.5))
 
     def validate(self) -> None:
         if self.gain_ratio_max < self.gain_ratio_min:

@@ -24,7 +24,7 @@ import dataclasses
 import math
 
 from pathfollow.controllers.base import Controller, Measurement, clip_steer
-from pathfollow.params.base import Params, non_negative, param, positive
+from pathfollow.params.base import Params, Tunable, non_negative, param, positive
 
 
 @dataclasses.dataclass(frozen=True)
@@ -34,6 +34,8 @@ class StanleyParams(Params):
     k: float = param(9.0, "1/s", "cross-track gain: atan(k*e_front/(v_soft+vx)) (paper: k = 9)", positive)
     softening_speed: float = param(1.0, "m/s", "low-speed softening constant added to |vx| in the atan denominator", positive)
     yaw_rate_gain: float = param(0.0, "s", "yaw-rate damping gain k_r on (r - vx*kappa) (0 = off)", non_negative)
+
+    search_space = (Tunable("k", 0.5, 40.0, log=True), Tunable("softening_speed", 0.1, 10.0, log=True), Tunable("yaw_rate_gain", 0.0, 0.5))
 
 
 class Stanley(Controller):

@@ -115,6 +115,14 @@ class Case:
         raise ValidationError(dotted, value, "unknown section; use plant., vehicle., nominal., controller., sim. or scenario.")
 
 
+def with_controller(case: Case, controller: str, gains: "dict[str, dict[str, Any]] | None" = None, **changes: Any) -> Case:
+    """``case`` for ``controller``; with ``gains`` (controller -> parameters, a gains file's tables)
+    its gains are that controller's table (none: defaults), without it the case's own."""
+    if gains is not None:
+        changes["gains"] = dict(gains.get(controller, {}))
+    return dataclasses.replace(case, controller=controller, **changes)
+
+
 def spec_fields() -> dict[str, dataclasses.Field]:
     """Case fields by their names in specs (``speed_kmh`` for ``speed``)."""
     return {f.metadata["spec_key"] or f.name: f for f in dataclasses.fields(Case)}

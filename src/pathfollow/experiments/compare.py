@@ -11,7 +11,7 @@ import dataclasses
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
-from pathfollow.experiments.case import Case, RunOutput, run_record
+from pathfollow.experiments.case import Case, RunOutput, run_record, with_controller
 from pathfollow.experiments.executor import run_cases
 from pathfollow.metrics.registry import view
 
@@ -63,8 +63,9 @@ def table_row(o: RunOutput, extra: dict[str, Any] | None = None) -> dict[str, An
 
 
 def compare(base: Case, controllers: Sequence[str], *, workers: int = 1, on_done: Callable | None = None,
-            norm_error: float | None = None, norm_steer: float | None = None) -> Comparison:
-    cases = [dataclasses.replace(base, controller=name, label=name) for name in controllers]
+            norm_error: float | None = None, norm_steer: float | None = None, gains: dict[str, dict[str, Any]] | None = None) -> Comparison:
+    """``gains``: controller -> parameters (a gains file's tables); a controller without one keeps its defaults."""
+    cases = [with_controller(base, name, gains, label=name) for name in controllers]
     results = run_cases(cases, workers=workers, on_done=on_done)
     outputs = [r for r in results if isinstance(r, RunOutput)]
     errors = {c.controller: f"{type(r).__name__}: {r}" for c, r in zip(cases, results) if not isinstance(r, RunOutput)}

@@ -118,7 +118,9 @@ STABILITY_CONTROLLERS = ("stanley", "smc", "sta", "sta-rate", "lqr", "mpc")
 
 
 def reproduce(*, quick: bool = False, workers: int = 1, controllers=REPRODUCE_CONTROLLERS, readings=tuple(READINGS), on_done: Callable | None = None,
-              on_stage: Callable[[str], None] | None = None, stability_dir=None, stability_controllers=STABILITY_CONTROLLERS) -> ReproduceResult:
+              on_stage: Callable[[str], None] | None = None, stability_dir=None, stability_controllers=STABILITY_CONTROLLERS,
+              gains: dict[str, dict[str, Any]] | None = None) -> ReproduceResult:
+    """``gains``: controller -> parameters (a gains file's tables) for every run; others keep their defaults."""
     t0 = time.perf_counter()
     from pathfollow.controllers.registry import controller_class
 
@@ -137,12 +139,12 @@ def reproduce(*, quick: bool = False, workers: int = 1, controllers=REPRODUCE_CO
         for name, sim in sims.items():
             if on_stage:
                 on_stage(f"[{reading}] {name}: {', '.join(controllers)}")
-            comp = compare(_reading_case(reading, scenario=name, sim=sim), controllers, workers=workers, on_done=on_done)
+            comp = compare(_reading_case(reading, scenario=name, sim=sim), controllers, workers=workers, on_done=on_done, gains=gains)
             scenarios[f"{reading}/{name}"] = comp
         for name in robust_scenarios:
             if on_stage:
                 on_stage(f"[{reading}] robustness on {name}: {len(controllers)} controllers x {len(masses) * len(TIRES)} plants")
-            robust[f"{reading}/{name}"] = robustness(_reading_case(reading, scenario=name, sim=sims[name]), controllers, masses=masses, workers=workers, on_done=on_done)
+            robust[f"{reading}/{name}"] = robustness(_reading_case(reading, scenario=name, sim=sims[name]), controllers, masses=masses, workers=workers, on_done=on_done, gains=gains)
 
         t3 = [{"reading": reading, **r} for r in scenario_table(scenarios[f"{reading}/handling"], PAPER_TABLE3)]
         t4 = [{"reading": reading, **r} for r in scenario_table(scenarios[f"{reading}/dlc-120"], PAPER_TABLE4)]
@@ -177,5 +179,5 @@ def reproduce(*, quick: bool = False, workers: int = 1, controllers=REPRODUCE_CO
         names = tuple(stability_controllers)
         if on_stage:
             on_stage(f"[eq14] stability maps ({'quick' if quick else 'full'} grid): {', '.join(names)}")
-        stability = reproduce_stability(stability_dir, names, quick=quick, workers=workers, on_done=on_done)
+        stability = reproduce_stability(stability_dir, names, quick=quick, workers=workers, on_done=on_done, gains=gains)
     return ReproduceResult(scenarios, robust, table3, table4, table5, reductions, timing, quick, time.perf_counter() - t0, list(OPEN_CHOICES), stability)

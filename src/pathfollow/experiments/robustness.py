@@ -12,7 +12,7 @@ from __future__ import annotations
 import dataclasses
 from typing import Any, Callable, Sequence
 
-from pathfollow.experiments.case import MATCHED_TIRE_SUFFIX, Case, RunOutput
+from pathfollow.experiments.case import MATCHED_TIRE_SUFFIX, Case, RunOutput, with_controller
 from pathfollow.experiments.compare import Comparison, rescore, table_row
 from pathfollow.experiments.executor import run_cases
 
@@ -24,23 +24,24 @@ def variant_label(case: Case) -> str:
     return f"{case.controller}/m{int(round(case.vehicle.mass))}-tire{case.tire}"
 
 
-def robustness_cases(base: Case, controllers: Sequence[str], masses: Sequence[float] = MASSES_KG, tires: Sequence[str] = TIRES) -> list[Case]:
+def robustness_cases(base: Case, controllers: Sequence[str], masses: Sequence[float] = MASSES_KG, tires: Sequence[str] = TIRES,
+                     gains: dict[str, dict[str, Any]] | None = None) -> list[Case]:
     cases = []
     for name in controllers:
         for mass in masses:
             for tire in tires:
                 if base.tire.endswith(MATCHED_TIRE_SUFFIX) and not tire.endswith(MATCHED_TIRE_SUFFIX):
                     tire = tire + MATCHED_TIRE_SUFFIX  # a matched-tyres base keeps its tyres matched
-                c = dataclasses.replace(base, controller=name, vehicle=base.vehicle.replace(mass=float(mass)), tire=tire)
+                c = with_controller(base, name, gains, vehicle=base.vehicle.replace(mass=float(mass)), tire=tire)
                 cases.append(dataclasses.replace(c, label=variant_label(c)))
     return cases
 
 
 def robustness(base: Case, controllers: Sequence[str], *, masses: Sequence[float] = MASSES_KG, tires: Sequence[str] = TIRES,
-               workers: int = 1, on_done: Callable | None = None) -> tuple[Comparison, list[dict[str, Any]]]:
+               workers: int = 1, on_done: Callable | None = None, gains: dict[str, dict[str, Any]] | None = None) -> tuple[Comparison, list[dict[str, Any]]]:
     from pathfollow.metrics.iwpei import per as per_fluctuation
 
-    cases = robustness_cases(base, controllers, masses, tires)
+    cases = robustness_cases(base, controllers, masses, tires, gains)
     results = run_cases(cases, workers=workers, on_done=on_done)
     outputs = [r for r in results if isinstance(r, RunOutput)]
     errors = {c.label: f"{type(r).__name__}: {r}" for c, r in zip(cases, results) if not isinstance(r, RunOutput)}

@@ -36,7 +36,7 @@ from pathlib import Path
 from typing import Any, Callable, Sequence
 
 from pathfollow.errors import ValidationError
-from pathfollow.experiments.case import Case, validate_case
+from pathfollow.experiments.case import Case, validate_case, with_controller
 from pathfollow.experiments.readings import apply_reading, check_reading
 from pathfollow.metrics.settling import settling_metrics
 from pathfollow.params.vehicle import C_CLASS, VehicleParams
@@ -147,7 +147,7 @@ def _road_case(base: Case, road: str, speed_kmh: float, grid: StabilityGrid) -> 
 
 
 def stability_cells(controllers: Sequence[str], grid: StabilityGrid, *, plant: str = "dual-track", reading: str = "eq14", vehicle: VehicleParams = C_CLASS,
-                    tire: str = "A") -> list[Cell]:
+                    tire: str = "A", gains: dict[str, dict[str, Any]] | None = None) -> list[Cell]:
     """Every cell of every map, as explicit cases (validated before any run)."""
     grid.validate()
     check_reading(reading)
@@ -161,12 +161,12 @@ def stability_cells(controllers: Sequence[str], grid: StabilityGrid, *, plant: s
                 for speed in road_speeds(road, grid, vehicle.friction)[0]:
                     for value in axis:
                         offset, heading = (value, 0.0) if grid_name == "offset" else (0.0, value)
-                        case = _road_case(dataclasses.replace(base, controller=controller), road, speed, grid)
+                        case = _road_case(with_controller(base, controller, gains), road, speed, grid)
                         case = dataclasses.replace(case, sim=case.sim.replace(initial_offset=offset, initial_heading=math.radians(heading)),
                                                    label=f"{controller} {road} v={speed:g}km/h e0={offset:g}m psi0={heading:g}deg band={grid.band_m:g}m")
                         cells.append(Cell(controller, grid_name, road, speed, offset, heading, case))
     for name in controllers:
-        validate_case(dataclasses.replace(base, controller=name))
+        validate_case(with_controller(base, name, gains))
     return cells
 
 
@@ -250,7 +250,8 @@ def summarise(table: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
 
 
 def run_stability(out_dir: Path, controllers: Sequence[str], grid: StabilityGrid | None = None, *, plant: str = "dual-track", reading: str = "eq14",
-                  vehicle: VehicleParams = C_CLASS, tire: str = "A", workers: int = 1, on_done: Callable | None = None) -> StabilityResult:
+                  vehicle: VehicleParams = C_CLASS, tire: str = "A", workers: int = 1, on_done: Callable | None = None,
+                  gains: dict[str, dict[str, Any]] | None = None) -> StabilityResult:
     """Run (or resume) every map and write ``stability.csv``, ``summary.csv`` and ``config.json`` in ``out_dir``."""
     import pandas as pd
 
@@ -261,7 +262,7 @@ def run_stability(out_dir: Path, controllers: Sequence[str], grid: StabilityGrid
     t0 = time.perf_counter()
     grid = grid or StabilityGrid()
     controllers = check_controllers(controllers)
-    cells = stability_cells(controllers, grid, plant=plant, reading=reading, vehicle=vehicle, tire=tire)
+    cells = stability_cells(controllers, grid, plant=plant, reading=reading, vehicle=vehicle, tire=tire, gains=gains)
     out_dir = Path(out_dir)
     computed = []
 
@@ -288,7 +289,8 @@ def run_stability(out_dir: Path, controllers: Sequence[str], grid: StabilityGrid
     return StabilityResult(table, summary, grid, reading, plant, dropped, limit_kmh, len(computed), time.perf_counter() - t0)
 
 
-def reproduce_stability(out_dir: Path, controllers: Sequence[str], *, quick: bool = False, workers: int = 1, on_done: Callable | None = None) -> StabilityResult:
+def reproduce_stability(out_dir: Path, controllers: Sequence[str], *, quick: bool = False, workers: int = 1, on_done: Callable | None = None,
+                        gains: dict[str, dict[str, Any]] | None = None) -> StabilityResult:
     """The maps ``reproduce`` includes: dual-track plant, reading eq14, the full grid (coarse with ``quick``)."""
     grid = StabilityGrid.quick() if quick else StabilityGrid()
-    return run_stability(out_dir, controllers, grid, plant="dual-track", reading="eq14", workers=workers, on_done=on_done)
+    return run_stability(out_dir, controllers, grid, plant="dual-track", reading="eq14", workers=workers, on_done=on_done, gains=gains)

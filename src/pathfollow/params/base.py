@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from typing import Any, Callable, ClassVar, TypeVar
+from typing import Any, Callable, ClassVar, NamedTuple, TypeVar
 
 from pathfollow.errors import ValidationError
 
@@ -88,11 +88,23 @@ def param(default: Any, unit: str, doc: str, check: Check | None = finite) -> An
     return dataclasses.field(default=default, metadata={"unit": unit, "doc": doc, "check": check})
 
 
+class Tunable(NamedTuple):
+    """One dimension of a parameter object's search space for tuning (``pathfollow tune``):
+    the field ``name`` searched in [low, high], on a log scale when ``log`` (then low > 0)."""
+
+    name: str
+    low: float
+    high: float
+    log: bool = False
+
+
 @dataclasses.dataclass(frozen=True)
 class Params:
     """Base of all parameter objects: frozen, validated, replaceable by name."""
 
     kind: ClassVar[str] = "params"
+    #: what ``pathfollow tune`` searches, declared beside the fields (empty: not tunable)
+    search_space: ClassVar[tuple[Tunable, ...]] = ()
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):

@@ -39,7 +39,8 @@ def write_comparison_with_figures(out_dir: Path, comp, scenario: str, figure_num
     return comparison_figures(comp.outputs, path, cones_frame, Path(out_dir) / "figures", scenario, figure_numbers or {})
 
 
-def write_reproduce(out_dir: Path, res: ReproduceResult) -> Path:
+def write_reproduce(out_dir: Path, res: ReproduceResult, sections=()) -> Path:
+    """``sections``: callables ``f(report)`` adding sections after the stability maps (the fair table of ``--tuned``)."""
     import pandas as pd
 
     out_dir = Path(out_dir)
@@ -95,6 +96,8 @@ def write_reproduce(out_dir: Path, res: ReproduceResult) -> Path:
         rep.figure(f, f"IWPEI per controller and plant ({scen})", out_dir)
     if res.stability is not None:
         _stability_section(rep, out_dir, res.stability)
+    for section in sections:
+        section(rep)
     rep.heading("What the paper left open that shaped these numbers")
     rep.bullets(res.open_choices)
     write_text(out_dir / "report.md", rep.markdown())

@@ -1,0 +1,98 @@
+"""CLI command ``tune``: equal-budget, seeded tuning of a controller's gains (argument parsing only)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+from typing import Callable
+
+from pathfollow.errors import ValidationError
+
+
+def scenario_list(option: str, text: str) -> list[str]:
+    names = [n.strip() for n in text.split(",") if n.strip()]
+    if not names:
+        raise ValidationError(option, text, "give a comma-separated list of scenario names")
+    return names
+
+
+def add_commands(sub, print_table: Callable) -> None:
+    from pathfollow.cli_experiments import _workers as workers
+    from pathfollow.experiments.tuned_table import DEFAULT_BUDGET, TUNE_TEST, TUNE_TRAIN
+    from pathfollow.experiments.tuning import DEFAULT_BATCH
+
+    def cmd_tune(args: argparse.Namespace) -> int:
+        from pathfollow.experiments.tuning import check_tune_args, pool_evaluator, tune, write_tune
+
+        train, test = scenario_list("--train", args.train), scenario_list("--test", args.test)
+        check_tune_args(args.controller, train, test, args.budget, args.seed, args.reading, args.batch_size)
+        t0 = time.perf_counter()
+
+        def on_trial(row, best):
+            print(f"[{time.perf_counter() - t0:6.1f} s] trial {row['trial'] + 1}/{args.budget} score {row['score']:.4g} best {best:.4g}", file=sys.stderr, flush=True)
+
+        res = tune(args.controller, train, test, budget=args.budget, seed=args.seed, reading=args.reading, batch_size=args.batch_size,
+                   evaluate=pool_evaluator(workers(args.workers)), on_trial=on_trial)
+        files = write_tune(Path(args.out), res)
+        rows = [{"scenario": s, "split": split, **{f"{g}_{k}": next(r[k] for r in res.scores if r["scenario"] == s and r["gains"] == g) for g in ("default", "tuned") for k in ("score", "status")}}
+                for split, names in (("train", res.train), ("test", res.test)) for s in names]
+        print_table(rows, ["scenario", "split", "default_score", "tuned_score", "default_status", "tuned_status"])
+        print(f"mean score (IWPEI on fixed normalisers, failed run = worst case): train {res.summary('train', 'default'):.4g} -> {res.summary('train', 'tuned'):.4g}, "
+              f"test {res.summary('test', 'default'):.4g} -> {res.summary('test', 'tuned'):.4g}")
+        print(f"tuned {args.controller}: " + ", ".join(f"{k}={v:.4g}" for k, v in res.tuned.items()))
+        print(f"wrote {', '.join(str(f) for f in files)} in {res.wall_time_s:.1f} s")
+        return 0
+
+    p = sub.add_parser("tune", help="tune a controller's gains with optuna (equal budget, seeded) on training scenarios, score them on held-out ones")
+    p.add_argument("--controller", required=True, help="controller to tune (its declared search space: see docs)")
+    p.add_argument("--train", default=",".join(TUNE_TRAIN), help=f"comma-separated training scenarios (default {','.join(TUNE_TRAIN)})")
+    p.add_argument("--test", default=",".join(TUNE_TEST), help=f"comma-separated held-out scenarios (default {','.join(TUNE_TEST)})")
+    p.add_argument("--budget", type=int, default=DEFAULT_BUDGET, help=f"number of trials, the defaults included (default {DEFAULT_BUDGET})")
+    p.add_argument("--seed", type=int, default=0, help="seed of the TPE sampler (same seed, budget and batch size: same gains)")
+    p.add_argument("--reading", default="eq14", help="reading of the set-up: eq14 (default, both limits of eq. 14), no-rate-limit or matched-tyres")
+    p.add_argument("--batch-size", type=int, default=DEFAULT_BATCH, help=f"trials asked at once and run in parallel (part of the result, unlike --workers; default {DEFAULT_BATCH})")
+    p.add_argument("--workers", type=int, help="worker processes (default: up to 2)")
+    p.add_argument("--out", required=True, help="output directory: gains.toml, trials.csv, trials.parquet, scores.csv, tune.json")
+    p.set_defaults(func=cmd_tune)
+
+
+def add_reproduce_options(p: argparse.ArgumentParser) -> None:
+    """``reproduce --tuned [--budget N] [--seed S]``: the fair table (issue 12)."""
+    from pathfollow.experiments.tuned_table import DEFAULT_BUDGET, QUICK_BUDGET
+
+    p.add_argument("--tuned", action="store_true", help="add the fair table: every controller tuned with the same budget on curvy and slalom, "
+                   "scored on handling and dlc-120, in each reading (tuned gains cached)")
+    p.add_argument("--budget", type=int, help=f"trials per controller and reading for --tuned (default {DEFAULT_BUDGET}, {QUICK_BUDGET} with --quick)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the tuning for --tuned (default 0)")
+
+
+def reproduce_tuned(args: argparse.Namespace, print_table: Callable) -> Callable:
+    """Check the --tuned options now; return ``run(stage, workers)`` that builds the table, writes its files and returns the report section."""
+    import functools
+
+    from pathfollow.experiments.readings import READINGS
+    from pathfollow.experiments.reproduce import REPRODUCE_CONTROLLERS
+    from pathfollow.experiments.tuned_table import DEFAULT_BUDGET, QUICK_BUDGET, TUNE_TEST, TUNE_TRAIN
+    from pathfollow.experiments.tuning import DEFAULT_BATCH, check_tune_args
+
+    budget = args.budget if args.budget is not None else (QUICK_BUDGET if args.quick else DEFAULT_BUDGET)
+    for reading in READINGS:
+        for name in REPRODUCE_CONTROLLERS:
+            check_tune_args(name, TUNE_TRAIN, TUNE_TEST, budget, args.seed, reading, DEFAULT_BATCH)
+
+    def run(stage: Callable[[str], None], workers: int) -> Callable:
+        from pathfollow.experiments.tuned_table import tuned_table
+        from pathfollow.experiments.tuning import pool_evaluator
+        from pathfollow.reports.tuned_report import tuned_section, wide_rows, write_tuned
+
+        table = tuned_table(budget=budget, seed=args.seed, evaluate=pool_evaluator(workers), on_stage=stage)
+        write_tuned(Path(args.out), table)
+        rows = wide_rows(table)
+        print("\nFair table (--tuned): score % on the held-out scenarios, defaults vs tuned (IWPEI on fixed normalisers, failed = worst case)")
+        if rows:
+            print_table(rows, list(rows[0]))
+        return functools.partial(tuned_section, table=table)
+
+    return run
