@@ -24,17 +24,27 @@ def add_commands(sub, print_table: Callable) -> None:
     from pathfollow.experiments.tuning import DEFAULT_BATCH
 
     def cmd_tune(args: argparse.Namespace) -> int:
-        from pathfollow.experiments.tuning import check_tune_args, pool_evaluator, tune, write_tune
+        from pathfollow.experiments.tuning import check_tune_args, pool_evaluator
 
         train, test = scenario_list("--train", args.train), scenario_list("--test", args.test)
         check_tune_args(args.controller, train, test, args.budget, args.seed, args.reading, args.batch_size)
+        if args.scheduler is not None or args.dask_local is not None:
+            from pathfollow.experiments.tuning_dask import dask_evaluator
+
+            with dask_evaluator(args.scheduler, args.dask_local) as evaluate:
+                return _tune(args, train, test, evaluate)
+        return _tune(args, train, test, pool_evaluator(workers(args.workers)))
+
+    def _tune(args, train, test, evaluate) -> int:
         t0 = time.perf_counter()
 
         def on_trial(row, best):
             print(f"[{time.perf_counter() - t0:6.1f} s] trial {row['trial'] + 1}/{args.budget} score {row['score']:.4g} best {best:.4g}", file=sys.stderr, flush=True)
 
+        from pathfollow.experiments.tuning import tune, write_tune
+
         res = tune(args.controller, train, test, budget=args.budget, seed=args.seed, reading=args.reading, batch_size=args.batch_size,
-                   evaluate=pool_evaluator(workers(args.workers)), on_trial=on_trial)
+                   evaluate=evaluate, on_trial=on_trial)
         files = write_tune(Path(args.out), res)
         rows = [{"scenario": s, "split": split, **{f"{g}_{k}": next(r[k] for r in res.scores if r["scenario"] == s and r["gains"] == g) for g in ("default", "tuned") for k in ("score", "status")}}
                 for split, names in (("train", res.train), ("test", res.test)) for s in names]
@@ -53,7 +63,10 @@ def add_commands(sub, print_table: Callable) -> None:
     p.add_argument("--seed", type=int, default=0, help="seed of the TPE sampler (same seed, budget and batch size: same gains)")
     p.add_argument("--reading", default="eq14", help="reading of the set-up: eq14 (default, both limits of eq. 14), no-rate-limit or matched-tyres")
     p.add_argument("--batch-size", type=int, default=DEFAULT_BATCH, help=f"trials asked at once and run in parallel (part of the result, unlike --workers; default {DEFAULT_BATCH})")
-    p.add_argument("--workers", type=int, help="worker processes (default: up to 2)")
+    p.add_argument("--workers", type=int, help="worker processes of the local pool (default: up to 2)")
+    dask = p.add_mutually_exclusive_group()
+    dask.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="evaluate the trials on this Dask distributed scheduler instead of the local pool")
+    dask.add_argument("--dask-local", type=int, metavar="N", help="evaluate the trials on a Dask LocalCluster of N worker processes")
     p.add_argument("--out", required=True, help="output directory: gains.toml, trials.csv, trials.parquet, scores.csv, tune.json")
     p.set_defaults(func=cmd_tune)
 

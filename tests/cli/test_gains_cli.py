@@ -79,3 +79,17 @@ def test_tune_command_writes_gains_that_run_accepts(tmp_path, capsys):
     capsys.readouterr()
     assert main(["tune", "--controller", "stanley", "--train", "slalom", "--test", "nowhere", "--out", str(tmp_path / "bad")]) == 2
     assert "nowhere" in capsys.readouterr().err
+
+
+def test_experiments_give_each_controller_its_own_table():
+    from pathfollow.experiments.case import Case
+    from pathfollow.experiments.robustness import robustness_cases
+    from pathfollow.experiments.stability import StabilityGrid, stability_cells
+
+    gains = {"stanley": {"k": 4.0}, "sta-rate": {"k1": 6.0}}
+    cases = robustness_cases(Case(scenario="dlc-120"), ["stanley", "sta-rate", "lqr"], gains=gains)
+    assert {c.controller: c.gains for c in cases} == {"stanley": {"k": 4.0}, "sta-rate": {"k1": 6.0}, "lqr": {}} and len(cases) == 18
+    grid = StabilityGrid.quick(offsets_m=(0.5,), headings_deg=(0.0,), speeds_kmh=(60.0,))
+    cells = stability_cells(["stanley", "lqr"], grid, gains=gains)
+    assert {c.case.controller: c.case.gains for c in cells} == {"stanley": {"k": 4.0}, "lqr": {}}
+    assert {c.case.key() for c in cells}.isdisjoint(c.case.key() for c in stability_cells(["stanley", "lqr"], grid) if c.controller == "stanley")

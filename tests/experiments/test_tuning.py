@@ -131,3 +131,33 @@ def test_reproduce_tuned_checks_its_options_first(tmp_path, capsys):
 
     assert main(["reproduce", "--tuned", "--budget", "0", "--out", str(tmp_path / "r")]) == 2
     assert "--budget" in capsys.readouterr().err and not (tmp_path / "r").exists()
+
+
+@pytest.mark.slow
+def test_dask_local_cluster_gives_the_pools_gains():
+    from pathfollow.experiments.tuning_dask import dask_evaluator
+
+    kw = dict(budget=4, seed=2, batch_size=2)
+    pool = tune("stanley", ["slalom"], ["dlc-120"], evaluate=pool_evaluator(1), **kw)
+    with dask_evaluator(local_workers=2) as evaluate:
+        dask = tune("stanley", ["slalom"], ["dlc-120"], evaluate=evaluate, **kw)
+    assert dask.trials == pool.trials and dask.tuned == pool.tuned and dask.scores == pool.scores
+
+
+def test_bad_dask_options_are_exit_2(tmp_path, capsys):
+    from pathfollow.cli import main
+
+    base = ["tune", "--controller", "stanley", "--train", "slalom", "--test", "dlc-120", "--budget", "2", "--out", str(tmp_path / "t")]
+    assert main([*base, "--dask-local", "0"]) == 2
+    assert "--dask-local" in capsys.readouterr().err
+    assert main([*base, "--scheduler", "localhost"]) == 2
+    assert "tcp://HOST:PORT" in capsys.readouterr().err
+    assert not (tmp_path / "t").exists()
+
+
+@pytest.mark.slow
+def test_tuned_sta_rate_beats_its_defaults_on_the_held_out_handling_course():
+    res = tune("sta-rate", ["curvy", "slalom"], ["handling"], budget=8, seed=0, batch_size=4, evaluate=pool_evaluator(2))
+    score = {(r["gains"], r["scenario"]): r["score"] for r in res.scores}
+    assert res.summary("train", "tuned") < res.summary("train", "default")
+    assert score["tuned", "handling"] < 0.95 * score["default", "handling"]
