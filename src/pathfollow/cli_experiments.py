@@ -66,12 +66,10 @@ class CliHelpers:
 
 
 def cmd_compare(args: argparse.Namespace, h: CliHelpers) -> int:
-    from pathfollow.experiments.case import validate_case
+    from pathfollow.experiments.case import validate_case, with_controller
     from pathfollow.experiments.compare import TABLE_COLUMNS, compare
-    from pathfollow.reports.reproduce_report import write_comparison_with_figures
-
-    from pathfollow.experiments.case import with_controller
     from pathfollow.experiments.gains_file import option_gains
+    from pathfollow.reports.reproduce_report import write_comparison_with_figures
 
     names = _controllers(args.controllers)
     base = h.case_from_args(args, controller=names[0])
@@ -92,9 +90,8 @@ def cmd_robustness(args: argparse.Namespace, h: CliHelpers) -> int:
     from pathfollow.experiments.compare import write_comparison
     from pathfollow.experiments.robustness import MASSES_KG, TIRES, robustness
     from pathfollow.io import write_frame_csv
-    from pathfollow.reports.figures import iwpei_bars
-
     from pathfollow.experiments.gains_file import option_gains
+    from pathfollow.reports.figures import iwpei_bars
 
     names = _controllers(args.controllers)
     base = h.case_from_args(args, controller=names[0])
@@ -113,11 +110,9 @@ def cmd_robustness(args: argparse.Namespace, h: CliHelpers) -> int:
     return 0
 
 def cmd_reproduce(args: argparse.Namespace, h: CliHelpers) -> int:
-    from pathfollow.experiments.reproduce import reproduce
-    from pathfollow.reports.reproduce_report import write_reproduce
-
     from pathfollow.experiments.gains_file import option_gains
-    from pathfollow.experiments.reproduce import REPRODUCE_CONTROLLERS, STABILITY_CONTROLLERS
+    from pathfollow.experiments.reproduce import REPRODUCE_CONTROLLERS, STABILITY_CONTROLLERS, reproduce
+    from pathfollow.reports.reproduce_report import write_reproduce
 
     gains = option_gains(args.gains, list(dict.fromkeys(REPRODUCE_CONTROLLERS + STABILITY_CONTROLLERS)))
     sections, tuned = [], None
