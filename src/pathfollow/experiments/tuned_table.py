@@ -8,10 +8,12 @@ and ``dlc-120`` (held out), in each reading. Tuned gains are cached on disk
 reading, the scenarios and the code version (package version and a digest of every source
 file), so a rerun does not retune and any code change does.
 
-Default budget: 32 trials per controller and reading. Measured on the 2-core machine
-(benchmarks and the report of issue 12): a trial (curvy + slalom) costs about 1 s of CPU for
-the cheap controllers and about 8 s for the compiled MPC, so the whole table (5 controllers x
-3 readings) takes about 15-20 minutes on 2 cores the first time and seconds from the cache.
+Default budget: 32 trials per controller and reading (8 with ``--quick``). Measured by
+``benchmarks/bench_tune_trial.py`` on the 2-core machine: a trial (curvy + slalom) costs 8.5 s
+of CPU for the compiled MPC and 0.4-0.5 s for Stanley and sta-rate (SMC and STA with their
+paper gains leave the road within 0.02 s; their completing trials cost like Stanley's), so the
+table (5 controllers x 3 readings) is about 1000-1100 CPU s, 85 % of it the MPC: at least
+9 minutes on 2 idle cores the first time, seconds from the cache.
 """
 
 from __future__ import annotations
