@@ -141,7 +141,8 @@ def test_dask_local_cluster_gives_the_pools_gains():
     pool = tune("stanley", ["slalom"], ["dlc-120"], evaluate=pool_evaluator(1), **kw)
     with dask_evaluator(local_workers=2) as evaluate:
         dask = tune("stanley", ["slalom"], ["dlc-120"], evaluate=evaluate, **kw)
-    assert dask.trials == pool.trials and dask.tuned == pool.tuned and dask.scores == pool.scores
+    assert dask.trials == pool.trials, [(a, b) for a, b in zip(dask.trials, pool.trials) if a != b]
+    assert dask.tuned == pool.tuned and dask.scores == pool.scores
 
 
 def test_bad_dask_options_are_exit_2(tmp_path, capsys):
