@@ -2,6 +2,7 @@
 
 import math
 
+import pandas as pd
 import pytest
 
 from pathfollow.controllers.registry import controller_class, controller_names
@@ -162,3 +163,24 @@ def test_tuned_sta_rate_beats_its_defaults_on_the_held_out_handling_course():
     score = {(r["gains"], r["scenario"]): r["score"] for r in res.scores}
     assert res.summary("train", "tuned") < res.summary("train", "default")
     assert score["tuned", "handling"] < 0.95 * score["default", "handling"]
+
+
+@pytest.mark.slow
+def test_reproduce_tuned_writes_the_fair_table_into_the_report(tmp_path, monkeypatch, capsys):
+    # the command's wiring, on one controller and one reading (the full table is docs/fair-tuning.md)
+    import functools
+
+    from pathfollow.cli import main
+    from pathfollow.experiments import reproduce as rp
+    from pathfollow.experiments import tuned_table as tt
+
+    monkeypatch.setenv("PATHFOLLOW_CACHE_DIR", str(tmp_path / "cache"))
+    monkeypatch.setattr(rp, "reproduce", functools.partial(rp.reproduce, controllers=("stanley",), readings=("eq14",), stability_controllers=("stanley",)))
+    monkeypatch.setattr(tt, "tuned_table", functools.partial(tt.tuned_table, controllers=("stanley",), readings=("eq14",)))
+    out = tmp_path / "rep"
+    assert main(["reproduce", "--quick", "--tuned", "--budget", "2", "--out", str(out)]) == 0
+    rows = pd.read_csv(out / "table_tuned.csv")
+    assert list(rows["scenario"]) == ["curvy", "slalom", "handling", "dlc-120"] and set(rows["budget"]) == {2}
+    report = (out / "report.md").read_text()
+    assert report.index("Fair table") < report.index("What the paper left open")
+    assert "Fair table (--tuned)" in capsys.readouterr().out
