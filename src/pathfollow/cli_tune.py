@@ -56,7 +56,7 @@ def add_commands(sub, print_table: Callable) -> None:
         return 0
 
     p = sub.add_parser("tune", help="tune a controller's gains with optuna (equal budget, seeded) on training scenarios, score them on held-out ones")
-    p.add_argument("--controller", required=True, help="controller to tune (its declared search space: see docs)")
+    p.add_argument("--controller", required=True, help="controller to tune (the search space declared beside its parameters; tune.json lists it)")
     p.add_argument("--train", default=",".join(TUNE_TRAIN), help=f"comma-separated training scenarios (default {','.join(TUNE_TRAIN)})")
     p.add_argument("--test", default=",".join(TUNE_TEST), help=f"comma-separated held-out scenarios (default {','.join(TUNE_TEST)})")
     p.add_argument("--budget", type=int, default=DEFAULT_BUDGET, help=f"number of trials, the defaults included (default {DEFAULT_BUDGET})")

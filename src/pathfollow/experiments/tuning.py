@@ -182,16 +182,15 @@ def tune(controller: str, train: Sequence[str], test: Sequence[str], *, budget: 
 
 def final_scores(controller, train, test, reading, defaults, tuned, norms, evaluate) -> list[dict[str, Any]]:
     """Defaults and tuned gains on every train and test scenario: score, IWPEI on the fixed normalisers, status and a few metrics."""
-    names = [*train, *test]
-    cases = [c for g in (defaults, tuned) for c in scenario_cases(controller, names, reading, g)]
+    labels = [(which, split) for which in ("default", "tuned") for split in ["train"] * len(train) + ["test"] * len(test)]
+    cases = [c for g in (defaults, tuned) for c in scenario_cases(controller, [*train, *test], reading, g)]
     results = evaluate(cases)
     scored = _score_batch(results, cases, norms)
     rows = []
-    for i, (case, res, (score, value, status)) in enumerate(zip(cases, results, scored)):
+    for (which, split), case, res, (score, value, status) in zip(labels, cases, results, scored):
         m = res.metrics if isinstance(res, RunOutput) else {}
         rows.append({
-            "controller": controller, "reading": reading, "gains": "default" if i < len(names) else "tuned",
-            "split": "train" if case.scenario in train and i % len(names) < len(train) else "test", "scenario": case.scenario,
+            "controller": controller, "reading": reading, "gains": which, "split": split, "scenario": case.scenario,
             "score": score, "iwpei_fixed": value, "status": status, "worst": norms[case.scenario].worst,
             "max_abs_lateral_error_m": m.get("max_abs_lateral_error_m"), "cone_hits": m.get("cone_hits"), "oscillation": m.get("oscillation"),
             "message": m.get("message") if m else f"{type(res).__name__}: {res}",
