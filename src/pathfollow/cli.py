@@ -61,6 +61,7 @@ def _add_case_options(p: argparse.ArgumentParser, *, controller: bool = True) ->
     p.add_argument("--observer", default="sto", help="sideslip observer for controllers that need beta (default sto; none: no observer)")
     p.add_argument("--fault", action="append", default=[], metavar="NAME[:PARAM=VALUE,...]", help="inject a fault (repeatable; see `pathfollow faults list`)")
     p.add_argument("--steer-lag", type=float, help="steering actuator time constant (s)")
+    p.add_argument("--gains", metavar="FILE", help="gains file (TOML/JSON, one table per controller, e.g. from `pathfollow tune`); --gain changes a file value")
     if not _CASE_DEFAULTS:
         _CASE_DEFAULTS.update({dest: p.get_default(dest) for dest, _ in _SPEC_EXCLUSIVE})
 
@@ -87,6 +88,9 @@ def _plain_case_from_args(args: argparse.Namespace, controller: str | None = Non
 
     if getattr(args, "spec", None):
         from pathfollow.experiments.spec import load_spec
+
+        if getattr(args, "gains", None):
+            raise ValidationError("--gains", args.gains, "not with --spec: put the gains in the spec's [gains] table")
 
         refuse_with_spec(args, _CASE_DEFAULTS)
         return load_spec(args.spec)
@@ -132,7 +136,7 @@ def _plain_case_from_args(args: argparse.Namespace, controller: str | None = Non
         "lanelets": _lanelet_ids(args.lanelet),
         "speed_kmh": args.speed_kmh,
         "controller": controller or args.controller,
-        "gains": _assignments("--gain", getattr(args, "gain", [])),
+        "gains": {**_file_gains(args, controller), **_assignments("--gain", getattr(args, "gain", []))},
         "plant": args.plant,
         "vehicle": vehicle,
         "nominal_vehicle": _assignments("--nominal", args.nominal, numbers=True),
@@ -162,6 +166,15 @@ def _cones_file(args: argparse.Namespace) -> str | None:
             print(f"pathfollow: cones from {beside} (beside the path; --cones FILE for others)", file=sys.stderr)
             return str(beside)
     return None
+
+
+def _file_gains(args: argparse.Namespace, controller: str | None) -> dict[str, Any]:
+    """--gains FILE for run and sweep: the table of the case's controller (compare and the like pass per-controller tables themselves)."""
+    if not getattr(args, "gains", None) or controller is not None:
+        return {}
+    from pathfollow.experiments.gains_file import gains_for, load_gains_file
+
+    return gains_for(load_gains_file(args.gains), [args.controller])[args.controller]
 
 
 def _fmt(value: Any, digits: int = 4) -> str:
@@ -337,6 +350,7 @@ def build_parser() -> argparse.ArgumentParser:
     __import__("pathfollow.cli_plants", fromlist=["add_commands"]).add_commands(sub)
     cli_plots.add_commands(sub)  # plot, animate
     cli_docs.add_commands(sub)  # docs --check / --write
+    __import__("pathfollow.cli_tune", fromlist=["add_commands"]).add_commands(sub, _print_table)
     return parser
 
 

@@ -42,17 +42,19 @@ class CliHelpers:
 
 
 def cmd_compare(args: argparse.Namespace, h: CliHelpers) -> int:
-    from pathfollow.experiments.case import validate_case
+    from pathfollow.experiments.case import validate_case, with_controller
     from pathfollow.experiments.compare import TABLE_COLUMNS, compare
+    from pathfollow.experiments.gains_file import option_gains
     from pathfollow.reports.reproduce_report import write_comparison_with_figures
 
     names = _controllers(args.controllers)
     base = h.case_from_args(args, controller=names[0])
+    gains = option_gains(args.gains, names)
     for n in names:  # resolving a case builds its path too: every name and the path are checked here
-        validate_case(dataclasses.replace(base, controller=n))
+        validate_case(with_controller(base, n, gains))
     prog = Progress(len(names))
     try:
-        comp = compare(base, names, workers=_workers(args.workers), on_done=prog)
+        comp = compare(base, names, workers=_workers(args.workers), on_done=prog, gains=gains)
         prog.stage(f"writing {Path(args.out) / 'table.csv'}, runs/ and figures/")
     finally:
         prog.close()
@@ -67,13 +69,15 @@ def cmd_robustness(args: argparse.Namespace, h: CliHelpers) -> int:
     from pathfollow.experiments.compare import write_comparison
     from pathfollow.experiments.robustness import MASSES_KG, TIRES, robustness
     from pathfollow.io import write_frame_csv
+    from pathfollow.experiments.gains_file import option_gains
     from pathfollow.reports.figures import iwpei_bars
 
     names = _controllers(args.controllers)
     base = h.case_from_args(args, controller=names[0])
+    gains = option_gains(args.gains, names)
     prog = Progress(len(names) * len(MASSES_KG) * len(TIRES))
     try:
-        comp, per_rows = robustness(base, names, workers=_workers(args.workers), on_done=prog)
+        comp, per_rows = robustness(base, names, workers=_workers(args.workers), on_done=prog, gains=gains)
         prog.stage(f"writing {args.out}: tables, runs and figures/iwpei_bars.png")
     finally:
         prog.close()
@@ -91,20 +95,29 @@ def cmd_robustness(args: argparse.Namespace, h: CliHelpers) -> int:
     return 0
 
 def cmd_reproduce(args: argparse.Namespace, h: CliHelpers) -> int:
-    from pathfollow.experiments.reproduce import reproduce
+    from pathfollow.experiments.gains_file import option_gains
+    from pathfollow.experiments.reproduce import REPRODUCE_CONTROLLERS, STABILITY_CONTROLLERS, reproduce
     from pathfollow.reports.reproduce_report import write_reproduce
 
     from pathfollow.experiments.reproduce import run_count
 
     workers = _workers(args.workers)  # checked before the first stage line
+    gains = option_gains(args.gains, list(dict.fromkeys(REPRODUCE_CONTROLLERS + STABILITY_CONTROLLERS)))
+    sections, tuned = [], None
+    if args.tuned:  # the fair table (issue 12), checked before anything runs
+        from pathfollow.cli_tune import reproduce_tuned
+
+        tuned = reproduce_tuned(args, h.print_table)
     prog = Progress(run_count(quick=args.quick, stability=True))
     try:
         prog.stage(f"reproduce ({'quick' if args.quick else 'full'}) -> {args.out}")
-        res = reproduce(quick=args.quick, workers=workers, on_done=prog, on_stage=prog.stage, stability_dir=Path(args.out) / "stability")
+        res = reproduce(quick=args.quick, workers=workers, on_done=prog, on_stage=prog.stage, stability_dir=Path(args.out) / "stability", gains=gains)
+        if tuned is not None:
+            sections.append(tuned(prog.stage, workers))
         prog.stage(f"writing tables, figures, report.md and report.html to {args.out}")
     finally:
         prog.close()
-    report = write_reproduce(Path(args.out), res)
+    report = write_reproduce(Path(args.out), res, sections=sections)
     print("Table III (handling): IWPEI % ours vs paper")
     h.print_table(res.table3, ["reading", "controller", "status", "iwpei_pct", "iwpei_pct_paper", "compute_time_median_us", "compute_time_paper_ms"])
     print("\nTable IV (dlc-120): IWPEI % ours vs paper")
@@ -192,6 +205,10 @@ def add_commands(sub, add_case_options: Callable, case_from_args: Callable, prin
     p.add_argument("--out", default="results/reproduce", help="output directory (default results/reproduce)")
     p.add_argument("--quick", action="store_true", help="shorter runs and fewer variants (under 2 minutes)")
     p.add_argument("--workers", type=int, help=WORKERS_HELP)
+    p.add_argument("--gains", metavar="FILE", help="gains file (one table per controller) for every run; controllers without a table keep their defaults")
+    from pathfollow.cli_tune import add_reproduce_options
+
+    add_reproduce_options(p)
     p.set_defaults(func=functools.partial(cmd_reproduce, h=h))
 
     from pathfollow.cli_stability import add_command as add_stability_command

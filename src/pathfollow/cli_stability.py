@@ -71,10 +71,13 @@ def add_command(sub, print_table: Callable, progress: Callable, workers: Callabl
         if args.jobs is not None and args.jobs < 1:
             raise ValidationError("--jobs", args.jobs, "must be >= 1")
         jobs = workers(args.jobs)
-        n = len({c.case.key() for c in stability_cells(names, grid, plant=args.plant, reading=args.reading, vehicle=vehicle)})
+        from pathfollow.experiments.gains_file import option_gains
+
+        gains = option_gains(args.gains, names)
+        n = len({c.case.key() for c in stability_cells(names, grid, plant=args.plant, reading=args.reading, vehicle=vehicle, gains=gains)})
         prog = progress(n, "cells")
         try:
-            res = run_stability(Path(args.out), names, grid, plant=args.plant, reading=args.reading, vehicle=vehicle, workers=jobs, on_done=prog)
+            res = run_stability(Path(args.out), names, grid, plant=args.plant, reading=args.reading, vehicle=vehicle, workers=jobs, on_done=prog, gains=gains)
             prog.stage(f"writing the heat maps to {Path(args.out) / 'figures'}")
         finally:
             prog.close()
@@ -108,5 +111,6 @@ def add_command(sub, print_table: Callable, progress: Callable, workers: Callabl
     p.add_argument("--friction-margin", type=float, help="circle speeds kept where V^2/R <= this * mu * g (default 0.7)")
     p.add_argument("--mu", type=float, help="road friction coefficient (default 0.85)")
     p.add_argument("--vehicle", action="append", default=[], metavar="NAME=VALUE", help="change a true (plant) vehicle parameter, SI units (repeatable)")
+    p.add_argument("--gains", metavar="FILE", help="gains file (one table per controller); controllers without a table keep their defaults")
     p.add_argument("--jobs", "--workers", dest="jobs", type=int, help="worker processes (default: up to 2)")
     p.set_defaults(func=cmd_stability)

@@ -11,7 +11,7 @@ import dataclasses
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
-from pathfollow.experiments.case import Case, RunOutput, run_record
+from pathfollow.experiments.case import Case, RunOutput, run_record, with_controller
 from pathfollow.experiments.executor import run_cases
 from pathfollow.metrics.registry import view
 
@@ -63,7 +63,8 @@ def table_row(o: RunOutput, extra: dict[str, Any] | None = None) -> dict[str, An
 
 
 def compare(base: Case, controllers: Sequence[str], *, workers: int = 1, on_done: Callable | None = None,
-            norm_error: float | None = None, norm_steer: float | None = None) -> Comparison:
+            norm_error: float | None = None, norm_steer: float | None = None, gains: dict[str, dict[str, Any]] | None = None) -> Comparison:
+    """``gains``: controller -> parameters (a gains file's tables); a controller without one keeps its defaults."""
     from pathfollow.experiments.case import check_case_fields, check_cases
     from pathfollow.params.base import name_list, positive, worker_count
 
@@ -73,7 +74,7 @@ def compare(base: Case, controllers: Sequence[str], *, workers: int = 1, on_done
     for name, value in (("norm_error", norm_error), ("norm_steer", norm_steer)):
         if value is not None:
             positive(name, value)
-    cases = check_cases([dataclasses.replace(base, controller=name, label=name) for name in controllers], "controllers")
+    cases = check_cases([with_controller(base, name, gains, label=name) for name in controllers], "controllers")
     results = run_cases(cases, workers=workers, on_done=on_done)
     outputs = [r for r in results if isinstance(r, RunOutput)]
     errors = {c.controller: f"{type(r).__name__}: {r}" for c, r in zip(cases, results) if not isinstance(r, RunOutput)}

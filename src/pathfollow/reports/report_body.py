@@ -149,8 +149,9 @@ SCENARIO_COLUMNS = ["reading", "controller", "status", "iwpei_shared_pct", "iwpe
 
 
 def build_report(tables: ReproduceTables, *, title: str, figures: Sequence[tuple[str, Sequence[tuple[Any, str]]]] = (),
-                 stability_figures: Sequence[tuple[Path, str]] = (), rel_to: Path | None = None) -> Report:
-    """Verdict, tables, figures (``(heading, [(file or plotly figure, caption)])``), stability maps, notes."""
+                 stability_figures: Sequence[tuple[Path, str]] = (), rel_to: Path | None = None, sections=()) -> Report:
+    """Verdict, tables, figures (``(heading, [(file or plotly figure, caption)])``), stability maps, ``sections``
+    (callables ``f(report)``: the fair table of ``--tuned``), notes."""
     from pathfollow.experiments.reproduce import OPEN_CHOICES
 
     rep = Report(title)
@@ -181,6 +182,8 @@ def build_report(tables: ReproduceTables, *, title: str, figures: Sequence[tuple
             rep.figure(item, caption, rel_to) if isinstance(item, (str, Path)) else rep.plotly(item, caption)
     if tables.stability_summary:
         _stability(rep, tables, stability_figures, rel_to)
+    for section in sections:
+        section(rep)
     rep.heading("Notes")
     rep.para(IWPEI_NOTE)
     rep.heading("What the paper left open that shaped these numbers", level=3)

@@ -50,8 +50,9 @@ def _scenario_inputs(comp):
     return path, (cone_xy(cones) if cones is not None else None)
 
 
-def write_reproduce(out_dir: Path, res: ReproduceResult) -> Path:
-    """Every run (traces as trace.parquet), the tables, the figures, report.md and report.html; returns report.html."""
+def write_reproduce(out_dir: Path, res: ReproduceResult, sections=()) -> Path:
+    """Every run (traces as trace.parquet), the tables, the figures, report.md and report.html; returns report.html.
+    ``sections``: callables ``f(report)`` adding sections after the stability maps (the fair table of ``--tuned``)."""
     import pandas as pd
 
     from pathfollow.reports.figures import _save, fig_compute_time, fig_per_bars
@@ -97,7 +98,7 @@ def write_reproduce(out_dir: Path, res: ReproduceResult) -> Path:
         stability_figures = [(f, f.stem.replace("_", " ")) for f in write_stability_figures(out_dir / "stability", res.stability)]
     title = "pathfollow: reproduction of 'Robust Backstepping Super-Twisting Sliding Mode Control for Autonomous Vehicle Path Following'"
     write_text(out_dir / "report.md", build_report(tables, title=title, figures=static + robust + timing_section, stability_figures=stability_figures,
-                                                   rel_to=out_dir).markdown())
+                                                   rel_to=out_dir, sections=sections).markdown())
     write_text(out_dir / "report.html", build_report(tables, title=title, figures=interactive + robust + timing_section,
-                                                     stability_figures=stability_figures, rel_to=out_dir).html())
+                                                     stability_figures=stability_figures, rel_to=out_dir, sections=sections).html())
     return out_dir / "report.html"
