@@ -152,13 +152,14 @@ def _plain_case_from_args(args: argparse.Namespace, controller: str | None = Non
 
 def _cones_file(args: argparse.Namespace) -> str | None:
     """``--cones``, or ``cones.csv`` beside ``--path`` (said in a line on stderr)."""
-    if args.path_file is not None and not Path(args.path_file).is_file():
-        raise ValidationError("--path", args.path_file, "file does not exist")
+    from pathfollow.paths.builders import check_input_file
+
+    if args.path_file is not None:
+        check_input_file("--path", args.path_file)
     if args.cones_file is not None:
         if args.path_file is None:
             raise ValidationError("--cones", args.cones_file, "goes with --path (a scenario brings its own cones)")
-        if not Path(args.cones_file).is_file():
-            raise ValidationError("--cones", args.cones_file, "file does not exist")
+        check_input_file("--cones", args.cones_file)
         return args.cones_file
     if args.path_file is not None:
         beside = Path(args.path_file).parent / "cones.csv"

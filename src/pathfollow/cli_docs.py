@@ -4,18 +4,19 @@ from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
 
 
 def cmd_docs(args: argparse.Namespace) -> int:
     from pathfollow.errors import ValidationError
     from pathfollow.reports.docs import import_reproduce, stale_docs, write_docs
 
-    docs = Path(args.docs)
+    from pathfollow.io import check_input_dir
+
+    docs = check_input_dir("--docs", args.docs)
     if args.from_reproduce and not args.write:
         raise ValidationError("--from-reproduce", args.from_reproduce, "needs --write (it replaces the committed data)")
     if args.from_reproduce:
-        src = Path(args.from_reproduce)
+        src = check_input_dir("--from-reproduce", args.from_reproduce)
         if not (src / "meta.json").is_file() or not (src / "table3.csv").is_file():
             raise ValidationError("--from-reproduce", str(src), "is not a `pathfollow reproduce` output (no meta.json or table3.csv)")
         print(f"copied the tables of {src} to {import_reproduce(src, docs)}")

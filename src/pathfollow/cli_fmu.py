@@ -23,7 +23,6 @@ def add_commands(sub, parse_assignment) -> None:
 
 
 def cmd_fmu_export(args: argparse.Namespace, parse_assignment) -> int:
-    from pathfollow.errors import ValidationError
     from pathfollow.experiments.case import case_from_user
     from pathfollow.experiments.readings import apply_reading
     from pathfollow.fmi_export.controller_fmu import export_controller_fmu
@@ -32,8 +31,10 @@ def cmd_fmu_export(args: argparse.Namespace, parse_assignment) -> int:
     checks.positive("--control-dt", args.control_dt)
     if args.speed_kmh is not None:
         checks.positive("--speed-kmh", args.speed_kmh)
-    if args.path_file is not None and not Path(args.path_file).is_file():
-        raise ValidationError("--path", args.path_file, "file does not exist")
+    if args.path_file is not None:
+        from pathfollow.paths.builders import check_input_file
+
+        check_input_file("--path", args.path_file)
     data = {"controller": args.controller, "gains": dict(parse_assignment(g, "--gain") for g in args.gain),
             "sim": {"control_dt": args.control_dt, "plant_dt": args.control_dt}, "speed_kmh": args.speed_kmh}
     if args.path_file is not None:

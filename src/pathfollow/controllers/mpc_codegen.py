@@ -19,7 +19,6 @@ import subprocess
 import tempfile
 import time
 import warnings
-from pathlib import Path
 from typing import Any
 
 import numpy as np

@@ -15,7 +15,6 @@ from __future__ import annotations
 
 from typing import Any
 
-from pathfollow.errors import ValidationError
 from pathfollow.models.base import VehicleModel
 from pathfollow.registry import Registry
 

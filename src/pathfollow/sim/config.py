@@ -7,7 +7,7 @@ import math
 
 from pathfollow.errors import ValidationError
 from pathfollow.params import limits
-from pathfollow.params.base import Params, boolean, finite, in_range, non_negative, non_negative_int, param, positive
+from pathfollow.params.base import Params, boolean, finite, in_range, non_negative_int, param, positive
 
 
 def _ranged(low: float, high: float, reason: str):
