@@ -14,6 +14,7 @@ registered with ``pf.register_controller`` and then runs by name everywhere.
 from __future__ import annotations
 
 import dataclasses
+import os
 from pathlib import Path
 from typing import Any, Mapping, Sequence
 
@@ -126,6 +127,8 @@ def make_case(scenario: str | None = None, controller: Any = None, *, path: str 
     """
     from pathfollow.experiments.case import case_from_user, validate_case
 
+    _check_argument_types(scenario=scenario, plant=plant, tire=tire, reading=reading, observer=observer, faults=faults,
+                          path=path, cones=cones, spec=spec, speed_kmh=speed_kmh, smooth_path=smooth_path)
     if spec is not None:
         from pathfollow.experiments.spec import load_spec
 
@@ -146,9 +149,11 @@ def make_case(scenario: str | None = None, controller: Any = None, *, path: str 
             faults = [faults]
         if not all(isinstance(f, str) for f in faults):
             raise ValidationError("faults", faults, "must be fault specs NAME[:PARAM=VALUE,...]")
+        from pathfollow.paths.builders import check_input_file
+
         for name, value in (("path", path), ("cones", cones)):
-            if value is not None and not Path(value).is_file():
-                raise ValidationError(name, str(value), "file does not exist")
+            if value is not None:
+                check_input_file(name, value)
         if cones is not None and path is None:
             raise ValidationError("cones", str(cones), "goes with path= (a scenario brings its own cones)")
         data = {"scenario": scenario, "path_file": None if path is None else str(path), "cones_file": None if cones is None else str(cones),
@@ -167,6 +172,27 @@ def make_case(scenario: str | None = None, controller: Any = None, *, path: str 
     return case
 
 
+def _check_argument_types(**arguments: Any) -> None:
+    """Each argument of :func:`make_case` of the type it must be, as a ValidationError naming it."""
+    for name in ("scenario", "reading", "observer"):
+        if arguments[name] is not None and not isinstance(arguments[name], str):
+            raise ValidationError(name, arguments[name], "must be a name (a string) or None")
+    for name in ("plant", "tire"):
+        if not isinstance(arguments[name], str):
+            raise ValidationError(name, arguments[name], "must be a name (a string)")
+    for name in ("path", "cones", "spec"):
+        value = arguments[name]
+        if value is not None and not isinstance(value, (str, os.PathLike)):
+            raise ValidationError(name, value, "must be a file name (str or Path) or None")
+    faults = arguments["faults"]
+    if not isinstance(faults, str) and not (isinstance(faults, (list, tuple)) and all(isinstance(f, str) for f in faults)):
+        raise ValidationError("faults", faults, "must be a fault spec NAME[:PARAM=VALUE,...] or a list of them")
+    for name in ("speed_kmh", "smooth_path"):
+        value = arguments[name]
+        if value is not None and (isinstance(value, bool) or not isinstance(value, (int, float))):
+            raise ValidationError(name, value, "must be a number or None")
+
+
 def run(scenario: str | None = None, controller: Any = None, *, out: str | Path | None = None, **case: Any) -> RunResult:
     """Run one case (arguments as :func:`make_case`); ``out`` also writes trace.csv and metrics.json there."""
     from pathfollow.experiments.case import run_case
@@ -178,6 +204,8 @@ def run(scenario: str | None = None, controller: Any = None, *, out: str | Path 
 
 
 def _controller_list(controllers: Sequence[Any]) -> list[str]:
+    if not isinstance(controllers, (str, list, tuple)):
+        raise ValidationError("controllers", controllers, "must be controller names: a list, or a comma-separated string")
     if isinstance(controllers, str):
         controllers = [c.strip() for c in controllers.split(",") if c.strip()]
     names = [_controller_name(c, "controllers") for c in controllers]
@@ -192,6 +220,8 @@ def compare(scenario: str | None = None, controllers: Sequence[Any] = ("stanley"
     from pathfollow.experiments.compare import compare as compare_cases
     from pathfollow.experiments.compare import write_comparison
 
+    if "controller" in case:
+        raise ValidationError("controller", case["controller"], "compare takes controllers=[...] (every one runs the same case)")
     names = _controller_list(controllers)
     base = make_case(scenario, names[0], **case)
     for name in names[1:]:

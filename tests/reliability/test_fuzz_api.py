@@ -17,7 +17,7 @@ from hypothesis import strategies as st
 from pathfollow.errors import ValidationError
 from tests.reliability.fuzz_support import Reached, anything, names, numbers, stop_before_work
 
-EXAMPLES = int(os.environ.get("PATHFOLLOW_FUZZ_EXAMPLES", "500"))  # per target: 10 x 500 + the CLI's 5000 = 10^4 in CI
+EXAMPLES = int(os.environ.get("PATHFOLLOW_FUZZ_EXAMPLES", "500"))  # per target: 14 x 500 + the CLI's 5000 = 1.2 x 10^4 in CI
 
 
 def _case_strategy():
@@ -47,8 +47,14 @@ def _targets():
     from pathfollow.scenarios.registry import get_scenario
     from pathfollow.sim.simulator import simulate
 
+    import pathfollow as pf
+
     case = _case_strategy()
     maybe_case = st.one_of(case, anything)
+    # the Python API's keyword arguments (issue 11 item 4): names and values from the same pools
+    api_value = st.one_of(names, numbers, anything, st.dictionaries(st.sampled_from(["mass", "k1", "friction", "plant_dt", "x"]), st.one_of(numbers, names), max_size=2))
+    api_kwargs = st.dictionaries(st.sampled_from(["scenario", "controller", "speed_kmh", "gains", "plant", "vehicle", "nominal", "tire", "reading",
+                                                  "observer", "faults", "sim", "path", "cones", "scenario_params", "smooth_path"]), api_value, max_size=4)
     controllers = st.one_of(st.lists(names, max_size=3), anything)
     workers = st.one_of(st.just(1), numbers, anything)
     return [
@@ -61,6 +67,11 @@ def _targets():
         ("make_controller", make_controller, st.tuples(st.tuples(st.one_of(names, anything)), st.fixed_dictionaries({}, optional={"gains": st.one_of(st.dictionaries(st.sampled_from(["k", "k1", "n_speeds", "horizon", "x"]), st.one_of(numbers, names), max_size=2), anything)}))),
         ("get_scenario", get_scenario, st.tuples(st.tuples(st.one_of(names, anything)), st.dictionaries(st.sampled_from(["speed_kmh", "length_m", "radius_m", "laps", "seed", "n_cones"]), st.one_of(numbers, anything), max_size=2))),
         ("ReferencePath.from_waypoints", ReferencePath.from_waypoints, st.tuples(st.tuples(st.one_of(st.lists(numbers, max_size=5), anything), st.one_of(st.lists(numbers, max_size=5), anything)), st.fixed_dictionaries({}, optional={"speed": anything, "closed": anything, "ds": anything}))),
+        ("pf.make_case", pf.make_case, st.tuples(st.just(()), api_kwargs)),
+        ("pf.run", pf.run, st.tuples(st.just(()), api_kwargs)),
+        ("pf.compare", pf.compare, st.tuples(st.just(()), st.one_of(api_kwargs, st.builds(lambda k, c: {**k, "controllers": c}, api_kwargs, controllers)))),
+        ("pf.sweep", pf.sweep, st.tuples(st.tuples(st.one_of(st.dictionaries(st.sampled_from(["plant.mass", "controller.k1", "sim.seed", "scenario.speed_kmh", "x"]),
+                                                                                st.one_of(st.lists(st.one_of(numbers, names), max_size=3), anything), max_size=2), anything)), api_kwargs)),
         ("gains_report", gains_report, st.tuples(st.just(()), st.fixed_dictionaries({}, optional={k: st.one_of(numbers, anything) for k in ("k1", "k2", "lambda1", "lambda2", "xi_plus", "s0")}))),
     ]
 
