@@ -169,6 +169,11 @@ def test_interrupted_run_keeps_finished_cells_and_completes(tiny_run, tmp_path):
     res = st.run_stability(tmp_path, ["lqr", "stanley"], grid)
     assert res.n_computed == len(res.table) - 3
     pd.testing.assert_frame_equal(pd.read_csv(tmp_path / "stability.csv"), pd.read_csv(full / "stability.csv"))
+    # all done: the cells moved into one packed file, which a re-run reads as done
+    assert (tmp_path / "cases.jsonl.gz").is_file() and not (tmp_path / "cases").exists() and not (tmp_path / "results.csv").exists()
+    again = st.run_stability(tmp_path, ["lqr", "stanley"], grid)
+    assert again.n_computed == 0
+    pd.testing.assert_frame_equal(pd.read_csv(tmp_path / "stability.csv"), pd.read_csv(full / "stability.csv"))
 
 
 @pytest.mark.parametrize("args, option", [

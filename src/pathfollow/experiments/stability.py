@@ -18,7 +18,8 @@ peak |e|, final |e| and the steer total variation. A cell is **green** when the
 run completed and settled within ``green_within_s`` (5 s) -- the issue's
 "|e| < 5 cm within 5 s". The runs go through the sweep machinery, so every
 finished cell is committed at once to ``DIR/cases/<key>.json`` and a re-run
-computes only what is missing.
+computes only what is missing; once every cell is done they are packed into
+``DIR/cases.jsonl.gz``, which a re-run reads the same way.
 
 Initial offsets are positive to the left, i.e. towards the inside of the circle;
 heading errors positive to the left (turning further away from the path for a
@@ -271,7 +272,10 @@ def run_stability(out_dir: Path, controllers: Sequence[str], grid: StabilityGrid
         if on_done:
             on_done(i, case, res)
 
-    rows = run_sweep(out_dir, [c.case for c in cells], workers=workers, on_done=done, metrics_of=_cell_figures(grid.band_m), extra_metrics=CELL_METRICS)
+    # thousands of small cells: packed into cases.jsonl.gz once all are done, results.parquet only
+    # (stability.csv is the table people read); keeps a full reproduce's folder small (issue 11 item 12)
+    rows = run_sweep(out_dir, [c.case for c in cells], workers=workers, on_done=done, metrics_of=_cell_figures(grid.band_m), extra_metrics=CELL_METRICS,
+                     pack=True, csv=False)
     records: dict[str, dict[str, Any]] = {}
     for r in rows:
         records.setdefault(r["key"], {})[r["metric"]] = r["value"]

@@ -8,6 +8,11 @@ or its worker process died on both attempts) is written to ``DIR/cases/<key>.err
 it appears in the tables with status ``error`` but is never a result a re-run skips, so a
 re-run tries it again.
 
+With ``pack=True`` (the stability maps: thousands of small cells) a sweep that finished
+every case without an error moves its records into one ``DIR/cases.jsonl.gz`` (written
+atomically, then the per-case files removed): a re-run reads it as done, as it reads
+``cases/``; a kill between the two steps leaves both, with the same records.
+
 ``DIR/results.parquet``: one row per case and metric, columns ``case_id`` (the case's key),
 one per axis, ``metric``, ``value`` (float), ``status``, then ``controller``, ``case``
 (the label), ``error`` and ``wall_s``. ``DIR/results.csv``: ``case, key, metric, value``.
@@ -33,6 +38,7 @@ TIMING_METRICS = ("step_time_median_us", "step_time_p99_us")  # wall-clock figur
 _UMASK = os.umask(0)
 os.umask(_UMASK)
 FIXED_COLUMNS = ("case_id", "metric", "value", "status", "controller", "case", "error", "wall_s")
+PACK_NAME = "cases.jsonl.gz"  # a finished sweep's records in one file (pack=True)
 
 
 def case_record(output: RunOutput, metrics_of: Callable[[RunOutput], dict[str, Any]] | None = None) -> dict[str, Any]:
@@ -111,15 +117,49 @@ def _read(path: Path) -> dict[str, Any] | None:
     return record if isinstance(record, dict) and "status" in record else None
 
 
+def _read_pack(out_dir: Path) -> dict[str, dict[str, Any]]:
+    """The records of ``DIR/cases.jsonl.gz`` by key ({} if there is none or it does not read whole)."""
+    import gzip
+
+    try:
+        with gzip.open(out_dir / PACK_NAME, "rt", encoding="utf-8") as fh:
+            records = [json.loads(line) for line in fh if line.strip()]
+    except (OSError, ValueError, EOFError):
+        return {}
+    return {r["key"]: r for r in records if isinstance(r, dict) and "key" in r and "status" in r}
+
+
+def pack_records(out_dir: Path, records: dict[str, dict[str, Any]]) -> None:
+    """Every record in ``DIR/cases.jsonl.gz`` (atomically), then the per-case files removed."""
+    import gzip
+    import io as _io
+
+    from pathfollow.io import clean_json, write_bytes
+
+    buf = _io.BytesIO()
+    with gzip.GzipFile(fileobj=buf, mode="wb", mtime=0) as gz:  # mtime 0: the same records give the same bytes
+        for key in sorted(records):
+            gz.write((json.dumps(clean_json(records[key]), allow_nan=False) + "\n").encode("utf-8"))
+    write_bytes(out_dir / PACK_NAME, buf.getvalue())
+    done_dir = out_dir / "cases"
+    for key in records:
+        (done_dir / f"{key}.json").unlink(missing_ok=True)
+    try:
+        done_dir.rmdir()
+    except OSError:  # other files left (another sweep's cases): keep the folder
+        pass
+
+
 def execute_sweep(out_dir: Path, cases: Sequence[Case], *, values: Sequence[dict[str, Any]] | None = None, workers: int = 1,
                   scheduler: str | None = None, dask_local: int | None = None, on_done: Callable | None = None,
                   on_start: Callable[[int, int], None] | None = None, metrics_of: Callable[[RunOutput], dict[str, Any]] | None = None,
-                  extra_metrics: Sequence[str] = ()) -> SweepReport:
+                  extra_metrics: Sequence[str] = (), pack: bool = False, csv: bool = True) -> SweepReport:
     """Run what is not done yet of ``cases`` (``values[i]``: case i's axis values), then write the tables.
 
     ``on_start(n_todo, n_done)`` before the first case; ``on_done(i, case, record)`` after each
     is committed (record: the metrics and status, or an exception). Ctrl-C stops the workers
-    at once and raises KeyboardInterrupt: what finished is kept.
+    at once and raises KeyboardInterrupt: what finished is kept. ``pack``: see the module
+    docstring; ``csv=False`` writes results.parquet only.
     """
     cases = list(cases)
     keys = [c.key() for c in cases]  # a key hashes the whole configuration: computed once per case
@@ -127,8 +167,9 @@ def execute_sweep(out_dir: Path, cases: Sequence[Case], *, values: Sequence[dict
     out_dir = Path(out_dir)
     done_dir = out_dir / "cases"
     records: dict[str, dict[str, Any]] = {}
+    packed = _read_pack(out_dir)
     for key in unique:
-        record = _read(done_dir / f"{key}.json")
+        record = packed.get(key) or _read(done_dir / f"{key}.json")
         if record is not None:
             records[key] = record
     todo_keys = [k for k in unique if k not in records]
@@ -160,15 +201,19 @@ def execute_sweep(out_dir: Path, cases: Sequence[Case], *, values: Sequence[dict
             record = _read(done_dir / f"{key}.error.json")
             if record is not None:
                 records[key] = record
-    rows, table = write_tables(out_dir, cases, values, extra_metrics, records=records, keys=keys)
+    rows, table = write_tables(out_dir, cases, values, extra_metrics, records=records, keys=keys, csv=csv)
+    if pack and all(records.get(k, {}).get("status", "error") != "error" for k in unique):
+        pack_records(out_dir, {**packed, **{k: records[k] for k in unique}})
     return SweepReport(rows, table, len(unique), len(todo), len(unique) - len(todo), errors, out_dir)
 
 
 def run_sweep(out_dir: Path, cases: Sequence[Case], *, workers: int = 1, on_done: Callable | None = None,
-              metrics_of: Callable[[RunOutput], dict[str, Any]] | None = None, extra_metrics: Sequence[str] = ()) -> list[dict[str, Any]]:
+              metrics_of: Callable[[RunOutput], dict[str, Any]] | None = None, extra_metrics: Sequence[str] = (),
+              pack: bool = False, csv: bool = True) -> list[dict[str, Any]]:
     """Run what is not done yet; ``metrics_of(output)`` adds figures named in ``extra_metrics`` to each record.
     Returns the rows of ``results.csv``."""
-    return execute_sweep(out_dir, cases, workers=workers, on_done=on_done, metrics_of=metrics_of, extra_metrics=extra_metrics).rows
+    return execute_sweep(out_dir, cases, workers=workers, on_done=on_done, metrics_of=metrics_of, extra_metrics=extra_metrics,
+                         pack=pack, csv=csv).rows
 
 
 def _float(value: Any) -> float:
@@ -189,7 +234,7 @@ def _column(values: list[Any]) -> list[Any]:
 
 
 def write_tables(out_dir: Path, cases: Sequence[Case], values: Sequence[dict[str, Any]] | None, extra_metrics: Sequence[str] = (), *,
-                 records: dict[str, dict[str, Any]], keys: Sequence[str]):
+                 records: dict[str, dict[str, Any]], keys: Sequence[str], csv: bool = True):
     """``results.csv`` and ``results.parquet`` from the records of ``cases`` by key (cases without one are left out)."""
     import pandas as pd
 
@@ -215,5 +260,6 @@ def write_tables(out_dir: Path, cases: Sequence[Case], values: Sequence[dict[str
         table[name] = _column(table[name].tolist())
     table["value"] = table["value"].astype("float64")
     write_frame_parquet(Path(out_dir) / "results.parquet", table)
-    write_frame_csv(Path(out_dir) / "results.csv", pd.DataFrame(rows, columns=["case", "key", "metric", "value"]))
+    if csv:
+        write_frame_csv(Path(out_dir) / "results.csv", pd.DataFrame(rows, columns=["case", "key", "metric", "value"]))
     return rows, table
