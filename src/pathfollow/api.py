@@ -53,7 +53,7 @@ class RunResult:
 
     def save(self, out_dir: str | Path) -> Path:
         """``trace.csv`` and ``metrics.json`` in ``out_dir`` (as ``pathfollow run --out``)."""
-        from pathfollow.experiments.case import write_run
+        from pathfollow.experiments.run_files import write_run
 
         write_run(Path(out_dir), self.output)
         return Path(out_dir)

@@ -8,7 +8,6 @@ Exit status: 0 whenever a command produced its result (whatever a run's status),
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import os
 import sys
@@ -16,6 +15,7 @@ from pathlib import Path
 from typing import Any, Sequence
 
 from pathfollow import __version__, cli_docs, cli_plots
+from pathfollow.cli_args import print_table as _print_table
 from pathfollow.cli_args import SPEC_EXCLUSIVE as _SPEC_EXCLUSIVE, assignments as _assignments, refuse_with_spec, finite_option as _finite, lanelet_ids as _lanelet_ids, parse_assignment as _parse_assignment
 from pathfollow.errors import OutputError, ValidationError
 from pathfollow.params import limits
@@ -178,28 +178,9 @@ def _file_gains(args: argparse.Namespace, controller: str | None) -> dict[str, A
     return gains_for(load_gains_file(args.gains), [args.controller])[args.controller]
 
 
-def _fmt(value: Any, digits: int = 4) -> str:
-    if value is None:
-        return "-"
-    if isinstance(value, bool):
-        return "yes" if value else "no"
-    if isinstance(value, float):
-        return f"{value:.{digits}g}"
-    return str(value)
-
-
-def _print_table(rows: list[dict[str, Any]], columns: Sequence[str]) -> None:
-    cells = [[_fmt(r.get(c)) for c in columns] for r in rows]
-    widths = [max(len(c), *(len(row[i]) for row in cells)) for i, c in enumerate(columns)]
-    print("  ".join(c.ljust(w) for c, w in zip(columns, widths)))
-    print("  ".join("-" * w for w in widths))
-    for row in cells:
-        print("  ".join(v.ljust(w) for v, w in zip(row, widths)))
-
-
-# ---------------------------------------------------------------------- commands
 def cmd_run(args: argparse.Namespace) -> int:
-    from pathfollow.experiments.case import resolve, run_to_dir
+    from pathfollow.experiments.case import resolve
+    from pathfollow.experiments.run_files import run_to_dir
 
     case = _case_from_args(args)
     resolved = resolve(case)  # every bad name, value, scenario or path file fails before any simulation
@@ -217,95 +198,6 @@ def cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
-def cmd_controllers(args: argparse.Namespace) -> int:
-    from pathfollow.controllers.registry import controller_class, controller_names
-
-    out = []
-    for name in controller_names():  # a controller that fails to import is an error, not "unavailable"
-        cls = controller_class(name)
-        out.append({"name": name, "available": True, "description": cls.description, "needs_beta": bool(cls.needs_beta), "parameters": cls.params_type.describe()})
-    if args.json:
-        from pathfollow.io import clean_json
-
-        print(json.dumps(clean_json(out), indent=2))
-        return 0
-    params = [p for e in out for p in e["parameters"]]
-    widths = [max([len(h)] + [len(cell(p)) for p in params]) for h, cell in (("parameter", lambda p: p["name"]), ("default", lambda p: _fmt(p["default"])), ("unit", lambda p: p["unit"]))]
-    for entry in out:
-        print(f"{entry['name']}{' (needs beta)' if entry['needs_beta'] else ''}: {entry['description']}")
-        print(f"    {'parameter':<{widths[0]}}  {'default':>{widths[1]}}  {'unit':<{widths[2]}}  meaning")
-        for prm in entry["parameters"]:
-            print(f"    {prm['name']:<{widths[0]}}  {_fmt(prm['default']):>{widths[1]}}  {prm['unit']:<{widths[2]}}  {prm['doc']}")
-        print()
-    return 0
-
-
-def cmd_metrics(args: argparse.Namespace) -> int:
-    from pathfollow.metrics.registry import VIEWS, describe_metrics
-
-    entries = describe_metrics()
-    if args.json:
-        from pathfollow.io import clean_json
-
-        print(json.dumps(clean_json({"metrics": entries, "views": {k: list(v) for k, v in VIEWS.items()}}), indent=2))
-        return 0
-    _print_table(entries, ["name", "unit", "aggregate", "source", "description"])
-    return 0
-
-
-def cmd_gains(args: argparse.Namespace) -> int:
-    from pathfollow.analysis.gains import format_gains_report, gains_report
-
-    kw = {k: getattr(args, k) for k in ("k1", "k2", "lambda1", "lambda2", "xi_plus") if getattr(args, k) is not None}
-    for k, v in kw.items():  # gains and Lyapunov parameters > 0, the perturbation bound >= 0 (eqs. 27-41)
-        _finite(f"--{k.replace('_', '-')}", v, positive=k != "xi_plus", non_negative=k == "xi_plus")
-    rate_gains = _assignments("--sta-rate-gain", args.sta_rate_gain)
-    report = gains_report(**kw, sta_rate_gains=rate_gains or None)
-    if args.json:
-        from pathfollow.io import clean_json
-
-        print(json.dumps(clean_json(report), indent=2))
-    else:
-        print(format_gains_report(report))
-    return 0
-
-
-def cmd_scenario(args: argparse.Namespace) -> int:
-    from pathfollow.scenarios.registry import describe_scenarios, get_scenario
-
-    if args.scenario_command == "list":
-        entries = describe_scenarios()
-        if args.json:
-            from pathfollow.io import clean_json
-
-            print(json.dumps(clean_json(entries), indent=2))
-            return 0
-        for e in entries:
-            print(f"{e['name']:<12} v{e.get('version', '')}  {e.get('description', '')}")
-        return 0
-    params = _assignments("--param", args.param)
-    scenario = get_scenario(args.name, **{k: _num(v) for k, v in params.items()})
-    from pathfollow.io import write_frame_csv
-
-    out = Path(args.out)
-    # every digit of the samples: `run --path out/path.csv` replays the scenario on the same path
-    write_frame_csv(out / "path.csv", scenario.path.to_frame(), float_format="%.17g")
-    written = [f"{out / 'path.csv'} (s, x, y in m, heading in rad, kappa in 1/m, v_mps in m/s)"]
-    if scenario.cones is not None:
-        write_frame_csv(out / "cones.csv", scenario.cones_frame(), float_format="%.17g")
-        written.append(f"{out / 'cones.csv'} ({len(scenario.cones)} cones)")
-    print("wrote " + " and ".join(written))
-    return 0
-
-
-def _num(text: str) -> Any:
-    try:
-        v = float(text)
-    except ValueError:
-        return text
-    return int(v) if v.is_integer() and "." not in text and "e" not in text.lower() else v
-
-
 def build_parser() -> argparse.ArgumentParser:
     parser = _Parser(prog="pathfollow", description="Path-following control toolkit: run, compare and reproduce.")
     parser.add_argument("--version", action="version", version=f"pathfollow {__version__}")
@@ -318,31 +210,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", required=True, help="output directory (trace.csv, metrics.json)")
     p.set_defaults(func=cmd_run)
 
-    p = sub.add_parser("controllers", help="list controllers with their parameters, defaults and units")
-    p.add_argument("--json", action="store_true", help="machine-readable output")
-    p.set_defaults(func=cmd_controllers)
+    from pathfollow.cli_listings import add_commands as add_listing_commands  # controllers, metrics, gains, scenario
 
-    p = sub.add_parser("metrics", help="list every metric with its unit, aggregate and description")
-    p.add_argument("--json", action="store_true", help="machine-readable output")
-    p.set_defaults(func=cmd_metrics)
-
-    p = sub.add_parser("gains", help="check the STA gains against the stability conditions")
-    for name, doc in (("k1", "STA gain k1"), ("k2", "STA gain k2"), ("lambda1", "Lyapunov P parameter lambda1"), ("lambda2", "Lyapunov P parameter lambda2"), ("xi-plus", "perturbation bound xi+")):
-        p.add_argument(f"--{name}", type=float, dest=name.replace("-", "_"), help=doc)
-    p.add_argument("--sta-rate-gain", action="append", default=[], metavar="NAME=VALUE", help="sta-rate parameter for its section (repeatable)")
-    p.add_argument("--json", action="store_true", help="machine-readable output")
-    p.set_defaults(func=cmd_gains)
-
-    p = sub.add_parser("scenario", help="list or export scenarios")
-    ssub = p.add_subparsers(dest="scenario_command", required=True, parser_class=_Parser)
-    q = ssub.add_parser("list", help="list scenarios")
-    q.add_argument("--json", action="store_true", help="machine-readable output")
-    q = ssub.add_parser("export", help="write DIR/path.csv (s, x, y, heading, kappa, v_mps) and DIR/cones.csv; `run --path DIR/path.csv` replays it")
-    q.add_argument("name", help="scenario name (see `pathfollow scenario list`)")
-    q.add_argument("--param", action="append", default=[], metavar="NAME=VALUE", help="scenario parameter (repeatable)")
-    q.add_argument("--out", required=True, help="output directory")
-    p.set_defaults(func=cmd_scenario)
-
+    add_listing_commands(sub)
     _add_experiment_commands(sub)
     from pathfollow.cli_fmu import add_commands as add_fmu_commands
     add_fmu_commands(sub, _parse_assignment)

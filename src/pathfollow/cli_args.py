@@ -64,3 +64,36 @@ def refuse_with_spec(args, defaults: dict[str, Any]) -> None:
     given = [option for dest, option in SPEC_EXCLUSIVE if hasattr(args, dest) and getattr(args, dest) != defaults.get(dest)]
     if given:
         raise ValidationError("--spec", args.spec, f"cannot be combined with {', '.join(given)}: a spec is the whole case; put them in the spec file")
+
+
+def workers_option(n: int | None) -> int:
+    """``--workers``: None is the default (one per core, up to 2); below 1 is an error."""
+    from pathfollow.experiments.executor import default_workers
+
+    if n is None:
+        return default_workers()
+    if n < 1:
+        raise ValidationError("--workers", n, "must be >= 1")
+    return n
+
+
+def fmt(value: Any, digits: int = 4) -> str:
+    if value is None:
+        return "-"
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    if isinstance(value, float):
+        return f"{value:.{digits}g}"
+    return str(value)
+
+
+def print_table(rows: list[dict[str, Any]], columns: Sequence[str]) -> None:
+    cells = [[fmt(r.get(c)) for c in columns] for r in rows]
+    widths = [max(len(c), *(len(row[i]) for row in cells)) for i, c in enumerate(columns)]
+    print("  ".join(c.ljust(w) for c, w in zip(columns, widths)))
+    print("  ".join("-" * w for w in widths))
+    for row in cells:
+        print("  ".join(v.ljust(w) for v, w in zip(row, widths)))
+
+
+# ---------------------------------------------------------------------- commands

@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Callable
 
 from pathfollow.cli_progress import Progress, finished
+from pathfollow.cli_args import workers_option
 from pathfollow.errors import ValidationError
 
 
@@ -23,14 +24,7 @@ def _controllers(text: str) -> list[str]:
     return names
 
 
-def _workers(n: int | None) -> int:
-    from pathfollow.experiments.executor import default_workers
-
-    if n is None:
-        return default_workers()
-    if n < 1:
-        raise ValidationError("--workers", n, "must be >= 1")
-    return n
+_workers = workers_option  # the name the commands use
 
 
 @dataclasses.dataclass(frozen=True)

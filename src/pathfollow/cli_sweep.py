@@ -131,7 +131,7 @@ def cmd_sweep_plot(args: argparse.Namespace) -> int:
 
 
 def add_commands(sub, add_case_options: Callable, case_from_args: Callable) -> None:
-    from pathfollow.cli_experiments import _workers as workers
+    from pathfollow.cli_args import workers_option as workers
 
     p = sub.add_parser("sweep", help="run a case over axes of parameters by dotted name, from a plan file or --param (resumable)")
     p.add_argument("plan", nargs="?", metavar="PLAN.toml", help="sweep plan: [base] case, [axes], [sweep] mode (see README)")

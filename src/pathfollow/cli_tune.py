@@ -19,7 +19,7 @@ def scenario_list(option: str, text: str) -> list[str]:
 
 
 def add_commands(sub, print_table: Callable) -> None:
-    from pathfollow.cli_experiments import _workers as workers
+    from pathfollow.cli_args import workers_option as workers
     from pathfollow.experiments.tuned_table import DEFAULT_BUDGET, TUNE_TEST, TUNE_TRAIN
     from pathfollow.experiments.tuning import DEFAULT_BATCH
 

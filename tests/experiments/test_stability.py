@@ -143,7 +143,7 @@ def test_rerun_computes_nothing_and_gives_the_same_table(tiny_run, monkeypatch, 
     rc, out = tiny_run
     before = pd.read_csv(out / "stability.csv")
     calls = []
-    import pathfollow.experiments.executor as ex
+    import pathfollow.experiments.executor_base as ex
 
     real = ex.run_case
     monkeypatch.setattr(ex, "run_case", lambda case: calls.append(case) or real(case))

@@ -17,7 +17,8 @@ import pandas as pd
 import pytest
 
 import pathfollow.io as pio
-from pathfollow.experiments.case import Case, RunOutput, score, write_run
+from pathfollow.experiments.case import Case, RunOutput, score
+from pathfollow.experiments.run_files import write_run
 from pathfollow.paths.reference_path import ReferencePath
 from pathfollow.sim.config import SimConfig
 from pathfollow.sim.simulator import Fault, PlantSetup, SimResult, simulate

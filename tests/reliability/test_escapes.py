@@ -50,7 +50,7 @@ def test_faults_matrix_unknown_scenario(tmp_path, capsys, monkeypatch):
 
 def test_a_failed_variant_counts_as_not_completed_and_voids_per(monkeypatch):
     """One variant that errors in its worker: Per is None, the row says which variant, n_completed excludes it."""
-    import pathfollow.experiments.executor as executor
+    import pathfollow.experiments.executor_base as executor
     from pathfollow.experiments.case import Case
     from pathfollow.experiments.robustness import robustness
 
@@ -113,7 +113,7 @@ def test_gains_zero_and_absurd_parameters(capsys, argv, needle):
 
 
 def test_memory_error_is_one_internal_error_line(capfd, monkeypatch):
-    import pathfollow.cli as cli
+    import pathfollow.cli_listings as cli
 
     def exhausted(args):
         raise MemoryError()

@@ -19,7 +19,8 @@ import numpy as np
 import pytest
 
 from pathfollow.controllers.registry import controller_names
-from pathfollow.experiments.case import Case, RunOutput, write_run
+from pathfollow.experiments.case import Case, RunOutput
+from pathfollow.experiments.run_files import write_run
 from pathfollow.experiments.fault_matrix import BASELINE, default_faults, fault_matrix, fault_matrix_markdown, write_fault_matrix_markdown
 from pathfollow.sim.config import SimConfig
 from pathfollow.sim.faults import FAULTS
@@ -58,7 +59,7 @@ def test_default_columns_are_the_baseline_and_every_fault():
 
 
 def test_small_matrix_rows_and_markdown(tmp_path, monkeypatch):
-    import pathfollow.experiments.executor as executor
+    import pathfollow.experiments.executor_base as executor
     from pathfollow.errors import ValidationError
 
     # a fault that cannot apply to the car is refused before any run starts

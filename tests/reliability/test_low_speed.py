@@ -21,7 +21,8 @@ import pandas as pd
 import pytest
 
 from pathfollow.controllers.registry import controller_names
-from pathfollow.experiments.case import Case, RunOutput, write_run
+from pathfollow.experiments.case import Case, RunOutput
+from pathfollow.experiments.run_files import write_run
 from pathfollow.experiments.executor import run_cases
 from pathfollow.models.registry import model_names
 from pathfollow.paths.reference_path import ReferencePath

@@ -13,7 +13,8 @@ import pathfollow.io as pio
 import pathfollow.outputs as outputs
 from pathfollow.cli import main
 from pathfollow.errors import OutputError, ValidationError
-from pathfollow.experiments.case import Case, resolve, run_case, run_to_dir, write_run
+from pathfollow.experiments.case import Case, resolve, run_case
+from pathfollow.experiments.run_files import run_to_dir, write_run
 from pathfollow.params.vehicle import C_CLASS
 from pathfollow.sim.config import SimConfig
 

@@ -32,7 +32,7 @@ def test_parquet_trace_round_trip_within_its_stated_precision(tmp_path, output):
 
 
 def test_parquet_trace_is_much_smaller_than_the_csv(tmp_path, output):
-    from pathfollow.experiments.case import write_run
+    from pathfollow.experiments.run_files import write_run
 
     write_run(tmp_path / "csv", output)
     write_run(tmp_path / "pq", output, trace_format="parquet")

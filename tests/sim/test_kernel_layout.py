@@ -9,7 +9,8 @@ from pathfollow.controllers.base import Measurement
 from pathfollow.models.registry import get_model, model_names
 from pathfollow.paths.reference_path import ReferencePath
 from pathfollow.sim import kernel as K
-from pathfollow.sim.simulator import _OBS_COLUMNS, TRACE_COLUMNS, PlantSetup
+from pathfollow.sim.simulator import TRACE_COLUMNS, PlantSetup
+from pathfollow.sim.trace_buffer import _OBS_COLUMNS
 
 
 def test_measurement_is_the_head_of_the_observation_vector():

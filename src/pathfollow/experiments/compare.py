@@ -90,7 +90,7 @@ def write_comparison(out_dir: Path, comp: Comparison, *, subdir: str = "runs", l
     """``table.csv``/``.json``/``.md`` and each run's trace (``trace_format``: csv or parquet) and metrics in ``runs/<label>/``."""
     import pandas as pd
 
-    from pathfollow.experiments.case import write_run
+    from pathfollow.experiments.run_files import write_run
     from pathfollow.io import write_frame_csv, write_json, write_text
 
     out_dir = Path(out_dir)

@@ -15,7 +15,7 @@ from typing import Any, Iterator, Sequence
 
 from pathfollow.errors import ValidationError
 from pathfollow.experiments.case import Case
-from pathfollow.experiments.executor import Outcome, Reduce, WorkerDied, run_one, transportable
+from pathfollow.experiments.executor_base import Outcome, Reduce, WorkerDied, run_one, transportable
 
 RETRIES_ON_DEATH = 1  # allowed-failures of a LocalCluster started here: a dying case is retried once
 

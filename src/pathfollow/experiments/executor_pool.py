@@ -16,7 +16,7 @@ from multiprocessing.connection import wait
 from typing import Iterator, Sequence
 
 from pathfollow.experiments.case import Case
-from pathfollow.experiments.executor import Outcome, Reduce, WorkerDied, run_one, transportable
+from pathfollow.experiments.executor_base import Outcome, Reduce, WorkerDied, run_one, transportable
 
 MAX_ATTEMPTS = 2  # a case whose worker dies is retried once
 
@@ -25,7 +25,7 @@ def _serve(conn, reduce: Reduce | None, registrations: dict) -> None:
     """Worker loop: receive (index, case), send back (index, result, wall seconds); None ends it."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent decides when to stop
     if registrations:  # a spawned worker: the parent's run-time controllers
-        from pathfollow.experiments.executor import register_in_worker
+        from pathfollow.experiments.executor_base import register_in_worker
 
         register_in_worker(registrations)
     while True:

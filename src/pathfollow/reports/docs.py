@@ -15,11 +15,11 @@ slow tests re-run a few cells and compare them with the committed numbers.
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
 from pathfollow.errors import ValidationError
+from pathfollow.reports.table_files import read_meta as _meta, read_rows as _read_rows, write_rows as _write_rows
 
 FAULT_MATRIX_COLUMNS = ("controller", "fault", "status", "iwpei", "iwpei_shared_pct", "max_abs_lateral_error_m", "crashed", "error", "message", "sim_time_s")
 
@@ -28,36 +28,6 @@ def data_dir_for(doc: Path) -> Path:
     """``docs/fault-matrix.md`` -> ``docs/data/fault-matrix/``."""
     doc = Path(doc)
     return doc.parent / "data" / doc.stem
-
-
-def _read_rows(path: Path) -> list[dict[str, Any]]:
-    import pandas as pd
-
-    if Path(path).stat().st_size <= 1:  # an empty table is written as a lone newline
-        return []
-    frame = pd.read_csv(path, keep_default_na=False, na_values=[""])
-    rows = frame.astype(object).where(frame.notna(), None).to_dict("records")
-    for r in rows:  # CSV booleans and integers back to Python values
-        for k, v in r.items():
-            if isinstance(v, str) and v in ("True", "False"):
-                r[k] = v == "True"
-            elif hasattr(v, "item"):
-                r[k] = v.item()
-    return rows
-
-
-def _write_rows(path: Path, rows: Sequence[dict[str, Any]], columns: Sequence[str] | None = None) -> None:
-    import pandas as pd
-
-    from pathfollow.io import write_frame_csv
-
-    write_frame_csv(path, pd.DataFrame(list(rows), columns=list(columns) if columns else None))
-
-
-def _meta(data: Path) -> dict[str, Any]:
-    if not (data / "meta.json").is_file():
-        raise ValidationError("docs data", str(data), "has no meta.json")
-    return json.loads((data / "meta.json").read_text())
 
 
 # ---------------------------------------------------------------- fault matrix

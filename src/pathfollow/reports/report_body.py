@@ -62,7 +62,7 @@ class ReproduceTables:
     def write(self, out_dir: Path) -> None:
         """The tables as CSV and ``meta.json`` (what ``read`` and the generated docs take)."""
         from pathfollow.io import write_json
-        from pathfollow.reports.docs import _write_rows
+        from pathfollow.reports.table_files import write_rows as _write_rows
 
         out_dir = Path(out_dir)
         for attr, name in TABLE_FILES.items():
@@ -73,7 +73,7 @@ class ReproduceTables:
 
     @classmethod
     def read(cls, data_dir: Path) -> "ReproduceTables":
-        from pathfollow.reports.docs import _meta, _read_rows
+        from pathfollow.reports.table_files import read_meta as _meta, read_rows as _read_rows
 
         data_dir = Path(data_dir)
         meta = _meta(data_dir)

@@ -12,7 +12,7 @@ from typing import Any
 
 def built(output) -> dict[str, Any]:
     """Which process ran the case, what it holds compiled, and where the MPC solver came from."""
-    from pathfollow.experiments.executor import worker_stats
+    from pathfollow.experiments.executor_base import worker_stats
 
     stats = worker_stats()
     stats["solver_source"] = output.metrics.get("controller_stats", {}).get("solver_source", "")

@@ -1,0 +1,130 @@
+"""What the executors share: the result types, one case run in a worker, compiled-code set-up.
+
+:mod:`pathfollow.experiments.executor` (the entry points), :mod:`executor_pool` (local
+processes) and :mod:`executor_dask` (a Dask cluster) build on these; the entry points
+re-export them.
+"""
+
+
+from __future__ import annotations
+
+import os
+import pickle
+import time
+import traceback
+from typing import Any, Callable, NamedTuple, Sequence
+
+from pathfollow.experiments.case import Case, RunOutput, run_case
+
+Reduce = Callable[[RunOutput], Any]
+
+
+class CaseError(RuntimeError):
+    """An exception raised by a case whose own object could not be pickled."""
+
+    def __init__(self, kind: str, message: str, trace: str = "") -> None:
+        self.kind, self.message, self.trace = kind, message, trace
+        super().__init__(f"{kind}: {message}")
+
+    def __reduce__(self):
+        return (type(self), (self.kind, self.message, self.trace))
+
+
+class WorkerDied(RuntimeError):
+    """The process running a case died (killed, out of memory, crashed) on every attempt."""
+
+    def __init__(self, attempts: int, detail: str = "") -> None:
+        self.attempts, self.detail = attempts, detail
+        super().__init__(f"worker process died on {attempts} attempt(s){': ' + detail if detail else ''}")
+
+    def __reduce__(self):
+        return (type(self), (self.attempts, self.detail))
+
+
+INFRASTRUCTURE_ERRORS = (WorkerDied,)  # never a property of the case: a re-run tries again
+
+
+class Outcome(NamedTuple):
+    index: int  # position of the case in the list given
+    result: Any  # RunOutput, reduce(output), or an exception
+    wall_s: float  # wall time of the case in its worker
+    attempts: int  # 1, or 2 where the first worker died
+
+
+def default_workers() -> int:
+    return max(1, min(2, os.cpu_count() or 1))
+
+
+def transportable(exc: BaseException) -> BaseException:
+    """``exc`` if it survives pickling, else a :class:`CaseError` with its type, message and traceback."""
+    try:
+        pickle.loads(pickle.dumps(exc))
+        return exc
+    except Exception:
+        trace = "".join(traceback.format_exception(type(exc), exc, exc.__traceback__))
+        return CaseError(type(exc).__name__, str(exc), trace)
+
+
+def run_one(case: Case, reduce: Reduce | None = None) -> tuple[Any, float]:
+    """(result, wall seconds) of one case; an exception raised by the case is its result."""
+    t0 = time.perf_counter()
+    try:
+        out = run_case(case)
+        result = reduce(out) if reduce is not None else out
+    except Exception as exc:  # reported per case; the batch goes on
+        result = exc
+    return result, time.perf_counter() - t0
+
+
+def worker_stats() -> dict[str, Any]:
+    """What this process has built: compiled plant kernels and loaded MPC solver libraries."""
+    from pathfollow.controllers import mpc_codegen
+    from pathfollow.sim import kernel
+
+    return {"pid": os.getpid(), "kernels": sorted("/".join(k) for k in kernel._KERNELS), "solvers": sorted(mpc_codegen._LOADED)}
+
+
+def precompile(cases: Sequence[Case]) -> None:
+    """Build (or load from the disk cache) the plant kernels ``cases`` need, in this process."""
+    from pathfollow.errors import ValidationError
+    from pathfollow.models.registry import get_model
+    from pathfollow.sim.kernel import precompile as compile_kernel
+
+    for plant in dict.fromkeys(c.plant for c in cases):
+        try:
+            compile_kernel(get_model(plant))
+        except ValidationError:  # an unknown plant is that case's error, reported by its worker
+            pass
+
+
+def _runtime_controllers(cases: Sequence[Case]) -> dict[str, type]:
+    """Controllers the cases name that were registered at run time (a class, not a lazy target)."""
+    from pathfollow.controllers.registry import CONTROLLERS
+
+    names = {c.controller for c in cases if c.controller in CONTROLLERS}
+    return {n: CONTROLLERS.target(n) for n in names if not isinstance(CONTROLLERS.target(n), str)}
+
+
+def register_in_worker(classes: dict[str, type]) -> None:
+    """Start of a spawned worker: the parent's run-time registrations (imported by reference)."""
+    from pathfollow.controllers.registry import CONTROLLERS
+
+    for name, cls in classes.items():
+        if name not in CONTROLLERS:
+            CONTROLLERS.register(name, cls)
+
+
+def _spawnable(classes: dict[str, type]) -> dict[str, type]:
+    """Forked workers inherit the registry; spawned ones import each class by module and name, so a
+    class defined inside a function cannot reach them: refused before any work starts."""
+    import pickle
+
+    from pathfollow.errors import ValidationError
+
+    for name, cls in classes.items():
+        try:
+            pickle.dumps(cls)
+        except (pickle.PicklingError, AttributeError, TypeError):
+            raise ValidationError("controller", name, f"registered from {cls.__module__}.{cls.__qualname__}, which a spawned worker "
+                                  "cannot import (defined inside a function?): define it at module level, or use workers=1") from None
+    return classes
