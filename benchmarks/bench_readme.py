@@ -45,6 +45,7 @@ def main() -> None:
     total = 0.0
     with tempfile.TemporaryDirectory(prefix="bench-readme-") as tmp:
         (Path(tmp) / "examples").symlink_to(ROOT / "examples")
+        (Path(tmp) / "docs").symlink_to(ROOT / "docs")  # `pathfollow docs --check` reads the committed documents
         for line in commands(Path(args.readme)):
             for part in line.split("&&"):
                 argv = shlex.split(part)
