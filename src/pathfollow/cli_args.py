@@ -5,6 +5,7 @@ from __future__ import annotations
 from typing import Any, Sequence
 
 from pathfollow.errors import ValidationError
+from pathfollow.reports.html import fmt  # noqa: F401 - one number format for the terminal's tables and the report's
 
 
 def parse_assignment(text: str, option: str) -> tuple[str, str]:
@@ -75,16 +76,6 @@ def workers_option(n: int | None) -> int:
     if n < 1:
         raise ValidationError("--workers", n, "must be >= 1")
     return n
-
-
-def fmt(value: Any, digits: int = 4) -> str:
-    if value is None:
-        return "-"
-    if isinstance(value, bool):
-        return "yes" if value else "no"
-    if isinstance(value, float):
-        return f"{value:.{digits}g}"
-    return str(value)
 
 
 def print_table(rows: list[dict[str, Any]], columns: Sequence[str]) -> None:
