@@ -23,7 +23,7 @@ from pathfollow.params import limits
 
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str) -> None:  # one line, exit 2
-        self.exit(2, f"pathfollow: error: {message}\n")
+        self.exit(2, "pathfollow: error: " + message.replace("\n", "\\n").replace("\r", "\\r") + "\n")  # one line, whatever was typed
 
 
 _CASE_DEFAULTS: dict[str, Any] = {}  # the case options' defaults: given with --spec, anything else is refused

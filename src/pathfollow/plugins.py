@@ -10,7 +10,6 @@ from __future__ import annotations
 import importlib
 import importlib.util
 import sys
-from pathlib import Path
 from types import ModuleType
 
 from pathfollow.errors import ValidationError
@@ -19,9 +18,9 @@ from pathfollow.errors import ValidationError
 def load_plugin(spec: str) -> ModuleType:
     """Import ``spec``: a ``.py`` file (by path) or a module name."""
     if spec.endswith(".py") or "/" in spec or "\\" in spec:
-        path = Path(spec)
-        if not path.is_file():
-            raise ValidationError("--plugin", spec, "file does not exist")
+        from pathfollow.paths.builders import check_input_file
+
+        path = check_input_file("--plugin", spec)
         name = f"pathfollow_plugin_{path.stem}"
         if name in sys.modules and getattr(sys.modules[name], "__file__", None) == str(path.resolve()):
             return sys.modules[name]  # loaded once per process: its registrations are made already

@@ -90,7 +90,7 @@ def test_bad_mapping_is_a_validation_error(fmu_file, tmp_path, mapping, field):
 
 
 def test_missing_fmu_is_a_validation_error(tmp_path):
-    with pytest.raises(ValidationError, match="FMU file does not exist"):
+    with pytest.raises(ValidationError, match="file does not exist"):
         get_model(f"fmu:{tmp_path / 'none.fmu'}")
 
 

@@ -69,9 +69,9 @@ def check_gains(gains: Mapping[str, Any], source: str = "gains") -> GainsTable:
 
 def load_gains_file(path: str | Path) -> GainsTable:
     """Read and validate a gains file (``.toml`` or ``.json``)."""
-    p = Path(path)
-    if not p.is_file():
-        raise ValidationError("--gains", str(path), "file does not exist")
+    from pathfollow.paths.builders import check_input_file
+
+    p = check_input_file("--gains", path)
     text = p.read_text(encoding="utf-8-sig")
     try:
         data = json.loads(text) if p.suffix.lower() == ".json" else tomllib.loads(text)

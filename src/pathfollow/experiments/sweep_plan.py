@@ -129,9 +129,9 @@ def plan_from_mapping(data: dict[str, Any], source: str = "plan") -> SweepPlan:
 
 
 def load_plan(filename: str | Path) -> SweepPlan:
-    path = Path(filename)
-    if not path.is_file():
-        raise ValidationError("PLAN", str(filename), "is a directory" if path.is_dir() else "file does not exist")
+    from pathfollow.paths.builders import check_input_file
+
+    path = check_input_file("PLAN", filename)
     try:
         data = tomllib.loads(path.read_text(encoding="utf-8-sig"))
     except (tomllib.TOMLDecodeError, UnicodeDecodeError, RecursionError) as exc:

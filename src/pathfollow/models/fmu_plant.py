@@ -90,10 +90,10 @@ def resolve_mapping(fmu: Path, variables: dict[str, Any]) -> dict[str, Any]:
 
 def fmu_model(file: str) -> ExternalModel:
     """The external plant of the FMU at ``file`` (checked and unpacked once per file version)."""
-    path = Path(file).expanduser()
+    from pathfollow.paths.builders import check_input_file
+
     name = "fmu:" + file
-    if not path.is_file():
-        raise ValidationError("plant", name, "FMU file does not exist")
+    path = check_input_file("plant", Path(file).expanduser() if file else file)
     key = (str(path.resolve()), path.stat().st_mtime)
     if key in _MODELS:
         return _MODELS[key]

@@ -34,8 +34,9 @@ def read_lanelet_network(filename):
     """The lanelet network of a CommonRoad file; a file commonroad-io cannot read is a ValidationError."""
     from commonroad.common.file_reader import CommonRoadFileReader
 
-    if not Path(filename).is_file():
-        raise ValidationError("--path", str(filename), "file does not exist")
+    from pathfollow.paths.builders import check_input_file
+
+    check_input_file("--path", filename)
     try:
         return CommonRoadFileReader(str(filename)).open_lanelet_network()
     except Exception as exc:  # the reader raises many kinds for a malformed file

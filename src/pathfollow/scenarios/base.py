@@ -59,11 +59,10 @@ class Cones:
     def from_csv(cls, filename) -> "Cones":
         """Cones from a CSV with columns x, y, side ('left'/'right') and optional gate, section (as ``scenario export`` writes them)."""
         import csv
-        from pathlib import Path
 
-        path = Path(filename)
-        if not path.is_file():
-            raise ValidationError("--cones", str(filename), "file does not exist")
+        from pathfollow.paths.builders import check_input_file
+
+        path = check_input_file("--cones", filename)
         try:
             with path.open(newline="", encoding="utf-8-sig") as fh:
                 rows = [{k.strip().lower(): (v or "").strip() for k, v in r.items() if k} for r in csv.DictReader(fh)]
