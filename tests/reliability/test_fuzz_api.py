@@ -18,6 +18,9 @@ from pathfollow.errors import ValidationError
 from tests.reliability.fuzz_support import Reached, anything, names, numbers, stop_before_work
 
 EXAMPLES = int(os.environ.get("PATHFOLLOW_FUZZ_EXAMPLES", "500"))  # per target: 14 x 500 + the CLI's 5000 = 1.2 x 10^4 in CI
+# CI draws the same examples every time (derandomize: a run passes or fails for the code, not for the
+# draw); PATHFOLLOW_FUZZ_RANDOM=1 explores new ones, as a fuzzing session should
+DERANDOMIZE = os.environ.get("PATHFOLLOW_FUZZ_RANDOM", "") != "1"
 
 
 def _case_strategy():
@@ -86,7 +89,7 @@ def test_api_raises_only_validation_error(name, monkeypatch):
     fn, strategy = FUZZ_TARGETS[name]
     stop_before_work(monkeypatch)
 
-    @settings(max_examples=EXAMPLES, deadline=None, database=None, suppress_health_check=list(HealthCheck))
+    @settings(max_examples=EXAMPLES, deadline=None, database=None, derandomize=DERANDOMIZE, suppress_health_check=list(HealthCheck))
     @given(call=strategy)
     def check(call):
         args, kwargs = call

@@ -17,6 +17,9 @@ from pathfollow.cli import build_parser, main
 from tests.reliability.fuzz_support import Reached, stop_before_work
 
 EXAMPLES = int(os.environ.get("PATHFOLLOW_FUZZ_CLI_EXAMPLES", "5000"))
+# CI draws the same examples every time (derandomize: a run passes or fails for the code, not for the
+# draw); PATHFOLLOW_FUZZ_RANDOM=1 explores new ones, as a fuzzing session should
+DERANDOMIZE = os.environ.get("PATHFOLLOW_FUZZ_RANDOM", "") != "1"
 
 
 def _commands() -> dict[tuple[str, ...], list[argparse.Action]]:
@@ -86,7 +89,7 @@ def test_cli_parser_fuzz(fuzz_dir, monkeypatch, capsys):
     parser = build_parser()
     monkeypatch.setattr(cli, "build_parser", lambda: parser)  # main() as it is, less 6 ms of parser building per example
 
-    @settings(max_examples=EXAMPLES, deadline=None, database=None, suppress_health_check=list(HealthCheck))
+    @settings(max_examples=EXAMPLES, deadline=None, database=None, derandomize=DERANDOMIZE, suppress_health_check=list(HealthCheck))
     @given(args=argv(fuzz_dir))
     def check(args):
         capsys.readouterr()
