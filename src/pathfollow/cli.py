@@ -251,6 +251,11 @@ def _check_out(args: argparse.Namespace) -> None:
 _OUT_OF_MEMORY = b"pathfollow: internal error: out of memory (MemoryError); give the run more memory or a shorter path\n"
 
 
+# optional dependencies (pyproject extras): a command that needs one missing says which extra installs it
+_OPTIONAL_PACKAGES = {"vehiclemodels": "commonroad", "commonroad": "commonroad", "gymnasium": "gym", "pythonfmu": "fmi", "fmpy": "fmi",
+                      "optuna": "tune", "dask": "dask", "distributed": "dask", "imageio": "video", "imageio_ffmpeg": "video", "polars": "polars"}
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     import warnings
 
@@ -285,6 +290,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("pathfollow: interrupted", file=sys.stderr)
         return 130
+    except ModuleNotFoundError as exc:
+        extra = _OPTIONAL_PACKAGES.get((exc.name or "").split(".")[0])
+        if extra is None:
+            raise
+        print(f"pathfollow: error: this needs the optional package {exc.name!r}: pip install 'pathfollow[{extra}]'", file=sys.stderr)
+        return 2
     except Exception as exc:  # internal error: exit 1 with a one-line message and the traceback
         import traceback
 

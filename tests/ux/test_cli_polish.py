@@ -109,3 +109,24 @@ def test_registry_suggestion_in_the_error_object():
 
     with pytest.raises(ValidationError, match=r"did you mean 'iso3888-1'\? known:"):
         get_scenario("iso38881")
+
+
+@pytest.mark.parametrize("package, argv, extra", [
+    ("vehiclemodels", ["run", "--scenario", "iso3888-1", "--controller", "stanley", "--plant", "commonroad-mb"], "commonroad"),
+    ("optuna", ["tune", "--controller", "stanley", "--train", "slalom", "--test", "curvy", "--budget", "2"], "tune"),
+])
+def test_a_missing_optional_package_names_its_extra(tmp_path, capsys, monkeypatch, package, argv, extra):
+    """Without an extra installed, the command that needs it says which extra, in one line, exit 2."""
+    import builtins
+
+    real = builtins.__import__
+
+    def without(name, *args, **kwargs):
+        if name == package or name.startswith(package + "."):
+            raise ModuleNotFoundError(f"No module named {package!r}", name=package)
+        return real(name, *args, **kwargs)
+
+    monkeypatch.setattr(builtins, "__import__", without)
+    assert main([*argv, "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert err == f"pathfollow: error: this needs the optional package {package!r}: pip install 'pathfollow[{extra}]'\n"
