@@ -151,11 +151,9 @@ def _plain_case_from_args(args: argparse.Namespace, controller: str | None = Non
 
 
 def _cones_file(args: argparse.Namespace) -> str | None:
-    """``--cones``, or ``cones.csv`` beside ``--path`` (said in a line on stderr)."""
+    """``--cones``, or ``cones.csv`` beside ``--path`` (said in a line on stderr); ``--path`` is checked by the caller."""
     from pathfollow.paths.builders import check_input_file
 
-    if args.path_file is not None:
-        check_input_file("--path", args.path_file)
     if args.cones_file is not None:
         if args.path_file is None:
             raise ValidationError("--cones", args.cones_file, "goes with --path (a scenario brings its own cones)")

@@ -27,9 +27,6 @@ from pathfollow.experiments.executor_base import (  # noqa: F401 - the executors
     INFRASTRUCTURE_ERRORS, CaseError, Outcome, Reduce, WorkerDied, _runtime_controllers, _spawnable, default_workers, precompile,
     register_in_worker, run_one, transportable, worker_stats)
 
-_precompile = precompile  # the name other modules used
-
-
 def iter_cases(cases: Sequence[Case], *, workers: int = 1, reduce: Reduce | None = None, scheduler: str | None = None,
                dask_local: int | None = None, start_method: str | None = None) -> Iterator[Outcome]:
     """Yield one :class:`Outcome` per case as each finishes (any order).
