@@ -86,7 +86,9 @@ def compiled_function(name: str, structure: dict[str, Any], build, *, compile: b
     log.info(f"compiling the MPC's {name} with {cc} (first use only: cached in {so_path.parent})")
     fn = build()
     so_path.parent.mkdir(parents=True, exist_ok=True)
-    tmpdir = tempfile.mkdtemp(prefix=f".{fname}.", dir=str(so_path.parent))
+    # not ".{fname}.": a random suffix starting with "c" would put "{fname}.c" into the prefix, which
+    # CasADi's CodeGenerator.generate refuses (it takes that for the old file-name signature)
+    tmpdir = tempfile.mkdtemp(prefix=f".{fname}-build-", dir=str(so_path.parent))
     try:
         # generated function gets the cache name, so the library's symbol is unique
         cg = ca.CodeGenerator(f"{fname}.c", {"with_header": False})
