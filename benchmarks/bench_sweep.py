@@ -88,7 +88,7 @@ def main() -> None:
         table = report.table
     parent_cpu, worker_cpu = c1[0] - c0[0], c1[1] - c0[1]
     cpu = parent_cpu + worker_cpu
-    sim_cpu = simulation_cpu([p.case for p in points[::10]]) * len(points)
+    sim_cpu = simulation_cpu([p.case for p in points[::13]]) * len(points)
     per_case = table.drop_duplicates("case_id")
     sim = float(table[table["metric"] == "sim_wall_s"]["value"].sum())
     worker = float(per_case["wall_s"].sum())
@@ -105,7 +105,7 @@ def main() -> None:
     print(f"overhead: (workers x wall - simulation) / simulation = {100 * overhead:.1f} % (target <= 10 %)")
     print(f"best possible wall time at zero overhead: {sim / args.workers:.2f} s")
     print(f"CPU time of the sweep: {cpu:.2f} s (workers {worker_cpu:.2f} s, parent: dispatch, commits, tables {parent_cpu:.2f} s)")
-    print(f"simulator CPU time (every 10th case again alone, x {len(points)}): {sim_cpu:.2f} s = {1e3 * sim_cpu / len(points):.1f} ms per case")
+    print(f"simulator CPU time (every 13th case again alone, x {len(points)}): {sim_cpu:.2f} s = {1e3 * sim_cpu / len(points):.1f} ms per case")
     print(f"per case: workers outside the simulator (build, score, transfer) {1e3 * (worker_cpu - sim_cpu) / n:.1f} ms CPU, parent {1e3 * parent_cpu / n:.1f} ms CPU")
     print(f"overhead in CPU time: (sweep CPU - simulator CPU) / simulator CPU = {100 * (cpu - sim_cpu) / sim_cpu:.1f} %;"
           f" the sweep machinery alone (parent) {100 * parent_cpu / sim_cpu:.1f} %")

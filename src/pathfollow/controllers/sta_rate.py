@@ -210,12 +210,11 @@ class SuperTwistingRateController(Controller):
     def _build_feedforward_table(self, path) -> None:
         """Eq. 8 split as delta_ref = L*rho + K*(V^2 rho): the slopes d(L rho)/ds and d(V^2 rho)/ds
         at every path sample (path speed profile), as floats, so K can change online."""
-        kappa = [float(k) for k in path.curvature]
-        speed = [float(s) for s in path.speed]
-        n = len(kappa)
+        kappa = np.asarray(path.curvature, dtype=float)
+        speed = np.maximum(np.asarray(path.speed, dtype=float), self.params.min_speed)
         wheelbase = float(self._context.vehicle.wheelbase)
-        self._ff_slope = self._slope_table([wheelbase * k for k in kappa], path)
-        self._ff_slope_ay = self._slope_table([max(speed[i], self.params.min_speed) ** 2 * kappa[i] for i in range(n)], path)
+        self._ff_slope = self._slope_table(wheelbase * kappa, path)
+        self._ff_slope_ay = self._slope_table(speed**2 * kappa, path)
         ds = float(path.ds)
         closed = bool(path.closed)
         self._ff_ds = ds
@@ -223,7 +222,7 @@ class SuperTwistingRateController(Controller):
         self._ff_length = float(path.length)
 
     @staticmethod
-    def _slope_table(ref: list[float], path) -> list[float]:
+    def _slope_table(ref: np.ndarray, path) -> list[float]:
         """d(ref)/ds at every path sample (central differences, wrapped on closed paths), as floats."""
         ref = np.asarray(ref, dtype=float)
         ds = float(path.ds)

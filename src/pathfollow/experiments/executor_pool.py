@@ -1,9 +1,12 @@
-"""A pool of worker processes that loses no case: one case per worker at a time.
+"""A pool of worker processes that loses no case.
 
-Each worker holds one pipe to the parent and runs one case at a time, so when a worker
-dies the parent knows exactly which case it was running: that case is retried once on a
-fresh worker and, if that one dies too, its result is a :class:`WorkerDied`; no other
-case is touched. Workers ignore SIGINT: on Ctrl-C (or when the consumer stops iterating)
+Each worker holds one pipe to the parent and runs its cases one at a time, in the order
+sent; the parent keeps :data:`PREFETCH` cases in each worker's pipe, so that a worker
+starts its next case at once instead of waiting for the parent to wake up and send it.
+When a worker dies the parent knows exactly which case it was running (the oldest one
+it has not answered): that case is retried once on a fresh worker and, if that one dies
+too, its result is a :class:`WorkerDied`; the cases queued behind it go back to the
+queue untouched (no attempt counted). Workers ignore SIGINT: on Ctrl-C (or when the consumer stops iterating)
 the parent kills them at once instead of waiting for their cases to finish.
 """
 
@@ -19,6 +22,7 @@ from pathfollow.experiments.case import Case
 from pathfollow.experiments.executor_base import Outcome, Reduce, WorkerDied, run_one, transportable
 
 MAX_ATTEMPTS = 2  # a case whose worker dies is retried once
+PREFETCH = 2  # cases in flight per worker: the one running and the next
 
 
 def _serve(conn, reduce: Reduce | None, registrations: dict) -> None:
@@ -53,7 +57,7 @@ class _Worker:
         self.process = ctx.Process(target=_serve, args=(child, reduce, registrations or {}), daemon=True)
         self.process.start()
         child.close()
-        self.task: tuple[int, Case] | None = None
+        self.tasks: deque[int] = deque()  # case indices sent and not answered, oldest (running) first
 
     def stop(self, *, now: bool) -> None:
         if now:
@@ -76,16 +80,16 @@ def _context(start_method: str | None = None):
 
 
 def _dispatch(pool: list[_Worker], queue: deque[int], cases: Sequence[Case], attempts: list[int]) -> None:
-    """Give every idle worker its next case."""
+    """Keep every worker's pipe at PREFETCH cases while the queue lasts."""
     for w in pool:
-        if w.task is None and queue:
+        while len(w.tasks) < PREFETCH and queue:
             i = queue.popleft()
             attempts[i] += 1
-            w.task = (i, cases[i])
+            w.tasks.append(i)
             try:
-                w.conn.send(w.task)
+                w.conn.send((i, cases[i]))
             except OSError:  # died between cases: found dead by the next wait
-                pass
+                break
 
 
 def iter_pool(cases: Sequence[Case], *, workers: int, reduce: Reduce | None = None, start_method: str | None = None,
@@ -99,24 +103,30 @@ def iter_pool(cases: Sequence[Case], *, workers: int, reduce: Reduce | None = No
     try:
         while pending:
             _dispatch(pool, queue, cases, attempts)
-            busy = [w for w in pool if w.task is not None]
+            busy = [w for w in pool if w.tasks]
             ready = set(wait([w.conn for w in busy] + [w.process.sentinel for w in busy]))
             finished = []
             for k, w in enumerate(pool):
-                if w.task is None or (w.conn not in ready and w.process.sentinel not in ready):
+                if not w.tasks or (w.conn not in ready and w.process.sentinel not in ready):
                     continue
-                i = w.task[0]
-                message = None
                 if w.conn in ready:
                     try:
-                        message = w.conn.recv()
+                        while w.tasks and w.conn.poll():  # every answer already there
+                            message = w.conn.recv()
+                            i = w.tasks.popleft()  # answers come in the order the cases were sent
+                            finished.append(Outcome(i, message[1], message[2], attempts[i]))
+                        continue
                     except (EOFError, OSError):
-                        message = None
-                w.task = None
-                if message is not None:
-                    finished.append(Outcome(i, message[1], message[2], attempts[i]))
-                    continue
-                # the worker died with case i: replace it, retry the case once
+                        pass
+                    if w.process.is_alive() or not w.tasks:
+                        continue
+                # the worker died running its oldest case: replace it, retry that case once;
+                # the ones queued behind it never started and go back as they were
+                i = w.tasks.popleft()
+                for j in reversed(w.tasks):
+                    attempts[j] -= 1
+                    queue.appendleft(j)
+                w.tasks.clear()
                 code = w.process.exitcode
                 w.stop(now=True)
                 pool[k] = _Worker(ctx, reduce, registrations)

@@ -48,21 +48,24 @@ def cones_hit(x, y, yaw, cone_x, cone_y, *, length: float, width: float, front_f
     reach = math.hypot(max(front_from_cg, length - front_from_cg), 0.5 * width)
     order = np.argsort(px, kind="stable")  # poses by x: each cone looks only at those within reach in x
     sorted_x = px[order]
-    for j in range(cx.size):
-        lo, hi = np.searchsorted(sorted_x, cx[j] - reach, "left"), np.searchsorted(sorted_x, cx[j] + reach, "right")
-        if lo >= hi:
-            continue
-        sel = order[lo:hi]
-        dx = cx[j] - px[sel]
-        dy = cy[j] - py[sel]
-        near = dx * dx + dy * dy <= reach * reach
-        if not np.any(near):
-            continue
-        c, s = np.cos(pyaw[sel][near]), np.sin(pyaw[sel][near])
-        lon = c * dx[near] + s * dy[near]  # cone in body axes
-        lat = -s * dx[near] + c * dy[near]
-        inside = (lon <= front_from_cg) & (lon >= front_from_cg - length) & (np.abs(lat) <= 0.5 * width)
-        hit[j] = bool(np.any(inside))
+    lo = np.searchsorted(sorted_x, cx - reach, "left")
+    hi = np.searchsorted(sorted_x, cx + reach, "right")
+    count = np.maximum(hi - lo, 0)
+    if not count.any():
+        return hit
+    # every (cone, pose) pair within reach in x, flattened: cone ids and pose indices
+    cone = np.repeat(np.arange(cx.size), count)
+    offset = np.arange(cone.size) - np.repeat(np.cumsum(count) - count, count)
+    pose = order[np.repeat(lo, count) + offset]
+    dx = cx[cone] - px[pose]
+    dy = cy[cone] - py[pose]
+    near = dx * dx + dy * dy <= reach * reach
+    cone, pose, dx, dy = cone[near], pose[near], dx[near], dy[near]
+    c, s = np.cos(pyaw[pose]), np.sin(pyaw[pose])
+    lon = c * dx + s * dy  # cone in body axes
+    lat = -s * dx + c * dy
+    inside = (lon <= front_from_cg) & (lon >= front_from_cg - length) & (np.abs(lat) <= 0.5 * width)
+    hit[cone[inside]] = True
     return hit
 
 

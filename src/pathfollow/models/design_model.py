@@ -79,6 +79,15 @@ def symbolic_derivatives(c, speed, beta, yaw_rate, steer):
     return eq1_rates(c[0], c[1], c[2], c[3], c[4], c[5], speed, beta, yaw_rate, steer)
 
 
+def lateral_velocity_terms(c: DesignCoefficients) -> tuple[float, float, float, float, float, float]:
+    """The speed-independent factors of :func:`lateral_velocity_coefficients`:
+    (a11*V, a12_model*V, b1, a21*V, a22*V, b2) with a12 = a12_model*V/V - V; a per-sample
+    caller (the observer) computes them once and divides by the speed itself."""
+    m, iz, lf, lr, cf, cr = c
+    diff = lf * cf - lr * cr
+    return -(cf + cr) / m, -diff / m, cf / m, -diff / iz, -(lf * lf * cf + lr * lr * cr) / iz, lf * cf / iz
+
+
 def lateral_velocity_coefficients(c: DesignCoefficients, speed: float) -> tuple[float, float, float, float, float, float]:
     """Eq. 1 with the lateral velocity vy = speed*beta as state (small angles):
     vy_dot = a11 vy + a12 r + b1 delta, r_dot = a21 vy + a22 r + b2 delta.
@@ -86,16 +95,9 @@ def lateral_velocity_coefficients(c: DesignCoefficients, speed: float) -> tuple[
     Returns (a11, a12, b1, a21, a22, b2); then the lateral acceleration is
     ay = vy_dot + speed*r = a11 vy + (a12 + speed) r + b1 delta.
     """
-    m, iz, lf, lr, cf, cr = c
-    diff = lf * cf - lr * cr
-    return (
-        -(cf + cr) / (m * speed),
-        -diff / (m * speed) - speed,
-        cf / m,
-        -diff / (iz * speed),
-        -(lf * lf * cf + lr * lr * cr) / (iz * speed),
-        lf * cf / iz,
-    )
+    n11, n12, b1, n21, n22, b2 = lateral_velocity_terms(c)
+    inv = 1.0 / speed
+    return n11 * inv, n12 * inv - speed, b1, n21 * inv, n22 * inv, b2
 
 
 def state_matrices(c: DesignCoefficients, speed: float) -> tuple[np.ndarray, np.ndarray]:

@@ -38,6 +38,7 @@ import types
 import numpy as np
 from numba import njit
 
+from pathfollow.models import elementary
 from pathfollow.params import magic_formula as mf
 
 # fast-math without the no-NaN/no-inf assumptions: a blown-up state must stay visible
@@ -93,14 +94,19 @@ def _compiled(fn):
     return njit( fastmath=FASTMATH, error_model="numpy", inline="always")(fn)
 
 
-def _compiled_with_unit_curve(fn):
-    # the same formula with the compiled unit curve as its global (magic_formula imports no numba)
-    scope = {**fn.__globals__, "unit_curve": _unit_curve}
+def _compiled_with(fn, **globals_):
+    # the same formula with compiled globals in place of Python ones (magic_formula imports no numba)
+    scope = {**fn.__globals__, **globals_}
     return _compiled(types.FunctionType(fn.__code__, scope, fn.__name__, fn.__defaults__))
 
 
-# the formulas of pathfollow.params.magic_formula, compiled for the plants
-_unit_curve = _compiled(mf.unit_curve)
+def _compiled_with_unit_curve(fn):
+    return _compiled_with(fn, unit_curve=_unit_curve)
+
+
+# the formulas of pathfollow.params.magic_formula, compiled for the plants; the unit curve's
+# math.atan and math.sin are the inlined ones of models/elementary.py (within 1 ulp of libm)
+_unit_curve = _compiled_with(mf.unit_curve, math=elementary)
 _load_change = _compiled(mf.load_change)
 _cornering_stiffness = _compiled(mf.cornering_stiffness)
 _slip_stiffness = _compiled(mf.slip_stiffness)

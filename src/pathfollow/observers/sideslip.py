@@ -55,10 +55,6 @@ class SuperTwistingObserverParams(Params):
     min_speed: float = param(1.0, "m/s", "floor on |vx| in the model's 1/vx terms", positive)
 
 
-def _sign(x: float) -> float:
-    return 1.0 if x > 0.0 else (-1.0 if x < 0.0 else 0.0)
-
-
 class SuperTwistingSideslipObserver(SideslipObserver):
     name = "sto"
     params_type = SuperTwistingObserverParams
@@ -66,7 +62,10 @@ class SuperTwistingSideslipObserver(SideslipObserver):
     def reset(self, context) -> None:
         super().reset(context)
         self._coefficients = design_model.coefficients(context.vehicle)
+        self._terms = design_model.lateral_velocity_terms(self._coefficients)
         self._dt = context.control_dt
+        p = self.params
+        self._gains = (p.k1, p.k2, p.ay_gain, p.min_speed)
         self._vy = 0.0
         self._r = 0.0
         self._beta = 0.0
@@ -79,8 +78,10 @@ class SuperTwistingSideslipObserver(SideslipObserver):
         return (self._vy, self._r)
 
     def update(self, m) -> float:
-        p = self.params
-        v = max(abs(m.vx), p.min_speed)
+        k1, k2, gamma, min_speed = self._gains
+        v = abs(m.vx)
+        if v < min_speed:
+            v = min_speed
         if not (v < 1e9):  # non-finite or absurd speed: hold the estimate
             return self._beta
         if not m.t > self._t:  # a held (lost) sample carries no new information: hold the estimate
@@ -91,18 +92,20 @@ class SuperTwistingSideslipObserver(SideslipObserver):
         if not self._started:
             self._r = r
             self._started = True
-        a11, a12, b1, a21, a22, b2 = design_model.lateral_velocity_coefficients(self._coefficients, v)
+        # eq. 1 in vy (design_model.lateral_velocity_coefficients, its speed-free factors kept from reset)
+        n11, n12, b1, n21, n22, b2 = self._terms
+        inv_v = 1.0 / v
+        a11, a12, a21, a22 = n11 * inv_v, n12 * inv_v - v, n21 * inv_v, n22 * inv_v
         dt = self._dt
         e_r = r - self._r
-        sgn = _sign(e_r)
+        sgn = 1.0 if e_r > 0.0 else (-1.0 if e_r < 0.0 else 0.0)
         vy = self._vy
         # yaw-rate channel (explicit: the measured r is used in a22*r)
-        r_hat = self._r + dt * (a21 * vy + a22 * r + b2 * delta + p.k1 * math.sqrt(abs(e_r)) * sgn)
+        r_hat = self._r + dt * (a21 * vy + a22 * r + b2 * delta + k1 * math.sqrt(abs(e_r)) * sgn)
         # vy channel: STA injection scaled by 1/a21, ay pseudo-measurement, stiff terms implicit
-        inj = p.k2 / a21 * sgn if a21 != 0.0 else 0.0
+        inj = k2 / a21 * sgn if a21 != 0.0 else 0.0
         ay_hat = a11 * vy + (a12 + v) * r + b1 * delta
         vy_pm = vy + (m.ay - ay_hat) / a11
-        gamma = p.ay_gain
         # (vy_new - vy)/dt = a11*vy_new + a12 r + b1 delta + inj + gamma*(vy_pm - vy_new)
         vy_new = (vy + dt * (a12 * r + b1 * delta + inj + gamma * vy_pm)) / (1.0 - dt * a11 + dt * gamma)
         if vy_new == vy_new and r_hat == r_hat and abs(vy_new) < 1e6 and abs(r_hat) < 1e6:

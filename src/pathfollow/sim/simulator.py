@@ -274,8 +274,10 @@ def _loop(run: _Run, ends: _Ends, controller: Controller, observer, faults: tupl
             for f in faults:
                 m = f.measurement(m)
         beta_est = observer.update(m) if observer is not None else o[i_beta]
-        if not use_true_beta:
-            m = m._replace(beta=beta_est)
+        if not use_true_beta:  # (a list round trip: a third of namedtuple._replace's cost)
+            fields = list(m)
+            fields[i_beta] = beta_est
+            m = new_tuple(Measurement, fields)
         t0 = perf()
         cmd = compute(m)
         step_us = (perf() - t0) * 1e-3
