@@ -17,6 +17,9 @@ Command
     after one period (:func:`pathfollow.controllers.mpc_lag.lag_command`),
     clipped to +-max_steer_angle.
 
+Latency (``MPCParams.latency`` > 0, opt-in): the measurement is first rolled forward over
+the latency under the commands issued meanwhile (:mod:`pathfollow.controllers.mpc_latency`).
+
 Fallback (never fatal): when the solver fails (exception, non-convergence,
 non-finite result, time-out) the controller applies the previous plan shifted
 by one control period while it still covers the next sample; then a safe law:
@@ -36,6 +39,7 @@ import numpy as np
 
 from pathfollow.controllers.base import ControlContext, Controller, Measurement
 from pathfollow.controllers.mpc_lag import lag_command
+from pathfollow.controllers.mpc_latency import LatencyPredictor
 from pathfollow.controllers.mpc_ocp import IX_DELTA, NU, NX, coefficient_vector, weight_vector
 from pathfollow.controllers.mpc_params import MPCParams
 from pathfollow.controllers.mpc_measurement_filter import KinematicStateFilter
@@ -82,6 +86,8 @@ class MPCBase(Controller):
         if p.max_planned_steer_rate > 0.0:
             self._max_rate = min(self._max_rate, float(p.max_planned_steer_rate))
         self._last_cmd: float | None = None
+        self._latency = LatencyPredictor(round(p.latency / context.control_dt), context.control_dt, self._coefficients, context.path.curvature_at,
+                                         self._max_rate, self._max_angle, float(context.vehicle.steering_time_constant), p.min_speed)
         self._filter = KinematicStateFilter(p.filter_time_lateral, p.filter_time_heading, p.filter_time_sideslip, p.min_speed)
         self._plan: Plan | None = None
         self._failures = 0
@@ -253,6 +259,7 @@ class MPCBase(Controller):
         context = self.context  # RuntimeError before reset()
         t0 = time.perf_counter()
         self._steps += 1
+        m = self._latency.predict(m)  # with a known latency: the car now, not as measured
         x0 = self.measured_state(m)
         v, kappa, dt = self.preview(m)
         pvec = self.parameter_vector(v, kappa, dt, float(x0[0]))
@@ -314,6 +321,7 @@ class MPCBase(Controller):
         self._solve_times.append(solve_us)
         self._diag = (solve_us, float(iters), float(status), float(cost))
         self._last_cmd = cmd
+        self._latency.record(cmd)
         return cmd
 
     @staticmethod

@@ -38,6 +38,7 @@ class MPCParams(Params):
     filter_time_lateral: float = param(0.1, "s", "time constant of the kinematic complementary filter on the measured lateral error (mpc_measurement_filter); 0: unfiltered", non_negative)
     filter_time_heading: float = param(0.1, "s", "same, heading error", non_negative)
     filter_time_sideslip: float = param(10.0, "s", "same, sideslip: beta is integrated from the kinematics (beta' = ay/v - r) and pulled towards the observer's estimate with this time constant, so its model-mismatch bias barely enters (tuned on curvy, paper-notes 9.1)", non_negative)
+    latency: float = param(0.0, "s", "measurement latency the plan compensates (rounded to control periods): the measured state is rolled forward this long under the commands issued meanwhile (mpc_latency, a Smith-predictor step); 0: none", non_negative)
     steer_from_command: bool = param(True, "-", "without a modelled actuator lag, start the plan (and the command's rate clip) from the previous command instead of the measured steer: identical for the ideal rate-limited actuator, robust to an unmodelled lag or a stale steer reading", boolean)
 
     # the cost weights (parameters of the compiled solver: no recompilation per trial); horizon and timing stay fixed

@@ -57,7 +57,6 @@ class Case:
     scenario_params: dict[str, Any] = _field(kind=MAPPING, factory=dict, doc="scenario parameters by the preset's names (speed_kmh, radius_m...)")
     path_file: str | None = _field(None, kind=NAME, doc="reference path CSV: x, y and v_mps (m/s) or v_kmh (km/h); or a CommonRoad scenario XML with lanelets")
     lanelets: tuple[int, ...] = _field(kind=SPECS, factory=tuple, doc="CommonRoad lanelet IDs whose centre line the path follows (path_file a scenario XML)")
-    path_file: str | None = _field(None, kind=NAME, doc="reference path CSV: x, y and v_mps (m/s) or v_kmh (km/h)")
     cones_file: str | None = _field(None, kind=NAME, doc="cones CSV (x, y, side, gate, section) for a path file")
     path_smoothing: float | None = _field(None, kind=NUMBER, unit="m", doc="smooth the path, moving it at most this far (None: as given)")
     speed: float | None = _field(None, kind=NUMBER, unit="m/s", doc="constant speed replacing the path file's profile", spec_key="speed_kmh")

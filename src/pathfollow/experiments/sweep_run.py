@@ -25,7 +25,6 @@ import functools
 import json
 import math
 import os
-import tempfile
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
@@ -35,8 +34,6 @@ from pathfollow.metrics.registry import view
 
 SCALAR_METRICS = view("sweep")  # the metrics of the tables, declared in metrics/registry.py
 TIMING_METRICS = ("step_time_median_us", "step_time_p99_us")  # wall-clock figures: differ between runs
-_UMASK = os.umask(0)
-os.umask(_UMASK)
 FIXED_COLUMNS = ("case_id", "metric", "value", "status", "controller", "case", "error", "wall_s")
 PACK_NAME = "cases.jsonl.gz"  # a finished sweep's records in one file (pack=True)
 
@@ -97,15 +94,20 @@ def _commit(path: Path, record: dict[str, Any]) -> None:
     """
     from pathfollow.io import clean_json
 
-    text = json.dumps(clean_json(record), allow_nan=False) + "\n"  # no indent: the C encoder, 10x faster
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:  # most records are plain JSON already: skip the recursive copy
+        text = json.dumps(record, allow_nan=False) + "\n"  # no indent: the C encoder, 10x faster
+    except (TypeError, ValueError):  # numpy integers, NaN or inf somewhere
+        text = json.dumps(clean_json(record), allow_nan=False) + "\n"
+    # one writer per process and folder (the sweep's parent): a fixed temporary name, created
+    # with the usual mode of new files; a leftover of a killed run is replaced
+    tmp = path.parent / f".{path.name}.{os.getpid()}.tmp"
     try:
-        os.fchmod(fd, 0o666 & ~_UMASK)  # the usual mode of new files, not mkstemp's 0600
+        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o666)
         with os.fdopen(fd, "w", encoding="utf-8") as fh:
             fh.write(text)
         os.replace(tmp, path)
     except BaseException:
-        Path(tmp).unlink(missing_ok=True)
+        tmp.unlink(missing_ok=True)
         raise
 
 

@@ -50,8 +50,10 @@ import math
 import numpy as np
 from numba import njit
 
-# fast-math without the no-NaN/no-inf assumptions: a blown-up state must stay visible
-FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
+# fast-math without the no-NaN/no-inf assumptions (a blown-up state must stay visible) and
+# without reassociation, which let a kernel compiled in this process and the same kernel
+# loaded from numba's disk cache differ in the last bits (then amplified by the MPC)
+FASTMATH = {"nsz", "arcp", "contract", "afn"}
 
 from pathfollow.models.base import SPEED_TARGET, STEER, ModelTags, VehicleModel
 from pathfollow.models.tyres import N_TIRE, T_RELAXATION_LATERAL, T_RELAXATION_LONGITUDINAL, combined_forces, pack_tire

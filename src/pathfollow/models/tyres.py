@@ -41,8 +41,10 @@ from numba import njit
 from pathfollow.models import elementary
 from pathfollow.params import magic_formula as mf
 
-# fast-math without the no-NaN/no-inf assumptions: a blown-up state must stay visible
-FASTMATH = {"nsz", "arcp", "contract", "afn", "reassoc"}
+# fast-math without the no-NaN/no-inf assumptions (a blown-up state must stay visible) and
+# without reassociation, which let a kernel compiled in this process and the same kernel
+# loaded from numba's disk cache differ in the last bits (then amplified by the MPC)
+FASTMATH = {"nsz", "arcp", "contract", "afn"}
 
 T_NOMINAL_LOAD = 0
 T_LAT_SHAPE = 1  # pCy1
