@@ -13,9 +13,10 @@ Targets (issue 12): 1,000 cases in <= 15 s, overhead <= 10 %.
 
 On a shared machine wall times stretch with the load (printed), so the same overhead is also
 given in CPU time, which the load hardly changes: the CPU time of the whole sweep (this
-process and its workers) against the simulator's CPU time per case, measured on every 25th
+process and its workers) against the simulator's CPU time per case, measured on every 13th
 case run again alone in this process (workers = the case's building, simulating, scoring and
-transfer; parent = dispatch, commits and the tables).
+transfer; parent = dispatch, commits and the tables). Every 13th, not every 10th: the speed axis
+has 10 values and is the innermost, so every 10th case was always the slowest speed.
 
     PYTHONPATH=src nice python benchmarks/bench_sweep.py [--workers 2] [--cases 1000]
 """

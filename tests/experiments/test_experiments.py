@@ -68,7 +68,6 @@ RECORDED = Path(__file__).resolve().parents[2] / "docs" / "data" / "reproduce-re
 # the tables of the full run that docs/reproduce-results.md is rendered from (tests/reports/test_docs.py
 # holds the document to them); recorded with every digit, compared to 1e-3 relative as before
 RECORDED_RTOL = 1e-3
-MPC_RTOL = 5e-2
 _RECORDED_FILES = {"Table III": "table3.csv", "Table IV": "table4.csv", "Table V": "table5.csv"}
 
 
@@ -96,16 +95,15 @@ def check_against_recorded_run(t3, t4, t5):
         where = f"table4 {row['reading']}/{row['controller']}"
         assert row["status"] == ref["status"], where
         assert row["cone_hits"] == ref["cone_hits"], where
-        # the MPC's closed loop is not bit-reproducible between processes (seen in CI on dlc-120: IWPEI
-        # 4.2923 and steer TV 0.0658 against the recorded 4.2991 % and 0.0645; the closing note of 0.3.0
-        # lists it as open): its rows are held to 5 %, every other to the table's 1e-3
-        rtol = MPC_RTOL if row["controller"] == "mpc" else RECORDED_RTOL
+        # the MPC's rows too: its closed loop differed between processes (up to 2 % in steer TV) while
+        # the plant was compiled with fast-math reassociation (a fresh kernel and the cached one differed
+        # in the last bits); without it every process gives the same numbers
+        rtol = RECORDED_RTOL
         for col in ("iwpei_pct", "max_abs_lateral_error_m", "rms_lateral_error_m", "steer_tv_per_s"):
             assert row[col] == pytest.approx(ref[col], rel=rtol), f"{where} {col}"
     # Table III: the first 30 s of the recorded runs. A run that completed the course completes its
     # prefix, with at most the same peak error; one that left the path in the first 30 s left it the
-    # same way, at the first sample past the 2 m limit (the recorded eq14/sta row, 2.019 m, is not what
-    # the code at the recording commit gives, 2.027 m: so no closer check of those rows here)
+    # same way, at the first sample past the 2 m limit
     full3 = _by_run(recorded_table("Table III"), "reading", "controller")
     assert len(t3) == len(full3) == N_ROWS
     for _, row in t3.iterrows():
@@ -118,7 +116,9 @@ def check_against_recorded_run(t3, t4, t5):
             assert ref["status"] == "off-path", where
             assert 2.0 < row["max_abs_lateral_error_m"] < 2.1, where
         else:
-            assert row["status"] == "completed" and ref["status"] != "completed", where  # failed after 30 s
+            # spun (or another failure) in the full run: the prefix completes when that came after 30 s,
+            # or fails the same way when it came within them
+            assert row["status"] in ("completed", ref["status"]), where
     # Table V: four of the six plants; a plant's status does not depend on the others
     full5 = _by_run(recorded_table("Table V"), "reading", "scenario", "controller")
     assert set(t5["scenario"]) == {"dlc-120"}

@@ -10,20 +10,19 @@ from pathfollow.params import magic_formula as mf
 from pathfollow.params.tyres import TIRE_A, TIRE_B
 
 
-@njit
-def _atan_all(xs):
-    out = np.empty_like(xs)
-    for i in range(xs.size):
-        out[i] = elementary.atan(xs[i])
-    return out
+def _elementwise(fn):
+    """``fn`` applied to each element in compiled code (the inlined form the plant uses)."""
+    @njit
+    def apply(xs):
+        out = np.empty_like(xs)
+        for i in range(xs.size):
+            out[i] = fn(xs[i])
+        return out
+    return apply
 
 
-@njit
-def _sin_all(xs):
-    out = np.empty_like(xs)
-    for i in range(xs.size):
-        out[i] = elementary.sin(xs[i])
-    return out
+_atan_all = _elementwise(elementary.atan)
+_sin_all = _elementwise(elementary.sin)
 
 
 def _ulps(got, ref):

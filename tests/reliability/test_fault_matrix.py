@@ -74,7 +74,9 @@ def test_small_matrix_rows_and_markdown(tmp_path, monkeypatch):
         return real(case)
 
     monkeypatch.setattr(executor, "run_case", flaky)
-    base = Case(sim=SimConfig(duration=1.0))
+    # (off the path at the start: on the straight first second of dlc-120 a car that starts on the
+    # path stays exactly on it, and IWPEI's normalisers are then zero: undefined)
+    base = Case(sim=SimConfig(duration=1.0, initial_offset=0.3))
     outputs = []
     seen = []
     rows = fault_matrix(["pure-pursuit", "stanley"], ["none", "delay", "dropout"], "dlc-120", workers=1,
