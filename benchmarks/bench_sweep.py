@@ -5,7 +5,8 @@ same code as `pathfollow sweep` (execute_sweep: a fresh output folder, every cas
 committed as it finishes, results.parquet at the end) on the local process pool.
 
 Printed: the sweep's wall time from the call to the written tables; the cases' own
-simulation time (the simulator's wall time per case, summed); the time the workers spent
+simulation time (the wall time of each case's simulator call, summed: the controller's and
+observer's set-up, the loop and the trace's assembly; the loop alone is printed beside it); the time the workers spent
 per case (building the case, simulating, scoring); and the overhead,
     overhead = (workers x wall time - simulation time) / simulation time,
 i.e. everything that is not simulating, on every core, against the simulation itself.
@@ -40,7 +41,7 @@ from pathfollow.experiments.sweep_run import execute_sweep
 
 
 def sim_wall(output) -> dict[str, float]:
-    return {"sim_wall_s": output.metrics["wall_time_s"]}
+    return {"sim_wall_s": output.result.call_wall_time_s, "loop_wall_s": output.metrics["wall_time_s"]}
 
 
 def _cpu() -> tuple[float, float]:
@@ -84,7 +85,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         c0, t1 = _cpu(), time.perf_counter()
         report = execute_sweep(Path(tmp), [p.case for p in points], values=[p.values for p in points], workers=args.workers,
-                               metrics_of=sim_wall, extra_metrics=("sim_wall_s",))
+                               metrics_of=sim_wall, extra_metrics=("sim_wall_s", "loop_wall_s"))
         wall, c1 = time.perf_counter() - t1, _cpu()
         table = report.table
     parent_cpu, worker_cpu = c1[0] - c0[0], c1[1] - c0[1]
@@ -92,6 +93,7 @@ def main() -> None:
     sim_cpu = simulation_cpu([p.case for p in points[::13]]) * len(points)
     per_case = table.drop_duplicates("case_id")
     sim = float(table[table["metric"] == "sim_wall_s"]["value"].sum())
+    loop = float(table[table["metric"] == "loop_wall_s"]["value"].sum())
     worker = float(per_case["wall_s"].sum())
     n = len(points)
     overhead = (args.workers * wall - sim) / sim
@@ -100,10 +102,12 @@ def main() -> None:
     print(f"statuses: {report.status_counts()}")
     print(f"plan and validation of every case: {t_plan:.2f} s")
     print(f"sweep wall time: {wall:.2f} s ({n / wall:.1f} cases/s; target 1,000 cases <= 15 s)")
-    print(f"simulation time (sum over cases): {sim:.2f} s = {1e3 * sim / n:.1f} ms per case")
+    print(f"simulation time (sum over cases of the simulator's call: set-up, loop, trace): {sim:.2f} s = {1e3 * sim / n:.1f} ms per case"
+          f" (the loop alone {1e3 * loop / n:.1f} ms)")
     print(f"worker time per case (build + simulate + score): {1e3 * worker / n:.1f} ms; outside the simulator {1e3 * (worker - sim) / n:.1f} ms")
     print(f"dispatch and commit (workers x wall - worker time): {1e3 * (args.workers * wall - worker) / n:.1f} ms per case")
-    print(f"overhead: (workers x wall - simulation) / simulation = {100 * overhead:.1f} % (target <= 10 %)")
+    print(f"overhead: (workers x wall - simulation) / simulation = {100 * overhead:.1f} % (target <= 10 %);"
+          f" against the loop alone {100 * (args.workers * wall - loop) / loop:.1f} %")
     print(f"best possible wall time at zero overhead: {sim / args.workers:.2f} s")
     print(f"CPU time of the sweep: {cpu:.2f} s (workers {worker_cpu:.2f} s, parent: dispatch, commits, tables {parent_cpu:.2f} s)")
     print(f"simulator CPU time (every 13th case again alone, x {len(points)}): {sim_cpu:.2f} s = {1e3 * sim_cpu / len(points):.1f} ms per case")

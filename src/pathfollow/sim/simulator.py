@@ -55,6 +55,7 @@ class SimResult:
     fault_log: list[str] = dataclasses.field(default_factory=list)
     trace_file: str | None = None  # where the full trace was streamed (then ``columns`` holds only the kept ones)
     recorded_samples: int = 0
+    call_wall_time_s: float = 0.0  # the whole simulate() call: set-up, loop (wall_time_s) and trace assembly
 
     @property
     def completed(self) -> bool:
@@ -201,6 +202,7 @@ def simulate(
     ``keep_columns`` the result then holds only those columns in memory (the metrics'
     inputs), so a long run's memory is a few columns, not the whole trace.
     """
+    call0 = time.perf_counter()
     faults = _check_arguments(path, controller, plant, config, observer, nominal_vehicle, faults, trace_sink, keep_columns)
     run = _set_up(path, controller, plant, config, observer, nominal_vehicle, faults)
     ends = _end_conditions(path, config, run.speed0)
@@ -221,6 +223,7 @@ def simulate(
     result = _result(status, message, buffer.columns(), wall, controller, faults)
     result.sim_time_s, result.recorded_samples = buffer.last_t, buffer.samples
     result.trace_file = str(getattr(trace_sink, "path", "")) or None if trace_sink is not None else None
+    result.call_wall_time_s = time.perf_counter() - call0
     return result
 
 
