@@ -17,6 +17,9 @@ Command
     after one period (:func:`pathfollow.controllers.mpc_lag.lag_command`),
     clipped to +-max_steer_angle.
 
+Unmodelled lag (``MPCParams.estimate_actuator_lag``, on by default): the lag is estimated online
+(:class:`pathfollow.controllers.mpc_lag.ActuatorLagEstimator`) and inverted as above.
+
 Latency (``MPCParams.latency`` > 0, opt-in): the measurement is first rolled forward over
 the latency under the commands issued meanwhile (:mod:`pathfollow.controllers.mpc_latency`).
 
@@ -38,7 +41,7 @@ from typing import Any
 import numpy as np
 
 from pathfollow.controllers.base import ControlContext, Controller, Measurement
-from pathfollow.controllers.mpc_lag import lag_command
+from pathfollow.controllers.mpc_lag import ActuatorLagEstimator, lag_command
 from pathfollow.controllers.mpc_latency import LatencyPredictor
 from pathfollow.controllers.mpc_ocp import IX_DELTA, NU, NX, coefficient_vector, weight_vector
 from pathfollow.controllers.mpc_params import MPCParams
@@ -46,6 +49,8 @@ from pathfollow.controllers.mpc_measurement_filter import KinematicStateFilter
 from pathfollow.models import design_model
 
 BIG = 1e20
+
+LAG_MIN_STEP = 1e-4  # rad: a command this far from the applied steer excites the lag estimate
 
 STATUS_OK = 0
 STATUS_SHIFT = 1
@@ -88,6 +93,10 @@ class MPCBase(Controller):
         self._last_cmd: float | None = None
         self._latency = LatencyPredictor(round(p.latency / context.control_dt), context.control_dt, self._coefficients, context.path.curvature_at,
                                          self._max_rate, self._max_angle, float(context.vehicle.steering_time_constant), p.min_speed)
+        self._design_tau = float(context.vehicle.steering_time_constant)
+        self._lag_estimator = (ActuatorLagEstimator(context.control_dt, self._max_rate, LAG_MIN_STEP, p.lag_estimator_memory)
+                               if p.estimate_actuator_lag and not self._design_tau > 0.0 else None)
+        self._tau = self._design_tau
         self._filter = KinematicStateFilter(p.filter_time_lateral, p.filter_time_heading, p.filter_time_sideslip, p.min_speed)
         self._plan: Plan | None = None
         self._failures = 0
@@ -235,7 +244,7 @@ class MPCBase(Controller):
         modelled lag) the previous command, which the ideal eq. 14 actuator has reached."""
         amax = self._max_angle
         steer = m.steer
-        if self._last_cmd is not None and self.params.steer_from_command and not float(self.context.vehicle.steering_time_constant) > 0.0:
+        if self._last_cmd is not None and self.params.steer_from_command and not self._tau > 0.0:
             steer = self._last_cmd
         return min(max(steer, -amax), amax) if math.isfinite(steer) else 0.0
 
@@ -256,9 +265,11 @@ class MPCBase(Controller):
         return lag_command(target, m.steer, self.context.control_dt, self._max_rate, self._max_angle, tau)
 
     def compute(self, m: Measurement) -> float:
-        context = self.context  # RuntimeError before reset()
+        self.context  # RuntimeError before reset()
         t0 = time.perf_counter()
         self._steps += 1
+        if self._lag_estimator is not None:  # from the measurement as it came, before any prediction
+            self._tau = self._lag_estimator.update(m.steer, self._last_cmd)
         m = self._latency.predict(m)  # with a known latency: the car now, not as measured
         x0 = self.measured_state(m)
         v, kappa, dt = self.preview(m)
@@ -305,7 +316,7 @@ class MPCBase(Controller):
                 status = STATUS_SAFE
                 self._fallback_safe += 1
             cost = float("nan")
-        tau = float(context.vehicle.steering_time_constant)
+        tau = self._tau
         if not math.isfinite(cmd):
             cmd = float(x0[IX_DELTA]) if math.isfinite(x0[IX_DELTA]) else 0.0
         if tau > 0.0:

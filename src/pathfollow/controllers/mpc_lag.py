@@ -47,3 +47,40 @@ def lag_command(target: float, applied_steer: float, period: float, max_rate: fl
         g = 0.5 * (lo + hi) + tau * R
     cmd = d0 + sgn * g
     return min(max(cmd, -amax), amax)
+
+
+class ActuatorLagEstimator:
+    """Online estimate of an unmodelled first-order steering lag (``MPCParams.estimate_actuator_lag``).
+
+    Between two samples the actuator of eq. 14 with a lag tau takes the applied steer from
+    delta_0 towards the command c as delta_1 - c = a (delta_0 - c), a = exp(-T/tau), as long
+    as it does not slew at the rate limit (an ideal actuator, tau = 0, reaches c: a = 0).
+    With x = delta_0 - c and y = delta_1 - c, a is estimated by exponentially weighted least
+    squares a = sum(w y x) / sum(w x^2) over the samples that excite it (|x| >= ``min_step``)
+    and did not slew (|delta_1 - delta_0| < 0.95 R T), with forgetting time ``memory``;
+    tau = -T / ln(a), 0 while a <= exp(-T/0.005) (a lag below 5 ms is no lag at this period).
+    Measured signals only: the previous command, and the applied steer then and now.
+    """
+
+    def __init__(self, period: float, max_rate: float, min_step: float, memory: float) -> None:
+        self.period, self.max_rate, self.min_step = float(period), float(max_rate), float(min_step)
+        self.forget = 1.0 - self.period / memory if memory > self.period else 0.5
+        self.sxy = 0.0
+        self.sxx = 0.0
+        self.tau = 0.0
+        self._last_steer: float | None = None  # the applied steer of the previous sample
+
+    def update(self, applied_steer: float, previous_command: float | None) -> float:
+        """The estimate after this sample's applied steer (``previous_command``: what was sent last)."""
+        delta0 = self._last_steer
+        if delta0 is not None and previous_command is not None and math.isfinite(applied_steer) and math.isfinite(previous_command):
+            command = previous_command
+            x, y = delta0 - command, applied_steer - command
+            if abs(x) >= self.min_step and abs(applied_steer - delta0) < 0.95 * self.max_rate * self.period:
+                self.sxy = self.forget * self.sxy + x * y
+                self.sxx = self.forget * self.sxx + x * x
+                a = self.sxy / self.sxx
+                floor = math.exp(-self.period / 0.005)
+                self.tau = -self.period / math.log(a) if floor < a < 1.0 else (0.0 if a <= floor else self.tau)
+        self._last_steer = applied_steer if math.isfinite(applied_steer) else None
+        return self.tau

@@ -39,6 +39,8 @@ class MPCParams(Params):
     filter_time_heading: float = param(0.1, "s", "same, heading error", non_negative)
     filter_time_sideslip: float = param(10.0, "s", "same, sideslip: beta is integrated from the kinematics (beta' = ay/v - r) and pulled towards the observer's estimate with this time constant, so its model-mismatch bias barely enters (tuned on curvy, paper-notes 9.1)", non_negative)
     latency: float = param(0.0, "s", "measurement latency the plan compensates (rounded to control periods): the measured state is rolled forward this long under the commands issued meanwhile (mpc_latency, a Smith-predictor step); 0: none", non_negative)
+    estimate_actuator_lag: bool = param(True, "-", "estimate an unmodelled first-order steering lag online from the applied steer's response to the commands (mpc_lag.ActuatorLagEstimator) and invert it like a modelled one (with an ideal actuator the estimate stays 0 and nothing changes); the design vehicle's steering_time_constant, when > 0, takes precedence", boolean)
+    lag_estimator_memory: float = param(1.0, "s", "forgetting time of the lag estimate; rule: a few steering movements, long against the 10 ms period", positive)
     steer_from_command: bool = param(True, "-", "without a modelled actuator lag, start the plan (and the command's rate clip) from the previous command instead of the measured steer: identical for the ideal rate-limited actuator, robust to an unmodelled lag or a stale steer reading", boolean)
 
     # the cost weights (parameters of the compiled solver: no recompilation per trial); horizon and timing stay fixed
