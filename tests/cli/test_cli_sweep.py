@@ -61,14 +61,45 @@ def _summary(out: str) -> tuple[int, int]:
     return int(m.group(2)), int(m.group(3))
 
 
+def _children(pid: int) -> list[int]:
+    """Process IDs whose parent is ``pid`` (Linux /proc)."""
+    found = []
+    for entry in Path("/proc").iterdir():
+        if entry.name.isdigit():
+            try:
+                fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
+            except OSError:
+                continue
+            if int(fields[1]) == pid:
+                found.append(int(entry.name))
+    return found
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = (Path("/proc") / str(pid) / "stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"  # a zombie has exited (its new parent has not reaped it yet)
+
+
 def test_kill_9_then_rerun_computes_only_the_rest_and_gives_the_same_table(tmp_path, capsys):
     plan = _plan(tmp_path, duration=5.0)
     assert main(["sweep", str(plan), "--out", str(tmp_path / "whole"), "--workers", "2"]) == 0
     assert _summary(capsys.readouterr().out) == (130, 0)
     with _spawn(plan, "--out", tmp_path / "killed", "--workers", "2") as proc:
         reported = _wait_reported(proc, 40)
+        workers = _children(proc.pid)
         proc.send_signal(signal.SIGKILL)
         proc.wait()
+    # the pool's workers do not outlive their killed parent (checked where /proc lists processes)
+    if not Path("/proc/self/stat").exists():
+        workers = []
+    assert len(workers) == 2 or not Path("/proc/self/stat").exists()
+    deadline = time.monotonic() + 5.0
+    while any(_alive(pid) for pid in workers) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    assert not any(_alive(pid) for pid in workers), workers
     kept = len(list((tmp_path / "killed" / "cases").glob("*.json")))
     assert 40 <= reported <= kept < 130  # every case reported done was committed first
     assert main(["sweep", str(plan), "--out", str(tmp_path / "killed"), "--workers", "2"]) == 0

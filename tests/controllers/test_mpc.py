@@ -126,9 +126,11 @@ def test_command_limits_without_lag():
     c.reset(_context())
     v = c.context.vehicle
     step = v.max_steer_rate * 0.01
+    k = 0
     for steer in (-0.5, -v.max_steer_angle, -0.1, 0.0, 0.2, v.max_steer_angle, 0.5):
         for e in (-3.0, 0.0, 3.0):
-            u = c.compute(_measurement(steer=steer, lateral_error=e, lateral_error_front=e))
+            k += 1  # fresh readings, one period apart (a reading that does not advance is a held one)
+            u = c.compute(_measurement(t=0.01 * k, steer=steer, lateral_error=e, lateral_error_front=e))
             ref = min(max(steer, -v.max_steer_angle), v.max_steer_angle)
             assert abs(u) <= v.max_steer_angle + 1e-15
             assert abs(u - ref) <= step + 1e-12, (steer, e, u)

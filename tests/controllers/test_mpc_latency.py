@@ -83,8 +83,11 @@ def test_on_the_design_model_compensation_recovers_most_of_what_the_delay_costs(
     without compensation the delay raises IWPEI, with latency=0.05 most of the increase is gone."""
     base = dict(scenario="dlc-120", controller="mpc", plant="linear-single-track")
     clean = run_case(Case(**base)).metrics["iwpei_own_pct"]
-    late = run_case(Case(**base, faults=("delay",)))
+    late = run_case(Case(**base, faults=("delay",)))  # (the reading-age prediction is off by default)
     fixed = run_case(Case(**base, faults=("delay",), gains={"latency": 0.05}))
+    aged = run_case(Case(**base, faults=("delay",), gains={"compensate_measurement_age": True}))
     assert late.result.status == fixed.result.status == "completed"
+    # the age from the readings' time stamps is the fixed latency here: the same run
+    np.testing.assert_array_equal(aged.result["steer"], fixed.result["steer"])
     worse, compensated = late.metrics["iwpei_own_pct"] - clean, fixed.metrics["iwpei_own_pct"] - clean
     assert worse > 0.0 and compensated < 0.35 * worse

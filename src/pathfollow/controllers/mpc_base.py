@@ -20,8 +20,12 @@ Command
 Unmodelled lag (``MPCParams.estimate_actuator_lag``, on by default): the lag is estimated online
 (:class:`pathfollow.controllers.mpc_lag.ActuatorLagEstimator`) and inverted as above.
 
-Latency (``MPCParams.latency`` > 0, opt-in): the measurement is first rolled forward over
-the latency under the commands issued meanwhile (:mod:`pathfollow.controllers.mpc_latency`).
+Reduced rate limit (``MPCParams.estimate_rate_limit``, on by default): a steer-rate limit below
+the vehicle's is estimated online (:mod:`pathfollow.controllers.mpc_rate_limit`) and planned with.
+
+Latency (opt-in): a reading older than the controller's clock (``compensate_measurement_age``;
+or a fixed ``MPCParams.latency``) is first rolled forward over its age under the
+commands issued meanwhile (:mod:`pathfollow.controllers.mpc_latency`).
 
 Fallback (never fatal): when the solver fails (exception, non-convergence,
 non-finite result, time-out) the controller applies the previous plan shifted
@@ -45,6 +49,7 @@ from pathfollow.controllers.mpc_lag import ActuatorLagEstimator, lag_command
 from pathfollow.controllers.mpc_latency import LatencyPredictor
 from pathfollow.controllers.mpc_ocp import IX_DELTA, NU, NX, coefficient_vector, weight_vector
 from pathfollow.controllers.mpc_params import MPCParams
+from pathfollow.controllers.mpc_rate_limit import RateLimitEstimator
 from pathfollow.controllers.mpc_measurement_filter import KinematicStateFilter
 from pathfollow.models import design_model
 
@@ -94,9 +99,13 @@ class MPCBase(Controller):
         self._latency = LatencyPredictor(round(p.latency / context.control_dt), context.control_dt, self._coefficients, context.path.curvature_at,
                                          self._max_rate, self._max_angle, float(context.vehicle.steering_time_constant), p.min_speed)
         self._design_tau = float(context.vehicle.steering_time_constant)
+        self._estimate_lag = p.estimate_actuator_lag and not self._design_tau > 0.0
+        # the lag estimator also pairs each reading with the command of its time, which the rate estimate needs
         self._lag_estimator = (ActuatorLagEstimator(context.control_dt, self._max_rate, LAG_MIN_STEP, p.lag_estimator_memory)
-                               if p.estimate_actuator_lag and not self._design_tau > 0.0 else None)
+                               if self._estimate_lag or p.estimate_rate_limit else None)
+        self._rate_estimator = RateLimitEstimator(context.control_dt, self._max_rate) if p.estimate_rate_limit else None
         self._tau = self._design_tau
+        self._clock: float | None = None  # the controller's own time: the first reading's, then one period per call
         self._filter = KinematicStateFilter(p.filter_time_lateral, p.filter_time_heading, p.filter_time_sideslip, p.min_speed)
         self._plan: Plan | None = None
         self._failures = 0
@@ -124,6 +133,17 @@ class MPCBase(Controller):
         t0 = time.perf_counter()
         self._build()
         self.build_info.setdefault("build_s", time.perf_counter() - t0)
+
+    def _set_rate(self, rate: float) -> None:
+        """Plan, clip and predict with steer-rate limit ``rate`` (the estimate of a reduced one)."""
+        self._max_rate = rate
+        self._lbw0[self._iu] = -rate
+        self._ubw0[self._iu] = rate
+        self._latency.max_rate = rate
+        self._lag_estimator.max_rate = rate
+        limits = getattr(self, "_lim", None)  # the solvers' own copy of (max angle, max rate)
+        if limits is not None:
+            limits[1] = rate
 
     def _build(self) -> None:  # pragma: no cover - interface
         raise NotImplementedError
@@ -265,12 +285,24 @@ class MPCBase(Controller):
         return lag_command(target, m.steer, self.context.control_dt, self._max_rate, self._max_angle, tau)
 
     def compute(self, m: Measurement) -> float:
-        self.context  # RuntimeError before reset()
+        context = self.context  # RuntimeError before reset()
         t0 = time.perf_counter()
         self._steps += 1
+        if self._clock is None:
+            self._clock = m.t
+        else:
+            self._clock += context.control_dt
         if self._lag_estimator is not None:  # from the measurement as it came, before any prediction
-            self._tau = self._lag_estimator.update(m.steer, self._last_cmd)
-        m = self._latency.predict(m)  # with a known latency: the car now, not as measured
+            tau = self._lag_estimator.update(m.t, m.steer)
+            if self._estimate_lag:
+                self._tau = tau
+            if self._rate_estimator is not None and self._lag_estimator.pair is not None:
+                rate = self._rate_estimator.update(*self._lag_estimator.pair, lag=self._tau)
+                if rate != self._max_rate:
+                    self._set_rate(rate)
+        # a delayed or held reading: the car now, not as measured (fixed latency, or the reading's age)
+        age = round((self._clock - m.t) / context.control_dt) if self.params.compensate_measurement_age and math.isfinite(m.t) else 0
+        m = self._latency.predict(m, age, self._tau)
         x0 = self.measured_state(m)
         v, kappa, dt = self.preview(m)
         pvec = self.parameter_vector(v, kappa, dt, float(x0[0]))
@@ -333,6 +365,8 @@ class MPCBase(Controller):
         self._diag = (solve_us, float(iters), float(status), float(cost))
         self._last_cmd = cmd
         self._latency.record(cmd)
+        if self._lag_estimator is not None:
+            self._lag_estimator.record(self._clock, cmd)
         return cmd
 
     @staticmethod

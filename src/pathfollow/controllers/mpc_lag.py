@@ -9,7 +9,24 @@ actuator is the continuous-time model of
 
 from __future__ import annotations
 
+import collections
 import math
+
+
+def lag_response(asked: float, period: float, max_rate: float, tau: float) -> float:
+    """How far the actuator of eq. 14 with lag ``tau`` moves the applied steer in ``period``
+    towards a command ``asked`` away (>= 0): the forward model :func:`lag_command` inverts.
+    tau = 0: the ideal rate-limited actuator, min(asked, R T)."""
+    T, R = period, max_rate
+    g = abs(asked)
+    if not tau > 0.0:
+        return min(g, R * T)
+    if g <= tau * R:
+        return g * (1.0 - math.exp(-T / tau))
+    h = g - tau * R  # slewing at R until the gap is tau R, then lagging
+    if h >= R * T:
+        return R * T
+    return h + tau * R * (1.0 - math.exp(-(T - h / R) / tau))
 
 
 def lag_command(target: float, applied_steer: float, period: float, max_rate: float, max_angle: float, tau: float) -> float:
@@ -58,29 +75,66 @@ class ActuatorLagEstimator:
     With x = delta_0 - c and y = delta_1 - c, a is estimated by exponentially weighted least
     squares a = sum(w y x) / sum(w x^2) over the samples that excite it (|x| >= ``min_step``)
     and did not slew (|delta_1 - delta_0| < 0.95 R T), with forgetting time ``memory``;
-    tau = -T / ln(a), 0 while a <= exp(-T/0.005) (a lag below 5 ms is no lag at this period).
-    Measured signals only: the previous command, and the applied steer then and now.
+    tau = -T / ln(a) while it lies in [MIN_LAG, MAX_LAG], else 0 (below 5 ms a lag is no lag at
+    this period; an applied steer that hardly follows at all is stuck or rate-limited, not lagged).
+
+    The pairs are matched by time stamp: a measurement taken at t shows the steer the command
+    issued at t - T drove there, whatever the measurement's own latency (a delayed reading is
+    paired with the command of its own time, so a dead time does not pass for a lag); a reading
+    that does not advance in time (held, lost) is no evidence. A fit that leaves more than
+    FIT_RESIDUAL of sum(w y^2) unexplained is not a first-order lag either: the estimate is 0.
     """
+
+    MIN_LAG = 0.005  # s
+    MAX_LAG = 0.5  # s
+    FIT_RESIDUAL = 0.02
+    HISTORY = 256  # commands kept for the matching (2.5 s at 10 ms: any plausible latency)
 
     def __init__(self, period: float, max_rate: float, min_step: float, memory: float) -> None:
         self.period, self.max_rate, self.min_step = float(period), float(max_rate), float(min_step)
         self.forget = 1.0 - self.period / memory if memory > self.period else 0.5
-        self.sxy = 0.0
-        self.sxx = 0.0
+        self.sxy = self.sxx = self.syy = 0.0
         self.tau = 0.0
-        self._last_steer: float | None = None  # the applied steer of the previous sample
+        self._commands: collections.deque[tuple[float, float]] = collections.deque(maxlen=self.HISTORY)  # (issue time, command)
+        self._last: tuple[float, float] | None = None  # (time, applied steer) of the previous reading
+        self.pair: tuple[float, float, float] | None = None  # (delta_0, delta_1, command) of the last matched period
 
-    def update(self, applied_steer: float, previous_command: float | None) -> float:
-        """The estimate after this sample's applied steer (``previous_command``: what was sent last)."""
-        delta0 = self._last_steer
-        if delta0 is not None and previous_command is not None and math.isfinite(applied_steer) and math.isfinite(previous_command):
-            command = previous_command
-            x, y = delta0 - command, applied_steer - command
-            if abs(x) >= self.min_step and abs(applied_steer - delta0) < 0.95 * self.max_rate * self.period:
-                self.sxy = self.forget * self.sxy + x * y
-                self.sxx = self.forget * self.sxx + x * x
-                a = self.sxy / self.sxx
-                floor = math.exp(-self.period / 0.005)
-                self.tau = -self.period / math.log(a) if floor < a < 1.0 else (0.0 if a <= floor else self.tau)
-        self._last_steer = applied_steer if math.isfinite(applied_steer) else None
+    def record(self, issue_time: float, command: float) -> None:
+        """The command sent at ``issue_time`` (the controller's clock)."""
+        self._commands.append((float(issue_time), float(command)))
+
+    def _command_at(self, t: float) -> float | None:
+        for issued, command in reversed(self._commands):
+            if abs(issued - t) <= 1e-6 * self.period:
+                return command
+            if issued < t:
+                return None
+        return None
+
+    def update(self, t: float, applied_steer: float) -> float:
+        """The estimate after a reading of the applied steer taken at time ``t``."""
+        last = self._last
+        self.pair = None
+        if not (math.isfinite(t) and math.isfinite(applied_steer)):
+            return self.tau
+        if last is not None and not t > last[0]:
+            return self.tau  # held or lost: nothing new
+        self._last = (t, applied_steer)
+        if last is None or abs(t - last[0] - self.period) > 1e-6 * self.period:
+            return self.tau
+        command = self._command_at(last[0])
+        if command is None or not math.isfinite(command):
+            return self.tau
+        delta0 = last[1]
+        self.pair = (delta0, applied_steer, command)
+        x, y = delta0 - command, applied_steer - command
+        if abs(x) < self.min_step or abs(applied_steer - delta0) >= 0.95 * self.max_rate * self.period:
+            return self.tau
+        self.sxy = self.forget * self.sxy + x * y
+        self.sxx = self.forget * self.sxx + x * x
+        self.syy = self.forget * self.syy + y * y
+        a = self.sxy / self.sxx
+        lo, hi = math.exp(-self.period / self.MIN_LAG), math.exp(-self.period / self.MAX_LAG)
+        fits = self.syy - a * self.sxy <= self.FIT_RESIDUAL * self.syy
+        self.tau = -self.period / math.log(a) if fits and lo < a <= hi else 0.0
         return self.tau

@@ -35,7 +35,14 @@ SUBSTEPS = 5
 
 
 class LatencyPredictor:
-    """Commands of the last n periods, and the measured state rolled forward under them."""
+    """The commands of the last periods, and a reading rolled forward under them.
+
+    ``periods`` > 0: a fixed latency of that many periods (``MPCParams.latency``); 0: each
+    reading's own age, which the caller passes (``MPCParams.compensate_measurement_age``:
+    the controller's clock minus the reading's time stamp; 0 for a fresh reading).
+    """
+
+    MAX_AGE = 50  # periods (0.5 s at 10 ms): older readings are rolled forward this far at most
 
     def __init__(self, periods: int, control_dt: float, coefficients, curvature_at, max_rate: float, max_angle: float,
                  time_constant: float, min_speed: float) -> None:
@@ -46,26 +53,29 @@ class LatencyPredictor:
         self.max_rate, self.max_angle = float(max_rate), float(max_angle)
         self.time_constant = float(time_constant)
         self.min_speed = float(min_speed)
-        self.commands: collections.deque[float] = collections.deque(maxlen=max(self.periods, 1))
+        self.commands: collections.deque[float] = collections.deque(maxlen=self.periods if self.periods > 0 else self.MAX_AGE)
 
     def record(self, command: float) -> None:
-        """The command just issued (it reaches the wheels while the next measurements are in flight)."""
-        if self.periods > 0:
-            self.commands.append(float(command) if math.isfinite(command) else 0.0)
+        """The command just issued (it reaches the wheels while the next readings are in flight)."""
+        self.commands.append(float(command) if math.isfinite(command) else 0.0)
 
-    def predict(self, m: Measurement) -> Measurement:
-        if self.periods <= 0 or not self.commands:
+    def predict(self, m: Measurement, age: int = 0, time_constant: float | None = None) -> Measurement:
+        """``m`` rolled forward over the fixed latency, or else over ``age`` periods."""
+        n = min(self.periods if self.periods > 0 else max(int(age), 0), len(self.commands))
+        if n <= 0:
             return m
+        commands = list(self.commands)[-n:]
+        tau = self.time_constant if time_constant is None else float(time_constant)
         values = (m.lateral_error, m.heading_error, m.beta, m.yaw_rate, m.steer, m.s, m.vx)
         if not all(math.isfinite(v) for v in values):
             return m
         e, epsi, beta, r, delta, s, vx = values
         v = max(abs(vx), self.min_speed)
         h = self.dt / SUBSTEPS
-        amax, rate, tau = self.max_angle, self.max_rate, self.time_constant
+        amax, rate = self.max_angle, self.max_rate
         c = self.coefficients
         delta = min(max(delta, -amax), amax)
-        for command in self.commands:
+        for command in commands:
             target = min(max(command, -amax), amax)
             for _ in range(SUBSTEPS):
                 kappa = self.curvature_at(s)
@@ -85,7 +95,7 @@ class LatencyPredictor:
         beta_dot, _ = design_model.derivatives(c, v, beta, r, delta)
         shift = s - m.s
         return m._replace(
-            t=m.t + len(self.commands) * self.dt, s=s, lateral_error=e, heading_error=epsi, beta=beta, yaw_rate=r, steer=delta,
+            t=m.t + n * self.dt, s=s, lateral_error=e, heading_error=epsi, beta=beta, yaw_rate=r, steer=delta,
             ay=v * (beta_dot + r), curvature=kappa, lateral_error_rate=v * math.sin(epsi + beta),
             lateral_error_front=m.lateral_error_front + (e - m.lateral_error), heading_error_front=m.heading_error_front + (epsi - m.heading_error),
             s_front=m.s_front + shift,

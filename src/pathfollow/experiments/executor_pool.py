@@ -13,7 +13,9 @@ the parent kills them at once instead of waiting for their cases to finish.
 from __future__ import annotations
 
 import multiprocessing as mp
+import os
 import signal
+import sys
 from collections import deque
 from multiprocessing.connection import wait
 from typing import Iterator, Sequence
@@ -23,17 +25,41 @@ from pathfollow.experiments.executor_base import Outcome, Reduce, WorkerDied, ru
 
 MAX_ATTEMPTS = 2  # a case whose worker dies is retried once
 PREFETCH = 2  # cases in flight per worker: the one running and the next
+PARENT_CHECK_S = 1.0  # an idle worker checks this often that its parent is alive
+PR_SET_PDEATHSIG = 1  # linux/prctl.h
 
 
-def _serve(conn, reduce: Reduce | None, registrations: dict) -> None:
-    """Worker loop: receive (index, case), send back (index, result, wall seconds); None ends it."""
+def _die_with_parent(parent_pid: int) -> None:
+    """Linux: have the kernel kill this worker when the parent dies, even by SIGKILL. Elsewhere the
+    idle loop's parent check does it. (A forked worker holds copies of the pipes' parent ends, its
+    own and its elder siblings', so a dead parent never shows as end-of-file on its pipe.)"""
+    if not sys.platform.startswith("linux"):
+        return
+    try:
+        import ctypes
+
+        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
+    except (OSError, AttributeError):
+        return
+    if os.getppid() != parent_pid:  # died before the request took effect
+        os._exit(0)
+
+
+def _serve(conn, reduce: Reduce | None, registrations: dict, parent_pid: int | None = None) -> None:
+    """Worker loop: receive (index, case), send back (index, result, wall seconds); None ends it.
+    The worker ends when its parent dies (killed included)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent decides when to stop
+    parent_pid = os.getppid() if parent_pid is None else parent_pid
+    _die_with_parent(parent_pid)
     if registrations:  # a spawned worker: the parent's run-time controllers
         from pathfollow.experiments.executor_base import register_in_worker
 
         register_in_worker(registrations)
     while True:
         try:
+            while not conn.poll(PARENT_CHECK_S):
+                if os.getppid() != parent_pid:
+                    return  # the parent is gone: nobody will read a result
             msg = conn.recv()
         except (EOFError, OSError):  # the parent is gone
             return
@@ -54,7 +80,7 @@ def _serve(conn, reduce: Reduce | None, registrations: dict) -> None:
 class _Worker:
     def __init__(self, ctx, reduce: Reduce | None, registrations: dict | None = None) -> None:
         self.conn, child = ctx.Pipe()
-        self.process = ctx.Process(target=_serve, args=(child, reduce, registrations or {}), daemon=True)
+        self.process = ctx.Process(target=_serve, args=(child, reduce, registrations or {}, os.getpid()), daemon=True)
         self.process.start()
         child.close()
         self.tasks: deque[int] = deque()  # case indices sent and not answered, oldest (running) first
