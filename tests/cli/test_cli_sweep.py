@@ -62,9 +62,9 @@ def _summary(out: str) -> tuple[int, int]:
 
 
 def _children(pid: int) -> list[int]:
-    """Process IDs whose parent is ``pid`` (Linux /proc)."""
+    """Process IDs whose parent is ``pid`` (Linux /proc; none elsewhere)."""
     found = []
-    for entry in Path("/proc").iterdir():
+    for entry in (Path("/proc").iterdir() if Path("/proc/self/stat").exists() else ()):
         if entry.name.isdigit():
             try:
                 fields = (entry / "stat").read_text().rsplit(")", 1)[1].split()
@@ -93,8 +93,6 @@ def test_kill_9_then_rerun_computes_only_the_rest_and_gives_the_same_table(tmp_p
         proc.send_signal(signal.SIGKILL)
         proc.wait()
     # the pool's workers do not outlive their killed parent (checked where /proc lists processes)
-    if not Path("/proc/self/stat").exists():
-        workers = []
     assert len(workers) == 2 or not Path("/proc/self/stat").exists()
     deadline = time.monotonic() + 5.0
     while any(_alive(pid) for pid in workers) and time.monotonic() < deadline:
