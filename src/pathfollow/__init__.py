@@ -11,7 +11,7 @@ no numpy-heavy module, numba, casadi or pandas is loaded until a name is used)::
     r.status, r.metrics, r.trace, r.plot("run.png")
 """
 
-__version__ = "0.3.0"
+__version__ = "0.4.0"
 
 # public name -> "module:attribute", resolved by __getattr__ on first use
 _LAZY = {
