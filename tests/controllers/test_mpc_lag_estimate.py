@@ -67,6 +67,8 @@ def test_the_mpc_holds_under_the_default_actuator_lag_fault_only_with_the_estima
     with_estimate = run_case(Case(**case))
     without = run_case(Case(**case, gains={"estimate_actuator_lag": False}))
     assert with_estimate.result.status == "completed" and without.result.status != "completed"
+    # what it found is in the run's controller counters: the fault's 0.1 s (less the plant's h/2)
+    assert abs(with_estimate.result.controller_stats["actuator_lag_s"] - 0.1) < 0.6 * PLANT_DT
     clean = run_case(Case(scenario="dlc-120", controller="mpc", plant="dual-track"))
     # the lag costs almost nothing once estimated (measured: max |e| 0.124 against 0.125 m)
     assert with_estimate.metrics["max_abs_lateral_error_m"] <= 1.05 * clean.metrics["max_abs_lateral_error_m"]
@@ -118,3 +120,5 @@ def test_the_mpc_holds_under_the_default_rate_fault_only_with_the_estimate():
     with_estimate = run_case(Case(**case))
     without = run_case(Case(**case, gains={"estimate_rate_limit": False}))
     assert with_estimate.result.status == "completed" and without.result.status != "completed"
+    assert with_estimate.result.controller_stats["steer_rate_limit"] == pytest.approx(0.4 * RATE, rel=1e-9)
+    assert without.result.controller_stats["steer_rate_limit"] == RATE

@@ -105,7 +105,8 @@ class MPCBase(Controller):
                                if self._estimate_lag or p.estimate_rate_limit else None)
         self._rate_estimator = RateLimitEstimator(context.control_dt, self._max_rate) if p.estimate_rate_limit else None
         self._tau = self._design_tau
-        self._clock: float | None = None  # the controller's own time: the first reading's, then one period per call
+        self._clock0: float | None = None  # the controller's own time: the first reading's, then one period per call
+        self._clock = 0.0
         self._filter = KinematicStateFilter(p.filter_time_lateral, p.filter_time_heading, p.filter_time_sideslip, p.min_speed)
         self._plan: Plan | None = None
         self._failures = 0
@@ -288,10 +289,9 @@ class MPCBase(Controller):
         context = self.context  # RuntimeError before reset()
         t0 = time.perf_counter()
         self._steps += 1
-        if self._clock is None:
-            self._clock = m.t
-        else:
-            self._clock += context.control_dt
+        if self._clock0 is None:
+            self._clock0 = m.t
+        self._clock = self._clock0 + (self._steps - 1) * context.control_dt  # (no running sum: no drift)
         if self._lag_estimator is not None:  # from the measurement as it came, before any prediction
             tau = self._lag_estimator.update(m.t, m.steer)
             if self._estimate_lag:
@@ -391,4 +391,6 @@ class MPCBase(Controller):
             "solve_time_median_us": float(np.median(times)),
             "solve_time_max_us": float(np.max(times)),
             "solver_source": self.build_info.get("source", ""),
+            "actuator_lag_s": self._tau,  # modelled, or estimated (0: none found)
+            "steer_rate_limit": self._max_rate,  # rad/s planned with at the end (below max_steer_rate: a reduced one was found)
         }

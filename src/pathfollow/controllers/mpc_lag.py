@@ -13,6 +13,9 @@ import collections
 import math
 
 
+MATCH = 0.25  # time stamps within this share of a period are the same sample (clocks accumulate rounding)
+
+
 def lag_response(asked: float, period: float, max_rate: float, tau: float) -> float:
     """How far the actuator of eq. 14 with lag ``tau`` moves the applied steer in ``period``
     towards a command ``asked`` away (>= 0): the forward model :func:`lag_command` inverts.
@@ -105,7 +108,7 @@ class ActuatorLagEstimator:
 
     def _command_at(self, t: float) -> float | None:
         for issued, command in reversed(self._commands):
-            if abs(issued - t) <= 1e-6 * self.period:
+            if abs(issued - t) <= MATCH * self.period:
                 return command
             if issued < t:
                 return None
@@ -120,7 +123,7 @@ class ActuatorLagEstimator:
         if last is not None and not t > last[0]:
             return self.tau  # held or lost: nothing new
         self._last = (t, applied_steer)
-        if last is None or abs(t - last[0] - self.period) > 1e-6 * self.period:
+        if last is None or abs(t - last[0] - self.period) > MATCH * self.period:
             return self.tau
         command = self._command_at(last[0])
         if command is None or not math.isfinite(command):
