@@ -253,8 +253,8 @@ class SuperTwistingRateController(Controller):
     def compute(self, m: Measurement) -> float:
         self.context  # raises RuntimeError before reset()
         lam, c, k1, k2, horizon, min_speed, drift, ff_gain, preview = self._law
-        derivatives = dm.derivatives
-        coef = self._coef
+        eq1 = dm.eq1_rates  # (dm.derivatives without its call and unpacking: the same arithmetic)
+        mass, iz, lf, lr, cf, cr = self._coef
         v = abs(m.vx)
         if v < min_speed:
             v = min_speed
@@ -270,8 +270,8 @@ class SuperTwistingRateController(Controller):
         s_dot = e_ddot + lam * e_dot
         sigma = s_dot + c * s
         # design-model drift of a_y (eq. 1 at the observed beta, measured r, applied delta)
-        beta_dot, yaw_acc = derivatives(coef, v, m.beta, m.yaw_rate, steer)
-        beta_ddot_free = derivatives(coef, v, beta_dot, yaw_acc, 0.0)[0]
+        beta_dot, yaw_acc = eq1(mass, iz, lf, lr, cf, cr, v, m.beta, m.yaw_rate, steer)
+        beta_ddot_free = eq1(mass, iz, lf, lr, cf, cr, v, beta_dot, yaw_acc, 0.0)[0]
         # below V0 = sqrt(g*L) (7 m/s) the car is kinematic: fade the dynamic model out
         fade = v2 / (v2 + self._g_wheelbase)
         g = self._g * fade
