@@ -22,4 +22,5 @@ def mini_reproduce() -> ReproduceResult:
     timing = [{"reading": "eq14", "scenario": name.split("/")[1], "controller": o.case.controller, "median_us": o.metrics["step_time_median_us"],
                "total_ms": o.metrics["step_time_total_ms"], "paper_ms": (PAPER_TABLE3 if "handling" in name else PAPER_TABLE4).get(o.case.controller, (None, None))[1]}
               for name, c in scenarios.items() for o in c.outputs]
-    return ReproduceResult(scenarios, {"eq14/dlc-120": (comp, per_rows)}, t3, t4, t5, [], timing, True, 1.0, list(OPEN_CHOICES))
+    return ReproduceResult(t3, t4, t5, [], timing, True, 1.0, scenarios=scenarios, robustness={"eq14/dlc-120": (comp, per_rows)},
+                           open_choices=list(OPEN_CHOICES))

@@ -131,6 +131,7 @@ class MPCBase(Controller):
         self._lbw0 = lbw
         self._ubw0 = ubw
         self.build_info: dict[str, Any] = {}
+        self._lim: np.ndarray | None = None  # (max angle, max rate) as a solver's parameter, where _build makes one
         t0 = time.perf_counter()
         self._build()
         self.build_info.setdefault("build_s", time.perf_counter() - t0)
@@ -142,9 +143,8 @@ class MPCBase(Controller):
         self._ubw0[self._iu] = rate
         self._latency.max_rate = rate
         self._lag_estimator.max_rate = rate
-        limits = getattr(self, "_lim", None)  # the solvers' own copy of (max angle, max rate)
-        if limits is not None:
-            limits[1] = rate
+        if self._lim is not None:  # the solver's own copy of (max angle, max rate)
+            self._lim[1] = rate
 
     def _build(self) -> None:  # pragma: no cover - interface
         raise NotImplementedError

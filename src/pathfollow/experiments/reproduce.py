@@ -16,6 +16,7 @@ from typing import Any, Callable
 
 from pathfollow.experiments.case import Case
 from pathfollow.experiments.compare import Comparison, compare
+from pathfollow.experiments.reproduce_tables import ReproduceTableSet
 from pathfollow.experiments.readings import MATCHED_TYRE_READINGS, READINGS, apply_reading  # noqa: F401 - part of this module's API
 from pathfollow.experiments.robustness import MASSES_KG, TIRES, robustness
 from pathfollow.metrics.registry import view
@@ -55,17 +56,10 @@ OPEN_CHOICES = [
 
 
 @dataclasses.dataclass
-class ReproduceResult:
-    scenarios: dict[str, Comparison]
-    robustness: dict[str, tuple[Comparison, list[dict[str, Any]]]]
-    table3: list[dict[str, Any]]
-    table4: list[dict[str, Any]]
-    table5: list[dict[str, Any]]
-    reductions: list[dict[str, Any]]
-    timing: list[dict[str, Any]]
-    quick: bool
-    wall_time_s: float
-    open_choices: list[str]
+class ReproduceResult(ReproduceTableSet):
+    scenarios: dict[str, Comparison] = dataclasses.field(default_factory=dict)
+    robustness: dict[str, tuple[Comparison, list[dict[str, Any]]]] = dataclasses.field(default_factory=dict)
+    open_choices: list[str] = dataclasses.field(default_factory=list)
     stability: Any = None  # StabilityResult of the stability maps (issue 10), when asked for
 
 
@@ -200,4 +194,5 @@ def reproduce(*, quick: bool = False, workers: int = 1, controllers=REPRODUCE_CO
         if on_stage:
             on_stage(f"[eq14] stability maps ({'quick' if quick else 'full'} grid): {', '.join(names)}")
         stability = reproduce_stability(stability_dir, names, quick=quick, workers=workers, on_done=on_done, gains=gains)
-    return ReproduceResult(scenarios, robust, table3, table4, table5, reductions, timing, quick, time.perf_counter() - t0, list(OPEN_CHOICES), stability)
+    return ReproduceResult(table3, table4, table5, reductions, timing, quick, time.perf_counter() - t0, scenarios=scenarios, robustness=robust,
+                           open_choices=list(OPEN_CHOICES), stability=stability)

@@ -13,6 +13,7 @@ import datetime as _dt
 from pathlib import Path
 from typing import Any, Sequence
 
+from pathfollow.experiments.reproduce_tables import ReproduceTableSet
 from pathfollow.reports.html import Report, fmt
 
 TABLE_FILES = {"table3": "table3.csv", "table4": "table4.csv", "table5": "table5.csv", "reductions": "reductions.csv", "timing": "computation_time.csv",
@@ -33,14 +34,10 @@ IWPEI_NOTE = (
 
 
 @dataclasses.dataclass
-class ReproduceTables:
-    table3: list[dict[str, Any]]
-    table4: list[dict[str, Any]]
-    table5: list[dict[str, Any]]
-    reductions: list[dict[str, Any]]
-    timing: list[dict[str, Any]]
-    quick: bool
-    wall_time_s: float
+class ReproduceTables(ReproduceTableSet):
+    """A reproduce run's tables as the report and the generated docs take them: from the run
+    (``from_result``) or read back from its files (``read``)."""
+
     version: str
     date: str
     stability_summary: list[dict[str, Any]] = dataclasses.field(default_factory=list)
@@ -56,8 +53,9 @@ class ReproduceTables:
             stab_rows = [r for r in s.summary if r["road"] == "both"] + [r for r in s.summary if r["road"] != "both"]
             stab = {"plant": s.plant, "reading": s.reading, "band_m": g.band_m, "green_within_s": g.green_within_s, "duration_s": g.duration_s,
                     "radius_m": g.radius_m, "circle_speed_limit_kmh": s.circle_speed_limit_kmh, "friction_margin": g.friction_margin}
-        return cls(res.table3, res.table4, res.table5, res.reductions, res.timing, res.quick, res.wall_time_s, __version__,
-                   _dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d"), stab_rows, stab)
+        shared = {f.name: getattr(res, f.name) for f in dataclasses.fields(ReproduceTableSet)}
+        return cls(**shared, version=__version__, date=_dt.datetime.now(_dt.timezone.utc).strftime("%Y-%m-%d"),
+                   stability_summary=stab_rows, stability=stab)
 
     def write(self, out_dir: Path) -> None:
         """The tables as CSV and ``meta.json`` (what ``read`` and the generated docs take)."""
