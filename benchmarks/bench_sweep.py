@@ -38,6 +38,7 @@ from pathfollow.experiments.executor import precompile
 from pathfollow.experiments.sweep import sweep_points
 from pathfollow.experiments.sweep_plan import validated_points
 from pathfollow.experiments.sweep_run import execute_sweep
+from pathfollow.sim.config import SimConfig
 
 
 def sim_wall(output) -> dict[str, float]:
@@ -67,6 +68,7 @@ def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--workers", type=int, default=2)
     parser.add_argument("--cases", type=int, default=1000, help="1000, or fewer for a quick look (the speed axis is cut)")
+    parser.add_argument("--loop", choices=("compiled", "python", "auto"), default="compiled", help="sim.loop of every case")
     args = parser.parse_args()
     axes = {
         "plant.mass": [1270.0, 1370.0, 1470.0, 1570.0, 1670.0],
@@ -76,7 +78,8 @@ def main() -> None:
     }
     per_speed = 100
     axes["scenario.speed_kmh"] = axes["scenario.speed_kmh"][: max(1, args.cases // per_speed)]
-    base = Case(scenario="dlc-120", controller="sta-rate", plant="dual-track")
+    # the compiled loop (sim.loop, bit-identical to the Python one; --loop python for the Python loop)
+    base = Case(scenario="dlc-120", controller="sta-rate", plant="dual-track", sim=SimConfig(loop=args.loop))
     load = os.getloadavg()
     t0 = time.perf_counter()
     points = validated_points(sweep_points(base, axes))
@@ -97,7 +100,7 @@ def main() -> None:
     worker = float(per_case["wall_s"].sum())
     n = len(points)
     overhead = (args.workers * wall - sim) / sim
-    print(f"cases: {n} (dlc-120, sta-rate, dual-track; mass x tyre x friction x speed), workers: {args.workers}, cpus: {os.cpu_count()}")
+    print(f"cases: {n} (dlc-120, sta-rate, dual-track; mass x tyre x friction x speed; sim.loop = {args.loop}), workers: {args.workers}, cpus: {os.cpu_count()}")
     print(f"load average before: {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}; after: {' '.join(f'{v:.2f}' for v in os.getloadavg())}")
     print(f"statuses: {report.status_counts()}")
     print(f"plan and validation of every case: {t_plan:.2f} s")

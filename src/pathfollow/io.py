@@ -21,7 +21,7 @@ _UMASK = os.umask(0)
 os.umask(_UMASK)
 
 
-def _atomic_write(path: Path, write) -> None:
+def _atomic_write(path: Path, write, durable: bool = True) -> None:
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.{os.getpid()}.", suffix=".tmp", dir=path.parent)  # pid: pathfollow.outputs.clean_stale
@@ -29,8 +29,9 @@ def _atomic_write(path: Path, write) -> None:
         os.fchmod(fd, 0o666 & ~_UMASK)
         with os.fdopen(fd, "wb") as fh:
             write(fh)
-            fh.flush()
-            os.fsync(fh.fileno())
+            if durable:  # (derived files rebuilt on a re-run, e.g. a sweep's tables, skip it: fsync can cost more than the write)
+                fh.flush()
+                os.fsync(fh.fileno())
         os.replace(tmp, path)
     except BaseException:
         try:
@@ -40,12 +41,12 @@ def _atomic_write(path: Path, write) -> None:
         raise
 
 
-def write_bytes(path: Path, data: bytes) -> None:
-    _atomic_write(path, lambda fh: fh.write(data))
+def write_bytes(path: Path, data: bytes, *, durable: bool = True) -> None:
+    _atomic_write(path, lambda fh: fh.write(data), durable)
 
 
-def write_text(path: Path, text: str) -> None:
-    write_bytes(path, text.encode("utf-8"))
+def write_text(path: Path, text: str, *, durable: bool = True) -> None:
+    write_bytes(path, text.encode("utf-8"), durable=durable)
 
 
 def clean_json(value: Any) -> Any:
@@ -72,19 +73,19 @@ def write_json(path: Path, data: Any) -> None:
     write_text(path, json.dumps(clean_json(data), indent=2, allow_nan=False) + "\n")
 
 
-def write_frame_csv(path: Path, frame, *, float_format: str = "%.10g") -> None:
+def write_frame_csv(path: Path, frame, *, float_format: str = "%.10g", durable: bool = True) -> None:
     """Write a pandas DataFrame as CSV with non-finite numbers as empty cells (``%.17g``: doubles exactly)."""
     frame = frame.replace([np.inf, -np.inf], np.nan)
     text = frame.to_csv(index=False, float_format=float_format, na_rep="")
-    write_text(path, text)
+    write_text(path, text, durable=durable)
 
 
-def write_frame_parquet(path: Path, frame) -> None:
+def write_frame_parquet(path: Path, frame, *, durable: bool = True) -> None:
     import io as _io
 
     buf = _io.BytesIO()
     frame.to_parquet(buf, index=False)
-    write_bytes(path, buf.getvalue())
+    write_bytes(path, buf.getvalue(), durable=durable)
 
 
 # ---------------------------------------------------------------------- traces

@@ -54,6 +54,25 @@ class Measurement(NamedTuple):
     s_front: float
 
 
+class CompiledLaw(NamedTuple):
+    """A controller's law in the form the simulator's compiled loop runs (``Controller.compiled``).
+
+    ``compute(obs, beta, state, params, table_a, table_b, diag) -> command`` is a plain
+    function of floats and float arrays (no numba here: the simulator compiles it), with
+    ``obs`` the observation vector (the Measurement's fields first, in order), ``beta`` the
+    sideslip the law should use, ``state`` its mutable state, ``params`` its constants,
+    ``tables`` two lookup tables and ``diag`` the diagnostics it writes (``diagnostic_names``).
+    It must give bit for bit the commands and diagnostics of the controller's ``compute``;
+    ``sync(state, diag)`` hands the final state back to the Python object.
+    """
+
+    compute: Any
+    params: Any
+    state: Any
+    tables: tuple
+    sync: Any
+
+
 @dataclasses.dataclass(frozen=True)
 class ControlContext:
     """Run-wide information handed to ``reset``.
@@ -129,6 +148,14 @@ class Controller:
     def stats(self) -> dict[str, Any]:
         """Run-level counters (solver failures...) reported in metrics.json."""
         return {}
+
+    def compiled(self) -> CompiledLaw | None:
+        """The law for the simulator's compiled loop (after ``reset``), or None: Python only."""
+        return None
+
+    def compiled_unavailable(self) -> str | None:
+        """Why this configuration has no compiled law (None: ``compiled()`` gives one after ``reset``)."""
+        return "it has no compiled form"
 
     @property
     def context(self) -> ControlContext:

@@ -54,9 +54,10 @@ import math
 
 import numpy as np
 
-from pathfollow.controllers.base import Controller, Measurement
+from pathfollow.controllers.base import CompiledLaw, Controller, Measurement
 from pathfollow.errors import ValidationError
 from pathfollow.models import design_model as dm
+from pathfollow.models.design_model import eq1_rates
 from pathfollow.params.base import Params, Tunable, boolean, in_range, non_negative, param, positive
 
 
@@ -115,6 +116,107 @@ def implicit_twist(sigma: float, w: float, k1: float, k2: float, horizon: float,
     return -k1 * root * sgn - w_new, w_new
 
 
+def ff_slope_at(tab, tay, ds: float, length: float, closed: bool, s: float, k_us: float) -> float:
+    """d(delta_ref)/ds of eq. 8 with understeer gradient k_us at arc length s: linear
+    interpolation of the slope tables (wraps on closed paths, clamps on open)."""
+    n = len(tab)
+    if closed:
+        f = (s % length) / ds
+        i = min(int(f), n - 1)
+        j = (i + 1) % n
+    else:
+        f = s / ds
+        if f <= 0.0:
+            return tab[0] + k_us * tay[0]
+        i = int(f)
+        if i >= n - 1:
+            return tab[n - 1] + k_us * tay[n - 1]
+        j = i + 1
+    a = tab[i] + k_us * tay[i]
+    return a + (f - i) * (tab[j] + k_us * tay[j] - a)
+
+
+def law_step(law, model, limits, ff, tab, tay, k_us, vx, steer, ay, yaw_rate, e_dot, e, curvature, beta, s_path, w_old):
+    """One sample of the law (module docstring), plain arithmetic on floats: the Python
+    controller calls it, and the simulator's compiled loop compiles it (the same code, so the
+    same bits). ``law``, ``model``, ``limits``, ``ff``: the tuples packed in ``reset``; ``tab``,
+    ``tay``: the feed-forward slope tables. Returns (command, w, sigma, s, integral term,
+    feed-forward, steer rate, saturation side)."""
+    lam, c, k1, k2, horizon, min_speed, drift, ff_gain, preview = law
+    mass, iz, lf, lr, cf, cr, g_nominal, g_wheelbase = model
+    amax, rmax, dt = limits
+    v = abs(vx)
+    if v < min_speed:
+        v = min_speed
+    if not -amax <= steer <= amax:  # NaN lands here too
+        steer = amax if steer > amax else (-amax if steer < -amax else 0.0)
+    s = e_dot + lam * e
+    v2 = v * v
+    e_ddot = ay - curvature * v2
+    s_dot = e_ddot + lam * e_dot
+    sigma = s_dot + c * s
+    # design-model drift of a_y (eq. 1 at the observed beta, measured r, applied delta)
+    beta_dot, yaw_acc = eq1_rates(mass, iz, lf, lr, cf, cr, v, beta, yaw_rate, steer)
+    beta_ddot_free = eq1_rates(mass, iz, lf, lr, cf, cr, v, beta_dot, yaw_acc, 0.0)[0]
+    # below V0 = sqrt(g*L) (7 m/s) the car is kinematic: fade the dynamic model out
+    fade = v2 / (v2 + g_wheelbase)
+    g = g_nominal * fade
+    phi = drift * fade * v * (beta_ddot_free + yaw_acc) + lam * e_ddot + c * s_dot
+    s_ahead = s_path + v * preview
+    u_ff = ff_gain * v * ff_slope_at(tab, tay, ff[0], ff[1], ff[2], s_ahead, k_us) if math.isfinite(s_ahead) else 0.0
+    # prediction with the largest steer gain (KM*g): one period never overshoots
+    twist, w_new = implicit_twist(sigma, w_old, k1, k2, horizon, dt)
+    u_raw = u_ff + (-phi + twist) / g
+    hi = (amax - steer) / dt
+    if hi > rmax:
+        hi = rmax
+    lo = (-amax - steer) / dt
+    if lo < -rmax:
+        lo = -rmax
+    sat = 0.0
+    if u_raw > hi:
+        u, sat = hi, 1.0
+    elif u_raw < lo:
+        u, sat = lo, -1.0
+    elif u_raw == u_raw:
+        u = u_raw
+    else:  # non-finite input: hold the wheels, keep the integral
+        u, w_new = 0.0, w_old
+    # conditioning: w enters u as -w/g, so an increase of w lowers u
+    if sat != 0.0 and (w_new - w_old) * sat < 0.0:
+        w_new = w_old
+    wmax = 2.0 * rmax * g
+    if w_new > wmax:
+        w_new = wmax
+    elif w_new < -wmax:
+        w_new = -wmax
+    cmd = steer + dt * u
+    cmd = amax if cmd > amax else (-amax if cmd < -amax else cmd)
+    return cmd, w_new, sigma, s, -w_new / g, u_ff, u, sat
+
+
+# the Measurement slots law_step reads, for the compiled loop's observation vector
+_VX, _STEER, _AY, _YAW_RATE = (Measurement._fields.index(n) for n in ("vx", "steer", "ay", "yaw_rate"))
+_E_RATE, _E, _KAPPA, _S = (Measurement._fields.index(n) for n in ("lateral_error_rate", "lateral_error", "curvature", "s"))
+
+
+def compiled_compute(obs, beta, state, params, tab, tay, diag):
+    """:func:`law_step` on the simulator's arrays (observation vector, ``state`` = [w],
+    ``params`` as packed by :meth:`SuperTwistingRateController.compiled`); writes the
+    diagnostics into ``diag`` and returns the command. Compiled by the simulator."""
+    p = params
+    law = (p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8])
+    model = (p[9], p[10], p[11], p[12], p[13], p[14], p[15], p[16])
+    limits = (p[17], p[18], p[19])
+    ff = (p[20], p[21], p[22] > 0.5)
+    k_us = p[23]
+    cmd, w_new, sigma, s, integral, u_ff, u, sat = law_step(law, model, limits, ff, tab, tay, k_us, obs[_VX], obs[_STEER], obs[_AY], obs[_YAW_RATE],
+                                                         obs[_E_RATE], obs[_E], obs[_KAPPA], beta, obs[_S], state[0])
+    state[0] = w_new
+    diag[0], diag[1], diag[2], diag[3], diag[4], diag[5], diag[6] = sigma, s, integral, u_ff, u, sat, k_us
+    return cmd
+
+
 class SuperTwistingRateController(Controller):
     name = "sta-rate"
     params_type = SuperTwistingRateParams
@@ -135,6 +237,9 @@ class SuperTwistingRateController(Controller):
         p = self.params
         self._law = (p.lam, p.c, p.k1, p.k2, self._dt * p.gain_ratio_max, p.min_speed, p.model_drift, p.feedforward_gain, p.preview_time)
         self._build_feedforward_table(context.path)
+        self._model = (*self._coef, self._g, self._g_wheelbase)
+        self._limits = (self._max_angle, self._max_rate, self._dt)
+        self._ff = (self._ff_ds, self._ff_length, self._ff_closed)
         self._reset_estimator(v)
         self._w = 0.0
         self._diag = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, self._k_design)
@@ -230,87 +335,39 @@ class SuperTwistingRateController(Controller):
             return ((np.roll(ref, -1) - np.roll(ref, 1)) / (2.0 * ds)).tolist()
         return np.gradient(ref, ds).tolist()
 
-    def _ff_slope_at(self, s: float, k_us: float) -> float:
-        """d(delta_ref)/ds of eq. 8 with understeer gradient k_us at arc length s: linear
-        interpolation (wraps on closed paths, clamps on open)."""
-        tab, tay = self._ff_slope, self._ff_slope_ay
-        n = len(tab)
-        if self._ff_closed:
-            f = (s % self._ff_length) / self._ff_ds
-            i = min(int(f), n - 1)
-            j = (i + 1) % n
-        else:
-            f = s / self._ff_ds
-            if f <= 0.0:
-                return tab[0] + k_us * tay[0]
-            i = int(f)
-            if i >= n - 1:
-                return tab[n - 1] + k_us * tay[n - 1]
-            j = i + 1
-        a = tab[i] + k_us * tay[i]
-        return a + (f - i) * (tab[j] + k_us * tay[j] - a)
-
     def compute(self, m: Measurement) -> float:
         self.context  # raises RuntimeError before reset()
-        lam, c, k1, k2, horizon, min_speed, drift, ff_gain, preview = self._law
-        eq1 = dm.eq1_rates  # (dm.derivatives without its call and unpacking: the same arithmetic)
-        mass, iz, lf, lr, cf, cr = self._coef
-        v = abs(m.vx)
-        if v < min_speed:
-            v = min_speed
-        amax = self._max_angle
-        steer = m.steer
-        if not -amax <= steer <= amax:  # NaN lands here too
-            steer = amax if steer > amax else (-amax if steer < -amax else 0.0)
-        k_us = self._estimate(v, steer, m.ay, m.yaw_rate) if self._estimating else self._k_design
-        e_dot = m.lateral_error_rate
-        s = e_dot + lam * m.lateral_error
-        v2 = v * v
-        e_ddot = m.ay - m.curvature * v2
-        s_dot = e_ddot + lam * e_dot
-        sigma = s_dot + c * s
-        # design-model drift of a_y (eq. 1 at the observed beta, measured r, applied delta)
-        beta_dot, yaw_acc = eq1(mass, iz, lf, lr, cf, cr, v, m.beta, m.yaw_rate, steer)
-        beta_ddot_free = eq1(mass, iz, lf, lr, cf, cr, v, beta_dot, yaw_acc, 0.0)[0]
-        # below V0 = sqrt(g*L) (7 m/s) the car is kinematic: fade the dynamic model out
-        fade = v2 / (v2 + self._g_wheelbase)
-        g = self._g * fade
-        phi = drift * fade * v * (beta_ddot_free + yaw_acc) + lam * e_ddot + c * s_dot
-        s_ahead = m.s + v * preview
-        u_ff = ff_gain * v * self._ff_slope_at(s_ahead, k_us) if math.isfinite(s_ahead) else 0.0
-        w_old = self._w
-        dt = self._dt
-        # prediction with the largest steer gain (KM*g): one period never overshoots
-        twist, w_new = implicit_twist(sigma, w_old, k1, k2, horizon, dt)
-        u_raw = u_ff + (-phi + twist) / g
-        rmax = self._max_rate
-        hi = (amax - steer) / dt
-        if hi > rmax:
-            hi = rmax
-        lo = (-amax - steer) / dt
-        if lo < -rmax:
-            lo = -rmax
-        sat = 0.0
-        if u_raw > hi:
-            u, sat = hi, 1.0
-        elif u_raw < lo:
-            u, sat = lo, -1.0
-        elif u_raw == u_raw:
-            u = u_raw
-        else:  # non-finite input: hold the wheels, keep the integral
-            u, w_new = 0.0, w_old
-        # conditioning: w enters u as -w/g, so an increase of w lowers u
-        if sat != 0.0 and (w_new - w_old) * sat < 0.0:
-            w_new = w_old
-        wmax = 2.0 * rmax * g
-        if w_new > wmax:
-            w_new = wmax
-        elif w_new < -wmax:
-            w_new = -wmax
-        self._w = w_new
-        self._diag = (sigma, s, -w_new / g, u_ff, u, sat, k_us)
-        cmd = steer + dt * u
-        return amax if cmd > amax else (-amax if cmd < -amax else cmd)
+        k_us = self._k_design
+        if self._estimating:
+            v = abs(m.vx)
+            if v < self._law[5]:
+                v = self._law[5]
+            amax = self._max_angle
+            steer = m.steer
+            if not -amax <= steer <= amax:  # NaN lands here too
+                steer = amax if steer > amax else (-amax if steer < -amax else 0.0)
+            k_us = self._estimate(v, steer, m.ay, m.yaw_rate)
+        cmd, self._w, sigma, s, integral, u_ff, u, sat = law_step(
+            self._law, self._model, self._limits, self._ff, self._ff_slope, self._ff_slope_ay, k_us,
+            m.vx, m.steer, m.ay, m.yaw_rate, m.lateral_error_rate, m.lateral_error, m.curvature, m.beta, m.s, self._w)
+        self._diag = (sigma, s, integral, u_ff, u, sat, k_us)
+        return cmd
+
+    def compiled_unavailable(self) -> str | None:
+        return "its understeer_estimation runs in Python" if self.params.understeer_estimation else None
+
+    def compiled(self):
+        """The law as arrays for the simulator's compiled loop (:func:`compiled_compute`), or None
+        with the understeer estimator on (it stays in Python)."""
+        if self.compiled_unavailable() is not None:
+            return None
+        packed = (*self._law, *self._model, *self._limits, self._ff[0], self._ff[1], 1.0 if self._ff[2] else 0.0, self._k_design)
+        return CompiledLaw(compiled_compute, np.array(packed, dtype=float), np.array([self._w]),
+                           (np.array(self._ff_slope), np.array(self._ff_slope_ay)), self._sync_compiled)
+
+    def _sync_compiled(self, state, diag) -> None:
+        self._w = float(state[0])
+        self._diag = tuple(float(d) for d in diag)
 
     def diagnostics(self) -> tuple[float, ...]:
         return self._diag

@@ -25,6 +25,7 @@ import functools
 import json
 import math
 import os
+import threading
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
@@ -152,6 +153,14 @@ def pack_records(out_dir: Path, records: dict[str, dict[str, Any]]) -> None:
         pass
 
 
+def _import_table_libraries() -> None:
+    try:
+        import pandas  # noqa: F401
+        import pyarrow.parquet  # noqa: F401
+    except ImportError:  # pragma: no cover - write_tables reports it
+        pass
+
+
 def execute_sweep(out_dir: Path, cases: Sequence[Case], *, values: Sequence[dict[str, Any]] | None = None, workers: int = 1,
                   scheduler: str | None = None, dask_local: int | None = None, on_done: Callable | None = None,
                   on_start: Callable[[int, int], None] | None = None, metrics_of: Callable[[RunOutput], dict[str, Any]] | None = None,
@@ -183,6 +192,10 @@ def execute_sweep(out_dir: Path, cases: Sequence[Case], *, values: Sequence[dict
         on_start(len(todo), len(unique) - len(todo))
     reduce = functools.partial(case_record, metrics_of=metrics_of)
     errors = 0
+    # the tables' libraries load while the workers simulate, not after the last case; started
+    # at the first finished case, once the pool has forked its workers (a fork during an
+    # import would hand a worker a half-imported module)
+    preload = threading.Thread(target=_import_table_libraries, daemon=True)
     for outcome in iter_cases(todo, workers=workers, reduce=reduce, scheduler=scheduler, dask_local=dask_local):
         case, key, result = todo[outcome.index], todo_keys[outcome.index], outcome.result
         base = {"label": case.label, "key": key, "wall_s": outcome.wall_s, "attempts": outcome.attempts, **run_record(case)}
@@ -196,6 +209,8 @@ def execute_sweep(out_dir: Path, cases: Sequence[Case], *, values: Sequence[dict
             _commit(done_dir / f"{key}.json", record)
             (done_dir / f"{key}.error.json").unlink(missing_ok=True)
         records[key] = record
+        if not preload.is_alive() and preload.ident is None:
+            preload.start()
         if on_done:
             on_done(outcome.index, case, result)
     for key in unique:  # errors of earlier runs that were not run again now (cannot happen unless interrupted)
@@ -203,6 +218,8 @@ def execute_sweep(out_dir: Path, cases: Sequence[Case], *, values: Sequence[dict
             record = _read(done_dir / f"{key}.error.json")
             if record is not None:
                 records[key] = record
+    if preload.ident is not None:
+        preload.join()
     rows, table = write_tables(out_dir, cases, values, extra_metrics, records=records, keys=keys, csv=csv)
     if pack and all(records.get(k, {}).get("status", "error") != "error" for k in unique):
         pack_records(out_dir, {**packed, **{k: records[k] for k in unique}})
@@ -261,7 +278,8 @@ def write_tables(out_dir: Path, cases: Sequence[Case], values: Sequence[dict[str
     for name in axis_names:
         table[name] = _column(table[name].tolist())
     table["value"] = table["value"].astype("float64")
-    write_frame_parquet(Path(out_dir) / "results.parquet", table)
+    # no fsync: the tables are rebuilt from the committed cases by a re-run (as _commit, per case)
+    write_frame_parquet(Path(out_dir) / "results.parquet", table, durable=False)
     if csv:
-        write_frame_csv(Path(out_dir) / "results.csv", pd.DataFrame(rows, columns=["case", "key", "metric", "value"]))
+        write_frame_csv(Path(out_dir) / "results.csv", pd.DataFrame(rows, columns=["case", "key", "metric", "value"]), durable=False)
     return rows, table

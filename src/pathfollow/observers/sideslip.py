@@ -40,6 +40,9 @@ from __future__ import annotations
 import dataclasses
 import math
 
+import numpy as np
+
+from pathfollow.controllers.base import Measurement
 from pathfollow.models import design_model
 from pathfollow.observers.base import SideslipObserver
 from pathfollow.params.base import Params, non_negative, param, positive
@@ -78,41 +81,67 @@ class SuperTwistingSideslipObserver(SideslipObserver):
         return (self._vy, self._r)
 
     def update(self, m) -> float:
-        k1, k2, gamma, min_speed = self._gains
-        v = abs(m.vx)
-        if v < min_speed:
-            v = min_speed
-        if not (v < 1e9):  # non-finite or absurd speed: hold the estimate
-            return self._beta
-        if not m.t > self._t:  # a held (lost) sample carries no new information: hold the estimate
-            return self._beta
-        self._t = m.t
-        r = m.yaw_rate
-        delta = m.steer
-        if not self._started:
-            self._r = r
-            self._started = True
-        # eq. 1 in vy (design_model.lateral_velocity_coefficients, its speed-free factors kept from reset)
-        n11, n12, b1, n21, n22, b2 = self._terms
-        inv_v = 1.0 / v
-        a11, a12, a21, a22 = n11 * inv_v, n12 * inv_v - v, n21 * inv_v, n22 * inv_v
-        dt = self._dt
-        e_r = r - self._r
-        sgn = 1.0 if e_r > 0.0 else (-1.0 if e_r < 0.0 else 0.0)
-        vy = self._vy
-        # yaw-rate channel (explicit: the measured r is used in a22*r)
-        r_hat = self._r + dt * (a21 * vy + a22 * r + b2 * delta + k1 * math.sqrt(abs(e_r)) * sgn)
-        # vy channel: STA injection scaled by 1/a21, ay pseudo-measurement, stiff terms implicit
-        inj = k2 / a21 * sgn if a21 != 0.0 else 0.0
-        ay_hat = a11 * vy + (a12 + v) * r + b1 * delta
-        vy_pm = vy + (m.ay - ay_hat) / a11
-        # (vy_new - vy)/dt = a11*vy_new + a12 r + b1 delta + inj + gamma*(vy_pm - vy_new)
-        vy_new = (vy + dt * (a12 * r + b1 * delta + inj + gamma * vy_pm)) / (1.0 - dt * a11 + dt * gamma)
-        if vy_new == vy_new and r_hat == r_hat and abs(vy_new) < 1e6 and abs(r_hat) < 1e6:
-            self._vy = vy_new
-            self._r = r_hat
-        self._beta = math.atan(self._vy / v)
+        self._vy, self._r, self._beta, self._started, self._t = sto_step(
+            self._terms, self._gains, self._dt, self._vy, self._r, self._beta, self._started, self._t, m.vx, m.t, m.yaw_rate, m.steer, m.ay)
         return self._beta
+
+    def compiled(self):
+        """The update for the simulator's compiled loop: (function, params, state, sync)."""
+        params = np.array([*self._terms, *self._gains, self._dt], dtype=float)
+        state = np.array([self._vy, self._r, self._beta, 1.0 if self._started else 0.0, self._t])
+        return compiled_update, params, state, self._sync_compiled
+
+    def _sync_compiled(self, state) -> None:
+        self._vy, self._r, self._beta, self._started, self._t = float(state[0]), float(state[1]), float(state[2]), bool(state[3] > 0.5), float(state[4])
+
+
+def sto_step(terms, gains, dt, vy, r_hat, beta_hat, started, t_last, vx, t, r, delta, ay):
+    """One update (module docstring) on plain floats: the Python observer calls it and the
+    simulator's compiled loop compiles it (the same code, so the same bits). Returns the new
+    (vy_hat, r_hat, beta_hat, started, t_last)."""
+    k1, k2, gamma, min_speed = gains
+    v = abs(vx)
+    if v < min_speed:
+        v = min_speed
+    if not (v < 1e9):  # non-finite or absurd speed: hold the estimate
+        return vy, r_hat, beta_hat, started, t_last
+    if not t > t_last:  # a held (lost) sample carries no new information: hold the estimate
+        return vy, r_hat, beta_hat, started, t_last
+    if not started:
+        r_hat = r
+        started = True
+    # eq. 1 in vy (design_model.lateral_velocity_coefficients, its speed-free factors kept from reset)
+    n11, n12, b1, n21, n22, b2 = terms
+    inv_v = 1.0 / v
+    a11, a12, a21, a22 = n11 * inv_v, n12 * inv_v - v, n21 * inv_v, n22 * inv_v
+    e_r = r - r_hat
+    sgn = 1.0 if e_r > 0.0 else (-1.0 if e_r < 0.0 else 0.0)
+    # yaw-rate channel (explicit: the measured r is used in a22*r)
+    r_new = r_hat + dt * (a21 * vy + a22 * r + b2 * delta + k1 * math.sqrt(abs(e_r)) * sgn)
+    # vy channel: STA injection scaled by 1/a21, ay pseudo-measurement, stiff terms implicit
+    inj = k2 / a21 * sgn if a21 != 0.0 else 0.0
+    ay_hat = a11 * vy + (a12 + v) * r + b1 * delta
+    vy_pm = vy + (ay - ay_hat) / a11
+    # (vy_new - vy)/dt = a11*vy_new + a12 r + b1 delta + inj + gamma*(vy_pm - vy_new)
+    vy_new = (vy + dt * (a12 * r + b1 * delta + inj + gamma * vy_pm)) / (1.0 - dt * a11 + dt * gamma)
+    if vy_new == vy_new and r_new == r_new and abs(vy_new) < 1e6 and abs(r_new) < 1e6:
+        vy = vy_new
+        r_hat = r_new
+    return vy, r_hat, math.atan(vy / v), started, t
+
+
+_VX, _T, _YAW_RATE, _STEER, _AY = (Measurement._fields.index(n) for n in ("vx", "t", "yaw_rate", "steer", "ay"))
+
+
+def compiled_update(obs, state, params):
+    """:func:`sto_step` on the simulator's arrays (``state`` = [vy, r, beta, started, t],
+    ``params`` = terms, gains, dt); returns beta_hat. Compiled by the simulator."""
+    p = params
+    vy, r_hat, beta, started, t_last = sto_step((p[0], p[1], p[2], p[3], p[4], p[5]), (p[6], p[7], p[8], p[9]), p[10],
+                                                state[0], state[1], state[2], state[3] > 0.5, state[4],
+                                                obs[_VX], obs[_T], obs[_YAW_RATE], obs[_STEER], obs[_AY])
+    state[0], state[1], state[2], state[3], state[4] = vy, r_hat, beta, 1.0 if started else 0.0, t_last
+    return beta
 
 
 # the registry lives in observers/registry.py; re-exported for callers that import it from here

@@ -78,6 +78,17 @@ def integer_in(low: int, high: int, reason: str = "") -> Check:
     return check
 
 
+def one_of(choices: tuple[str, ...]) -> Check:
+    """One of the names ``choices`` (a str)."""
+
+    def check(name: str, value: Any) -> str:
+        if not isinstance(value, str) or value not in choices:
+            raise ValidationError(name, value, "must be one of " + ", ".join(repr(c) for c in choices))
+        return value
+
+    return check
+
+
 positive_int = integer_at_least(1)
 non_negative_int = integer_at_least(0)
 

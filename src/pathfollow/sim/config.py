@@ -7,7 +7,7 @@ import math
 
 from pathfollow.errors import ValidationError
 from pathfollow.params import limits
-from pathfollow.params.base import Params, boolean, finite, in_range, non_negative_int, param, positive
+from pathfollow.params.base import Params, boolean, finite, in_range, non_negative_int, one_of, param, positive
 
 
 def _ranged(low: float, high: float, reason: str):
@@ -29,6 +29,9 @@ def _initial_speed(name: str, value) -> float:
     return value
 
 
+LOOPS = ("python", "compiled", "auto")
+
+
 @dataclasses.dataclass(frozen=True)
 class SimConfig(Params):
     kind = "sim"
@@ -45,6 +48,7 @@ class SimConfig(Params):
     initial_speed: float = param(-1.0, "m/s", "initial speed (< 0: the speed profile's first value)", _initial_speed)
     seed: int = param(0, "-", "seed of every random stream of the run", non_negative_int)
     use_true_beta: bool = param(False, "-", "controllers get the true sideslip instead of the observer's estimate", boolean)
+    loop: str = param("python", "-", "how the samples run: 'python' (observer and controller in Python, their calls timed), 'compiled' (observer, controller and plant in one compiled loop: the same trace bit for bit, step_time_us the compiled law's; an error before the run where a controller, observer or fault has no compiled form) or 'auto' (compiled where it can be)", one_of(LOOPS))
 
     def validate(self) -> None:
         ratio = self.control_dt / self.plant_dt

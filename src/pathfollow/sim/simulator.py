@@ -23,6 +23,7 @@ from typing import Any, NamedTuple, Sequence
 import numpy as np
 
 from pathfollow.controllers.base import ControlContext, Controller, Measurement
+from pathfollow.errors import ValidationError
 from pathfollow.models.external import is_external
 from pathfollow.models.registry import get_model
 from pathfollow.params.vehicle import C_CLASS, VehicleParams
@@ -214,7 +215,13 @@ def simulate(
             buffer.flush([run.obs.tolist()], [(math.nan, math.nan, 0.0) + (math.nan,) * len(controller.diagnostic_names)])
             wall = 0.0
         else:
-            status, message, wall = _loop(run, ends, controller, observer, tuple(faults), use_true_beta, buffer)
+            if _compiled_loop(config, controller, observer, faults, run):
+                from pathfollow.sim.compiled_loop import run_compiled
+
+                end, last, progress, wall = run_compiled(run, ends, (STOP_ZONE, STOP_SPEED, STALL_DISTANCE), controller, observer, use_true_beta, buffer)
+                status, message = _end_status(end, last, ends, progress)
+            else:
+                status, message, wall = _loop(run, ends, controller, observer, tuple(faults), use_true_beta, buffer)
             if run.external is not None and status == "diverged" and run.external.failure is not None:
                 status, message = run.external.failure
     finally:
@@ -225,6 +232,18 @@ def simulate(
     result.trace_file = str(getattr(trace_sink, "path", "")) or None if trace_sink is not None else None
     result.call_wall_time_s = time.perf_counter() - call0
     return result
+
+
+def _compiled_loop(config: SimConfig, controller: Controller, observer, faults, run: _Run) -> bool:
+    """Whether this run takes the compiled loop (``sim.loop``); 'compiled' where it cannot is an error."""
+    if config.loop == "python":
+        return False
+    from pathfollow.sim.compiled_loop import why_not
+
+    reason = why_not(controller, observer, faults, run.external is not None)
+    if reason is not None and config.loop == "compiled":
+        raise ValidationError("sim.loop", config.loop, f"cannot run compiled: {reason}; use 'auto' or 'python'")
+    return reason is None
 
 
 def _check_arguments(path, controller, plant, config, observer, nominal_vehicle, faults, trace_sink, keep_columns) -> tuple:

@@ -30,6 +30,12 @@ def trace_columns(obs_rows: list, extra_rows: list, diag_names: tuple[str, ...])
     # (flattened by fromiter: a fifth faster than np.array on a list of lists)
     obs = np.fromiter(itertools.chain.from_iterable(obs_rows), dtype=float, count=n * K.N_OBS).reshape(n, K.N_OBS)
     extra = np.fromiter(itertools.chain.from_iterable(extra_rows), dtype=float, count=n * n_extra).reshape(n, n_extra)
+    return array_columns(obs, extra, diag_names)
+
+
+def array_columns(obs: np.ndarray, extra: np.ndarray, diag_names: tuple[str, ...]) -> dict[str, np.ndarray]:
+    """Trace columns of an (n, N_OBS) observation array and an (n, 3 + diagnostics) array of
+    (beta_est, steer_cmd, step_time_us, diagnostics...)."""
     columns: dict[str, np.ndarray] = {}
     for name in TRACE_COLUMNS:
         if name in _OBS_COLUMNS:
@@ -62,12 +68,20 @@ class TraceBuffer:
         columns = trace_columns(obs_rows, extra_rows, self.diag_names)
         obs_rows.clear()
         extra_rows.clear()
+        self._take(columns)
+
+    def _take(self, columns: dict[str, np.ndarray]) -> None:
         self.samples += columns["t"].size
         self.last_t = float(columns["t"][-1])
         if self.sink is not None:
             self.sink.write(columns)
         if self.keep is None or self.keep:
             self.chunks.append(columns if self.keep is None else {k: columns[k] for k in self.keep})
+
+    def flush_arrays(self, obs: np.ndarray, extra: np.ndarray) -> None:
+        """As :meth:`flush`, from the compiled loop's row arrays (copied: the loop reuses them)."""
+        if obs.shape[0]:
+            self._take(array_columns(obs.copy(), extra.copy(), self.diag_names))
 
     def columns(self) -> dict[str, np.ndarray]:
         names = (*TRACE_COLUMNS, *self.diag_names) if self.keep is None else self.keep
