@@ -88,7 +88,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         c0, t1 = _cpu(), time.perf_counter()
         report = execute_sweep(Path(tmp), [p.case for p in points], values=[p.values for p in points], workers=args.workers,
-                               metrics_of=sim_wall, extra_metrics=("sim_wall_s", "loop_wall_s"))
+                               metrics_of=sim_wall, extra_metrics=("sim_wall_s", "loop_wall_s"), validated=True)  # validated in the plan, as the CLI does
         wall, c1 = time.perf_counter() - t1, _cpu()
         table = report.table
     parent_cpu, worker_cpu = c1[0] - c0[0], c1[1] - c0[1]

@@ -101,7 +101,7 @@ def cmd_sweep(args: argparse.Namespace, case_from_args: Callable, workers: Calla
     prog = SweepProgress(len(points))
     resume = f"pathfollow {shlex.join(sys.argv[1:])}" if sys.argv[1:2] == ["sweep"] else f"the same sweep command with --out {out}"
     try:
-        report = execute_sweep(out, [p.case for p in points], values=[p.values for p in points], on_done=prog, on_start=prog.start, **backend)
+        report = execute_sweep(out, [p.case for p in points], values=[p.values for p in points], on_done=prog, on_start=prog.start, validated=True, **backend)
     except KeyboardInterrupt:
         prog.stop()
         print(f"pathfollow: interrupted: {prog.done} case(s) finished in this run, kept with the earlier ones in {out / 'cases'}; resume with: {resume}", file=sys.stderr)

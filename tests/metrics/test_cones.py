@@ -92,3 +92,49 @@ def test_cone_hits_equal_a_brute_force_check_of_every_pose():
         truth[j] = np.any((lon <= front) & (lon >= front - length) & (np.abs(lat) <= 0.5 * width))
     hit = cones_hit(x, y, yaw, cx, cy, length=length, width=width, front_from_cg=front)
     assert 3 <= truth.sum() < cx.size and np.array_equal(hit, truth)
+
+
+def test_cone_hits_resampling_only_near_the_cones_miss_nothing():
+    """Cones in two clusters, a trajectory that loops back over them (x not monotone): the hits
+    equal a brute-force check of every pose of the whole resampled trace."""
+    import numpy as np
+
+    from pathfollow.metrics.cones import cones_hit, resample_poses
+
+    rng = np.random.default_rng(11)
+    for trial in range(20):
+        cx = np.concatenate([rng.uniform(10.0, 14.0, 12), rng.uniform(40.0, 43.0, 12)])
+        cy = rng.uniform(-2.5, 2.5, cx.size)
+        s = np.linspace(0.0, 2.0 * np.pi, 400)
+        x = 25.0 + 22.0 * np.cos(s + trial) + rng.normal(0.0, 0.05, s.size)
+        y = 2.0 * np.sin(2.0 * s) + rng.normal(0.0, 0.05, s.size)
+        yaw = np.arctan2(np.gradient(y), np.gradient(x))
+        length, width, front = 4.5, 1.8, 1.9
+        px, py, pyaw = resample_poses(x, y, yaw)
+        truth = np.zeros(cx.size, dtype=bool)
+        for j in range(cx.size):
+            lon = np.cos(pyaw) * (cx[j] - px) + np.sin(pyaw) * (cy[j] - py)
+            lat = -np.sin(pyaw) * (cx[j] - px) + np.cos(pyaw) * (cy[j] - py)
+            truth[j] = np.any((lon <= front) & (lon >= front - length) & (np.abs(lat) <= 0.5 * width))
+        hit = cones_hit(x, y, yaw, cx, cy, length=length, width=width, front_from_cg=front)
+        assert np.array_equal(hit, truth), trial
+        assert truth.any()
+
+
+def test_resampling_selected_intervals_gives_the_same_poses():
+    import numpy as np
+
+    from pathfollow.metrics.cones import resample_poses
+
+    rng = np.random.default_rng(5)
+    x, y = np.cumsum(rng.uniform(0.0, 0.5, 200)), np.cumsum(rng.normal(0.0, 0.2, 200))
+    yaw = np.cumsum(rng.normal(0.0, 0.5, 200))  # wraps: unwrapped over the whole trace first
+    whole = resample_poses(x, y, yaw)
+    picked = np.array([3, 4, 50, 120, 198])
+    part = resample_poses(x, y, yaw, intervals=picked)
+    step = np.hypot(np.diff(x), np.diff(y))
+    n_sub = np.maximum(1, np.ceil(step / 0.1).astype(int))
+    first = np.concatenate([[0], np.cumsum(n_sub)])
+    rows = np.concatenate([np.arange(first[i], first[i + 1]) for i in picked] + [[first[-1]]])
+    for a, b in zip(whole, part):
+        assert np.array_equal(a[rows], b)

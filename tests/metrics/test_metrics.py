@@ -99,3 +99,15 @@ def test_compute_metrics_normalisers_and_none():
     assert m["iwpei"] == pytest.approx((1.2 / 4 + 6 / 40 + 0.5 / 1.0) / 3)
     zero = dict(cols, lateral_error=np.zeros(1001), yaw_rate=np.zeros(1001), steer=np.zeros(1001))
     assert compute_metrics(zero, vehicle=C_CLASS, control_dt=0.01)["iwpei"] is None
+
+
+def test_sorted_stats_are_numpys_median_p99_and_max_bit_for_bit():
+    from pathfollow.metrics.tracking import sorted_stats
+
+    rng = np.random.default_rng(0)
+    for k in range(3000):
+        n = int(rng.integers(1, 2500))
+        values = rng.lognormal(1.0, 1.0, n) * (1e3 if k % 3 == 0 else 1.0)
+        if k % 7 == 0:
+            values = np.round(values)  # ties
+        assert sorted_stats(values) == (float(np.median(values)), float(np.percentile(values, 99)), float(np.max(values)))

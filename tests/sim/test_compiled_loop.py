@@ -33,15 +33,24 @@ def _assert_same(a, b):
         assert np.array_equal(a.columns[name], b.columns[name], equal_nan=True), name
 
 
-@pytest.mark.parametrize("scenario, extra", [
-    ("dlc-120", {}),
-    ("dlc-120", {"sim": SimConfig(use_true_beta=True)}),
-    ("dlc-120", {"tire": "B", "sim": SimConfig(initial_offset=1.0)}),
-    ("iso3888-1", {"plant": "linear-single-track"}),
-    ("dlc-120", {"gains": {"lam": 3.0, "c": 6.0, "k1": 20.0}}),  # leaves the path: an end condition other than the end
+COMPILED = ("sta-rate", "sta", "sta-literal", "smc", "stanley")  # the registered controllers with a compiled law
+
+
+@pytest.mark.parametrize("controller, scenario, extra", [
+    ("sta-rate", "dlc-120", {}),
+    ("sta-rate", "dlc-120", {"sim": SimConfig(use_true_beta=True)}),
+    ("sta-rate", "dlc-120", {"tire": "B", "sim": SimConfig(initial_offset=1.0)}),
+    ("sta-rate", "iso3888-1", {"plant": "linear-single-track"}),
+    ("sta-rate", "dlc-120", {"gains": {"lam": 3.0, "c": 6.0, "k1": 20.0}}),  # leaves the path: an end condition other than the end
+    ("sta", "dlc-120", {}),  # spins
+    ("sta-literal", "iso3888-1", {}),
+    ("smc", "dlc-120", {"sim": SimConfig(initial_offset=0.5)}),
+    ("smc", "slalom", {"gains": {"boundary_layer": 0.2}}),
+    ("stanley", "dlc-120", {}),
+    ("stanley", "iso3888-1", {"gains": {"yaw_rate_gain": 0.1}, "observer": None}),
 ])
-def test_compiled_loop_repeats_the_python_loop_bit_for_bit(scenario, extra):
-    case = Case(scenario=scenario, controller="sta-rate", **extra)
+def test_compiled_loop_repeats_the_python_loop_bit_for_bit(controller, scenario, extra):
+    case = Case(scenario=scenario, controller=controller, **extra)
     py, cc = _run(case, "python"), _run(case, "compiled")
     _assert_same(py, cc)
     assert np.all(cc["step_time_us"] >= 0.0) and float(np.median(cc["step_time_us"])) < 50.0
@@ -68,8 +77,8 @@ def test_compiled_loop_hands_the_final_state_back():
 def test_compiled_is_an_error_before_the_run_where_it_cannot_run():
     with pytest.raises(ValidationError, match="sim.loop.*faults run in Python"):
         resolve(Case(scenario="dlc-120", controller="sta-rate", faults=("sensor-noise",), sim=SimConfig(loop="compiled")))
-    with pytest.raises(ValidationError, match="sim.loop.*'stanley'"):
-        resolve(Case(scenario="dlc-120", controller="stanley", sim=SimConfig(loop="compiled")))
+    with pytest.raises(ValidationError, match="sim.loop.*'lqr'"):
+        resolve(Case(scenario="dlc-120", controller="lqr", sim=SimConfig(loop="compiled")))
     with pytest.raises(ValidationError, match="understeer_estimation"):
         resolve(Case(scenario="dlc-120", controller="sta-rate", gains={"understeer_estimation": True}, sim=SimConfig(loop="compiled")))
     with pytest.raises(ValidationError, match="sim.loop"):
@@ -77,7 +86,7 @@ def test_compiled_is_an_error_before_the_run_where_it_cannot_run():
 
 
 def test_auto_falls_back_to_python_and_gives_the_same_results():
-    for case in (Case(scenario="dlc-120", controller="stanley", sim=SimConfig(loop="auto")),
+    for case in (Case(scenario="dlc-120", controller="lqr", sim=SimConfig(loop="auto")),
                  Case(scenario="dlc-120", controller="sta-rate", faults=("sensor-noise",), sim=SimConfig(loop="auto"))):
         a = run_case(case)
         b = run_case(Case(**{**case.__dict__, "sim": case.sim.replace(loop="python")}))
@@ -92,11 +101,12 @@ def _measurements(n: int, seed: int = 3):
         yield m._replace(t=0.01 * k, vx=float(abs(rng.normal(20.0, 12.0))), steer=float(rng.normal(0.0, 0.2)), s=float(abs(rng.normal(50.0, 40.0))))
 
 
-def test_compiled_law_and_observer_equal_their_python_objects_sample_by_sample():
+@pytest.mark.parametrize("controller", COMPILED)
+def test_compiled_law_and_observer_equal_their_python_objects_sample_by_sample(controller):
     """Random measurements (speeds 0-60 m/s, steer beyond the angle limit, NaN and a held sample included)."""
     path = resolve(Case(scenario="dlc-120", controller="sta-rate")).path
     context = ControlContext(path=path, vehicle=C_CLASS, control_dt=0.01)
-    ctl, obs = make_controller("sta-rate"), make_observer("sto")
+    ctl, obs = make_controller(controller), make_observer("sto")
     ctl.reset(context)
     obs.reset(context)
     law = ctl.compiled()
@@ -105,6 +115,7 @@ def test_compiled_law_and_observer_equal_their_python_objects_sample_by_sample()
     diag = np.zeros(len(ctl.diagnostic_names))
     samples = list(_measurements(300))
     samples[100] = samples[100]._replace(ay=math.nan)
+    samples[150] = samples[150]._replace(vx=math.nan, lateral_error=math.nan)
     samples[200] = samples[200]._replace(t=samples[199].t)  # held: the observer keeps its estimate
     for m in samples:
         vector = np.zeros(K.N_OBS)
@@ -117,7 +128,7 @@ def test_compiled_law_and_observer_equal_their_python_objects_sample_by_sample()
         cmd_c = law_c(vector, beta_c, law.state, law.params, law.tables[0], law.tables[1], diag)
         assert cmd_py == cmd_c
         assert np.array_equal(np.array(ctl.diagnostics()), diag, equal_nan=True)
-        assert float(law.state[0]) == ctl._w
+        assert float(law.state[0]) == getattr(ctl, "_w", 0.0)
 
 
 def test_compiled_update_is_the_python_function_compiled():
@@ -134,3 +145,10 @@ def test_the_loop_is_recorded_but_not_part_of_the_case_key():
     b = Case(scenario="dlc-120", controller="sta-rate", sim=SimConfig(loop="compiled"))
     assert a.key() == b.key() and a.to_dict()["sim"]["loop"] == "python" and b.to_dict()["sim"]["loop"] == "compiled"
     assert Case(scenario="dlc-120", controller="sta-rate", sim=SimConfig(seed=1)).key() != a.key()
+
+
+def test_every_registered_controller_says_whether_it_compiles():
+    from pathfollow.controllers.registry import CONTROLLERS
+
+    compiled_ones = sorted(name for name in CONTROLLERS if make_controller(name).compiled_unavailable() is None)
+    assert compiled_ones == sorted(COMPILED)

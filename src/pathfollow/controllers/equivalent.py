@@ -46,12 +46,16 @@ def equivalent_gains(vehicle: VehicleParams) -> EquivalentGains:
 
 def sliding_and_equivalent(m: Measurement, lam: float, min_speed: float, g: EquivalentGains) -> tuple[float, float]:
     """(s, delta_EQ) of eqs. 16 and 19."""
-    vx = m.vx
+    return sliding_and_equivalent_of(m.vx, m.lateral_error_rate, m.lateral_error, m.beta, m.yaw_rate, m.curvature, lam, min_speed,
+                                     g.beta, g.yaw_rate, g.m_over_mu_cf)
+
+
+def sliding_and_equivalent_of(vx, e_dot, e, beta, yaw_rate, curvature, lam, min_speed, g_beta, g_yaw_rate, k):
+    """:func:`sliding_and_equivalent` on plain floats (``k`` = m/(mu*Cf)): numba compiles it for the
+    simulator's compiled loop."""
     v = max(abs(vx), min_speed)
-    e_dot = m.lateral_error_rate
-    s = e_dot + lam * m.lateral_error
-    k = g.m_over_mu_cf
-    eq = g.beta * m.beta + g.yaw_rate / v * m.yaw_rate + k * vx * vx * m.curvature - k * lam * e_dot
+    s = e_dot + lam * e
+    eq = g_beta * beta + g_yaw_rate / v * yaw_rate + k * vx * vx * curvature - k * lam * e_dot
     return s, eq
 
 

@@ -40,8 +40,10 @@ from __future__ import annotations
 import dataclasses
 import math
 
-from pathfollow.controllers.base import Controller, Measurement, clip_steer
-from pathfollow.controllers.equivalent import SlidingSurfaceParams, equivalent_gains, sign, sliding_and_equivalent
+import numpy as np
+
+from pathfollow.controllers.base import CompiledLaw, Controller, Measurement, clip_steer
+from pathfollow.controllers.equivalent import SlidingSurfaceParams, equivalent_gains, sign, sliding_and_equivalent_of
 from pathfollow.params.base import Tunable, finite, non_negative, param, positive
 
 
@@ -57,6 +59,37 @@ class SuperTwistingParams(SlidingSurfaceParams):
 
     # lambda1, lambda2, xi_plus enter the gain conditions only: not searched
     search_space = (Tunable("lam", 0.5, 30.0, log=True), Tunable("k1", 0.1, 40.0, log=True), Tunable("k2", 0.1, 40.0, log=True))
+
+
+def sta_step(lam, min_speed, g_beta, g_yaw_rate, k, twist_scale, k1, k2, limit, dt, vx, e_dot, e, beta, yaw_rate, curvature, w):
+    """Eq. 27 (class docstring) on plain floats: the Python controller calls it and the simulator's
+    compiled loop compiles it. ``w`` is the integral of sign(s). Returns (delta, w, s, equivalent,
+    switching and integral terms, saturated)."""
+    s, eq = sliding_and_equivalent_of(vx, e_dot, e, beta, yaw_rate, curvature, lam, min_speed, g_beta, g_yaw_rate, k)
+    g = twist_scale
+    sgn = sign(s)
+    sw = -g * k1 * math.sqrt(abs(s)) * sgn if s == s else 0.0
+    integral = -g * k2 * w
+    raw = eq + sw + integral
+    delta, side = clip_steer(raw, limit)
+    # conditional integration: skip increments that deepen saturation (the increment
+    # -g*k2*T*sgn moves the command against sgn, so it pulls back when side*sgn > 0)
+    if raw == raw and (side == 0.0 or side * sgn > 0.0):
+        w += dt * sgn
+    return delta, w, s, eq, sw, integral, abs(side)
+
+
+_VX, _E_RATE, _E, _YAW_RATE, _KAPPA = (Measurement._fields.index(n) for n in ("vx", "lateral_error_rate", "lateral_error", "yaw_rate", "curvature"))
+
+
+def compiled_compute(obs, beta, state, params, tab_a, tab_b, diag):
+    """:func:`sta_step` on the simulator's arrays (``params`` as packed by ``compiled``, ``state`` = [w])."""
+    p = params
+    delta, w, s, eq, sw, integral, sat = sta_step(p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8], p[9],
+                                                  obs[_VX], obs[_E_RATE], obs[_E], beta, obs[_YAW_RATE], obs[_KAPPA], state[0])
+    state[0] = w
+    diag[0], diag[1], diag[2], diag[3], diag[4] = s, eq, sw, integral, sat
+    return delta
 
 
 class SuperTwistingController(Controller):
@@ -85,19 +118,23 @@ class SuperTwistingController(Controller):
     def compute(self, m: Measurement) -> float:
         self.context  # raises RuntimeError before reset()
         p = self.params
-        s, eq = sliding_and_equivalent(m, p.lam, p.min_speed, self._gains)
-        g = self._twist_scale
-        sgn = sign(s)
-        sw = -g * p.k1 * math.sqrt(abs(s)) * sgn if s == s else 0.0
-        integral = -g * p.k2 * self._w
-        raw = eq + sw + integral
-        delta, side = clip_steer(raw, self._limit)
-        # conditional integration: skip increments that deepen saturation (the increment
-        # -g*k2*T*sgn moves the command against sgn, so it pulls back when side*sgn > 0)
-        if raw == raw and (side == 0.0 or side * sgn > 0.0):
-            self._w += self._dt * sgn
-        self._s, self._eq, self._sw, self._int, self._sat = s, eq, sw, integral, abs(side)
+        g = self._gains
+        delta, self._w, self._s, self._eq, self._sw, self._int, self._sat = sta_step(
+            p.lam, p.min_speed, g.beta, g.yaw_rate, g.m_over_mu_cf, self._twist_scale, p.k1, p.k2, self._limit, self._dt,
+            m.vx, m.lateral_error_rate, m.lateral_error, m.beta, m.yaw_rate, m.curvature, self._w)
         return delta
+
+    def compiled_unavailable(self) -> str | None:
+        return None
+
+    def compiled(self) -> CompiledLaw:
+        p, g = self.params, self._gains
+        params = np.array([p.lam, p.min_speed, g.beta, g.yaw_rate, g.m_over_mu_cf, self._twist_scale, p.k1, p.k2, self._limit, self._dt])
+        return CompiledLaw(compiled_compute, params, np.array([self._w]), (np.zeros(1), np.zeros(1)), self._sync_compiled)
+
+    def _sync_compiled(self, state, diag) -> None:
+        self._w = float(state[0])
+        self._s, self._eq, self._sw, self._int, self._sat = (float(d) for d in diag)
 
     def diagnostics(self) -> tuple[float, ...]:
         return (self._s, self._eq, self._sw, self._int, self._sat)

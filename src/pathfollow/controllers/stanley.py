@@ -23,7 +23,9 @@ from __future__ import annotations
 import dataclasses
 import math
 
-from pathfollow.controllers.base import Controller, Measurement, clip_steer
+import numpy as np
+
+from pathfollow.controllers.base import CompiledLaw, Controller, Measurement, clip_steer
 from pathfollow.params.base import Params, Tunable, non_negative, param, positive
 
 
@@ -36,6 +38,29 @@ class StanleyParams(Params):
     yaw_rate_gain: float = param(0.0, "s", "yaw-rate damping gain k_r on (r - vx*kappa) (0 = off)", non_negative)
 
     search_space = (Tunable("k", 0.5, 40.0, log=True), Tunable("softening_speed", 0.1, 10.0, log=True), Tunable("yaw_rate_gain", 0.0, 0.5))
+
+
+def stanley_step(k, softening_speed, yaw_rate_gain, limit, heading_error_front, lateral_error_front, vx, yaw_rate, curvature):
+    """Eq. 15 in ISO signs (module docstring) on plain floats: the Python controller calls it and the
+    simulator's compiled loop compiles it. Returns (delta, heading term, cross-track term, saturated)."""
+    heading_term = -heading_error_front
+    crosstrack_term = -math.atan(k * lateral_error_front / (softening_speed + abs(vx)))
+    delta = heading_term + crosstrack_term
+    if yaw_rate_gain > 0.0:
+        delta -= yaw_rate_gain * (yaw_rate - vx * curvature)
+    delta, side = clip_steer(delta, limit)
+    return delta, heading_term, crosstrack_term, abs(side)
+
+
+_HEADING_FRONT, _E_FRONT, _VX, _YAW_RATE, _KAPPA = (Measurement._fields.index(n) for n in ("heading_error_front", "lateral_error_front", "vx", "yaw_rate", "curvature"))
+
+
+def compiled_compute(obs, beta, state, params, tab_a, tab_b, diag):
+    """:func:`stanley_step` on the simulator's arrays (``params`` = k, softening speed, yaw-rate gain, angle limit)."""
+    delta, heading_term, crosstrack_term, saturated = stanley_step(params[0], params[1], params[2], params[3], obs[_HEADING_FRONT], obs[_E_FRONT],
+                                                                   obs[_VX], obs[_YAW_RATE], obs[_KAPPA])
+    diag[0], diag[1], diag[2] = heading_term, crosstrack_term, saturated
+    return delta
 
 
 class Stanley(Controller):
@@ -52,17 +77,21 @@ class Stanley(Controller):
 
     def compute(self, m: Measurement) -> float:
         p = self.params
-        limit = self.context.vehicle.max_steer_angle
-        heading_term = -m.heading_error_front
-        crosstrack_term = -math.atan(p.k * m.lateral_error_front / (p.softening_speed + abs(m.vx)))
-        delta = heading_term + crosstrack_term
-        if p.yaw_rate_gain > 0.0:
-            delta -= p.yaw_rate_gain * (m.yaw_rate - m.vx * m.curvature)
-        self._heading_term = heading_term
-        self._crosstrack_term = crosstrack_term
-        delta, side = clip_steer(delta, limit)
-        self._saturated = abs(side)
+        delta, self._heading_term, self._crosstrack_term, self._saturated = stanley_step(
+            p.k, p.softening_speed, p.yaw_rate_gain, self.context.vehicle.max_steer_angle,
+            m.heading_error_front, m.lateral_error_front, m.vx, m.yaw_rate, m.curvature)
         return delta
+
+    def compiled_unavailable(self) -> str | None:
+        return None
+
+    def compiled(self) -> CompiledLaw:
+        p = self.params
+        params = np.array([p.k, p.softening_speed, p.yaw_rate_gain, self.context.vehicle.max_steer_angle])
+        return CompiledLaw(compiled_compute, params, np.zeros(1), (np.zeros(1), np.zeros(1)), self._sync_compiled)
+
+    def _sync_compiled(self, state, diag) -> None:
+        self._heading_term, self._crosstrack_term, self._saturated = (float(d) for d in diag)
 
     def diagnostics(self) -> tuple[float, ...]:
         return (self._heading_term, self._crosstrack_term, self._saturated)

@@ -86,10 +86,7 @@ class Case:
         """Stable hash of the configuration (for caches and resumable sweeps). ``sim.loop`` is left
         out: both loops give the same results bit for bit (only the timing differs), so a sweep
         resumed with the other loop skips what is done, and keys stay those of 0.4.0."""
-        config = self.to_dict()
-        config["sim"].pop("loop", None)
-        blob = json.dumps(config, sort_keys=True, default=str)
-        return hashlib.sha256(blob.encode()).hexdigest()[:16]
+        return config_key(self.to_dict())
 
     def with_value(self, dotted: str, value: Any) -> "Case":
         """Copy with one parameter changed by dotted name.
@@ -119,6 +116,13 @@ class Case:
         if head == "scenario":
             return dataclasses.replace(self, scenario_params={**self.scenario_params, rest: value})
         raise ValidationError(dotted, value, "unknown section; use plant., vehicle., nominal., controller., sim. or scenario.")
+
+
+def config_key(config: dict[str, Any]) -> str:
+    """:meth:`Case.key` of a case's ``to_dict()`` (a caller that has the dict already saves a second one)."""
+    sim = {k: v for k, v in config["sim"].items() if k != "loop"}
+    blob = json.dumps({**config, "sim": sim}, sort_keys=True, default=str)
+    return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
 
 def with_controller(case: Case, controller: str, gains: "dict[str, dict[str, Any]] | None" = None, **changes: Any) -> Case:
@@ -387,10 +391,11 @@ def score(case: Case, result, cones, *, norm_error=None, norm_steer=None, trace_
                      norm_error=norm_error, norm_steer=norm_steer, trace_metrics=trace_metrics)
 
 
-def run_record(case: Case) -> dict[str, Any]:
-    """What every results file records about its run: configuration, seed, version."""
+def run_record(case: Case, config: dict[str, Any] | None = None) -> dict[str, Any]:
+    """What every results file records about its run: configuration (``config``: the case's
+    ``to_dict()`` where the caller has it), seed, version."""
     return {
-        "config": case.to_dict(),
+        "config": case.to_dict() if config is None else config,
         "seed": case.sim.seed,
         "version": __version__,
         "created_unix": time.time(),

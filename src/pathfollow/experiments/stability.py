@@ -152,7 +152,9 @@ def stability_cells(controllers: Sequence[str], grid: StabilityGrid, *, plant: s
     """Every cell of every map, as explicit cases (validated before any run)."""
     grid.validate()
     check_reading(reading)
-    sim = SimConfig(duration=grid.duration_s, max_lateral_error=OFF_PATH_M)
+    # loop "auto": the controllers with a compiled law run compiled (the same cells bit for bit; a map
+    # reads no computation time)
+    sim = SimConfig(duration=grid.duration_s, max_lateral_error=OFF_PATH_M, loop="auto")
     base = apply_reading(Case(controller=controllers[0], plant=plant, vehicle=vehicle, tire=tire, sim=sim), reading)
     cells = []
     for controller in controllers:

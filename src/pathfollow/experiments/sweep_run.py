@@ -29,7 +29,7 @@ import threading
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
-from pathfollow.experiments.case import Case, RunOutput, run_record
+from pathfollow.experiments.case import Case, RunOutput, config_key, run_record
 from pathfollow.experiments.executor import INFRASTRUCTURE_ERRORS, iter_cases
 from pathfollow.metrics.registry import view
 
@@ -102,10 +102,15 @@ def _commit(path: Path, record: dict[str, Any]) -> None:
     # one writer per process and folder (the sweep's parent): a fixed temporary name, created
     # with the usual mode of new files; a leftover of a killed run is replaced
     tmp = path.parent / f".{path.name}.{os.getpid()}.tmp"
+    data = text.encode("utf-8")
     try:
         fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o666)
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
+        try:  # raw writes: a text-mode file object costs as much again as the write
+            view = memoryview(data)
+            while view:
+                view = view[os.write(fd, view):]
+        finally:
+            os.close(fd)
         os.replace(tmp, path)
     except BaseException:
         tmp.unlink(missing_ok=True)
@@ -164,16 +169,20 @@ def _import_table_libraries() -> None:
 def execute_sweep(out_dir: Path, cases: Sequence[Case], *, values: Sequence[dict[str, Any]] | None = None, workers: int = 1,
                   scheduler: str | None = None, dask_local: int | None = None, on_done: Callable | None = None,
                   on_start: Callable[[int, int], None] | None = None, metrics_of: Callable[[RunOutput], dict[str, Any]] | None = None,
-                  extra_metrics: Sequence[str] = (), pack: bool = False, csv: bool = True) -> SweepReport:
+                  extra_metrics: Sequence[str] = (), pack: bool = False, csv: bool = True, validated: bool = False) -> SweepReport:
     """Run what is not done yet of ``cases`` (``values[i]``: case i's axis values), then write the tables.
 
     ``on_start(n_todo, n_done)`` before the first case; ``on_done(i, case, record)`` after each
     is committed (record: the metrics and status, or an exception). Ctrl-C stops the workers
     at once and raises KeyboardInterrupt: what finished is kept. ``pack``: see the module
-    docstring; ``csv=False`` writes results.parquet only.
+    docstring; ``csv=False`` writes results.parquet only. ``validated=True``: the caller has
+    resolved every case already (:func:`pathfollow.experiments.sweep_plan.validated_points`), so
+    they are not resolved a second time.
     """
     cases = list(cases)
-    keys = [c.key() for c in cases]  # a key hashes the whole configuration: computed once per case
+    configs = [c.to_dict() for c in cases]  # once per case: its key hashes it, its record keeps it
+    keys = [config_key(c) for c in configs]
+    config_of = dict(zip(keys, configs))
     unique = dict(zip(keys, cases))
     out_dir = Path(out_dir)
     done_dir = out_dir / "cases"
@@ -185,9 +194,12 @@ def execute_sweep(out_dir: Path, cases: Sequence[Case], *, values: Sequence[dict
             records[key] = record
     todo_keys = [k for k in unique if k not in records]
     todo = [unique[k] for k in todo_keys]
-    validate_all(todo)  # nothing is dispatched (or written) unless every case to run is valid
+    if not validated:
+        validate_all(todo)  # nothing is dispatched (or written) unless every case to run is valid
     done_dir.mkdir(parents=True, exist_ok=True)
     _remove_stale_temporaries(done_dir)
+    # error records left by earlier runs (one listing, not a failed unlink per finished case)
+    errored = {name[: -len(".error.json")] for name in os.listdir(done_dir) if name.endswith(".error.json")}
     if on_start:
         on_start(len(todo), len(unique) - len(todo))
     reduce = functools.partial(case_record, metrics_of=metrics_of)
@@ -198,23 +210,26 @@ def execute_sweep(out_dir: Path, cases: Sequence[Case], *, values: Sequence[dict
     preload = threading.Thread(target=_import_table_libraries, daemon=True)
     for outcome in iter_cases(todo, workers=workers, reduce=reduce, scheduler=scheduler, dask_local=dask_local):
         case, key, result = todo[outcome.index], todo_keys[outcome.index], outcome.result
-        base = {"label": case.label, "key": key, "wall_s": outcome.wall_s, "attempts": outcome.attempts, **run_record(case)}
+        base = {"label": case.label, "key": key, "wall_s": outcome.wall_s, "attempts": outcome.attempts, **run_record(case, config_of[key])}
         if isinstance(result, BaseException):
             errors += 1
             kind = "infrastructure" if isinstance(result, INFRASTRUCTURE_ERRORS) else "case"
             record = {**base, "status": "error", "error": f"{type(result).__name__}: {result}", "error_kind": kind}
             _commit(done_dir / f"{key}.error.json", record)
+            errored.add(key)
         else:
             record = {**base, **result}
             _commit(done_dir / f"{key}.json", record)
-            (done_dir / f"{key}.error.json").unlink(missing_ok=True)
+            if key in errored:
+                (done_dir / f"{key}.error.json").unlink(missing_ok=True)
+                errored.discard(key)
         records[key] = record
         if not preload.is_alive() and preload.ident is None:
             preload.start()
         if on_done:
             on_done(outcome.index, case, result)
     for key in unique:  # errors of earlier runs that were not run again now (cannot happen unless interrupted)
-        if key not in records:
+        if key not in records and key in errored:
             record = _read(done_dir / f"{key}.error.json")
             if record is not None:
                 records[key] = record

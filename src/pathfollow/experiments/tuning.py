@@ -30,6 +30,7 @@ from pathfollow.experiments.case import Case, RunOutput
 from pathfollow.experiments.readings import apply_reading, check_reading
 from pathfollow.experiments.tuning_score import FixedNorm, fixed_normalisers, run_score
 from pathfollow.params.base import Tunable
+from pathfollow.sim.config import SimConfig
 
 Evaluator = Callable[[Sequence[Case]], Sequence["RunOutput | BaseException"]]
 DEFAULT_BATCH = 4
@@ -70,7 +71,9 @@ def default_gains(controller: str) -> dict[str, float]:
 
 
 def scenario_cases(controller: str, scenarios: Sequence[str], reading: str, gains: dict[str, Any], base: Case | None = None) -> list[Case]:
-    base = base or Case()
+    # loop "auto": a controller with a compiled law runs compiled (the same scores bit for bit; a trial
+    # reads no computation time)
+    base = base or Case(sim=SimConfig(loop="auto"))
     return [apply_reading(dataclasses.replace(base, scenario=s, scenario_params={}, path_file=None, controller=controller, gains=dict(gains), label=s), reading)
             for s in scenarios]
 

@@ -19,7 +19,10 @@ import numpy as np
 MAX_STEP = 0.1  # m between checked poses
 
 
-def resample_poses(x, y, yaw, max_step: float = MAX_STEP) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def resample_poses(x, y, yaw, max_step: float = MAX_STEP, intervals: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Poses at most ``max_step`` apart along the trace (linear in x, y and unwrapped yaw); with
+    ``intervals`` (indices i of the sample intervals [i, i+1]) only those intervals' poses, each
+    the same bits as in the whole resampling, and the last sample."""
     x = np.asarray(x, dtype=float)
     y = np.asarray(y, dtype=float)
     yaw = np.unwrap(np.asarray(yaw, dtype=float))
@@ -27,14 +30,28 @@ def resample_poses(x, y, yaw, max_step: float = MAX_STEP) -> tuple[np.ndarray, n
         return x, y, yaw
     step = np.hypot(np.diff(x), np.diff(y))
     n_sub = np.maximum(1, np.ceil(step / max_step).astype(int))
+    first = np.arange(n_sub.size, dtype=float)
+    if intervals is not None:
+        first, n_sub = first[intervals], n_sub[intervals]
     # parameter u: sample index plus fractions inside each interval
     # (vectorised: i + j/k for j < k in interval i, the same floating-point operations as a loop)
-    start = np.repeat(np.arange(n_sub.size, dtype=float), n_sub)
+    start = np.repeat(first, n_sub)
     k = np.repeat(n_sub, n_sub)
     j = np.arange(k.size) - np.repeat(np.cumsum(n_sub) - n_sub, n_sub)
     u = np.concatenate([start + j / k, np.array([x.size - 1.0])])
     idx = np.arange(x.size, dtype=float)
     return np.interp(u, idx, x), np.interp(u, idx, y), np.interp(u, idx, yaw)
+
+
+def _intervals_near(x: np.ndarray, cone_x: np.ndarray, reach: float) -> np.ndarray:
+    """Indices of the sample intervals whose x span, widened by ``reach``, holds a cone's x: a
+    pose between two samples lies on the segment joining them and the footprint reaches no
+    farther than ``reach`` from it, so no other interval can touch a cone."""
+    sorted_cones = np.sort(cone_x)
+    a, b = x[:-1], x[1:]
+    lo = np.searchsorted(sorted_cones, np.minimum(a, b) - reach, "left")
+    hi = np.searchsorted(sorted_cones, np.maximum(a, b) + reach, "right")
+    return np.flatnonzero(hi > lo)
 
 
 def cones_hit(x, y, yaw, cone_x, cone_y, *, length: float, width: float, front_from_cg: float, max_step: float = MAX_STEP) -> np.ndarray:
@@ -44,8 +61,11 @@ def cones_hit(x, y, yaw, cone_x, cone_y, *, length: float, width: float, front_f
     hit = np.zeros(cx.size, dtype=bool)
     if cx.size == 0 or np.size(x) == 0:
         return hit
-    px, py, pyaw = resample_poses(x, y, yaw, max_step)
     reach = math.hypot(max(front_from_cg, length - front_from_cg), 0.5 * width)
+    x = np.asarray(x, dtype=float)
+    # only the stretches of the trace near a cone are resampled (a lane change's cones span a
+    # fifth of its course)
+    px, py, pyaw = resample_poses(x, y, yaw, max_step, _intervals_near(x, cx, reach) if x.size >= 2 else None)
     order = np.argsort(px, kind="stable")  # poses by x: each cone looks only at those within reach in x
     sorted_x = px[order]
     lo = np.searchsorted(sorted_x, cx - reach, "left")
