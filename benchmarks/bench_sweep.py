@@ -2,7 +2,9 @@
 
 Axes: mass (5) x tyre (2) x friction (10) x speed (10) = 1,000 cases, run through the
 same code as `pathfollow sweep` (execute_sweep: a fresh output folder, every case
-committed as it finishes, results.parquet at the end) on the local process pool.
+committed as it finishes, results.parquet at the end) on the local process pool, with
+`sim.loop = "compiled"` (observer, controller and plant in one compiled loop, the Python
+loop's results bit for bit; `--loop python` measures the Python loop).
 
 Printed: the sweep's wall time from the call to the written tables; the cases' own
 simulation time (the wall time of each case's simulator call, summed: the controller's and
@@ -19,7 +21,7 @@ case run again alone in this process (workers = the case's building, simulating,
 transfer; parent = dispatch, commits and the tables). Every 13th, not every 10th: the speed axis
 has 10 values and is the innermost, so every 10th case was always the slowest speed.
 
-    PYTHONPATH=src nice python benchmarks/bench_sweep.py [--workers 2] [--cases 1000]
+    PYTHONPATH=src nice python benchmarks/bench_sweep.py [--workers 2] [--cases 1000] [--loop compiled|python|auto]
 """
 
 from __future__ import annotations
