@@ -4,6 +4,7 @@ import json
 import math
 import pickle
 
+import numpy as np
 import pandas as pd
 import pytest
 
@@ -71,3 +72,38 @@ def test_sweep_resumes_without_rerunning(tmp_path):
     calls.clear()
     run_sweep(tmp_path, cases, on_done=lambda i, c, r: calls.append(c.label))
     assert calls == ["controller.k=9"]
+
+
+def test_tables_keep_their_format_without_pandas_writing_them(tmp_path):
+    """results.csv as pandas wrote it (None, NaN, inf empty; floats by repr; quoting) and
+    results.parquet with NaN as null, read back by pandas with the types it had."""
+    import math
+
+    import pandas as pd
+
+    from pathfollow.experiments.case import Case, run_record
+    from pathfollow.experiments.sweep import sweep_points
+    from pathfollow.experiments.sweep_run import SCALAR_METRICS, write_tables
+
+    points = list(sweep_points(Case(scenario="dlc-120", controller="sta-rate"), {"plant.mass": [1270, 1470.5], "plant.tire": ["A", "B"]}))
+    cases, values = [p.case for p in points], [p.values for p in points]
+    keys = [c.key() for c in cases]
+    samples = [None, math.nan, 1e20, 0.123456789012345, 3, math.inf]
+    records = {}
+    for i, (k, c) in enumerate(zip(keys, cases)):
+        rec = {"label": c.label, "key": k, "wall_s": 0.5, **run_record(c), "status": "completed"}
+        rec.update({m: samples[(i + j) % len(samples)] for j, m in enumerate(SCALAR_METRICS)})
+        records[k] = rec
+    rows, table = write_tables(tmp_path, cases, values, records=records, keys=keys)
+    lines = (tmp_path / "results.csv").read_text().splitlines()
+    label = '"' + cases[0].label.replace('"', '""') + '"'  # the sweep's label (axis values) holds a comma: quoted
+    assert "," in cases[0].label and lines[0] == "case,key,metric,value" and lines[1] == f"{label},{keys[0]},status,completed"
+    first = SCALAR_METRICS[:4]
+    assert lines[2:6] == [f"{label},{keys[0]},{first[0]},", f"{label},{keys[0]},{first[1]},", f"{label},{keys[0]},{first[2]},1e+20",
+                          f"{label},{keys[0]},{first[3]},0.123456789012345"]
+    frame = pd.read_parquet(tmp_path / "results.parquet")
+    assert list(frame.columns) == ["case_id", "plant.mass", "plant.tire", "metric", "value", "status", "controller", "case", "error", "wall_s"]
+    assert frame["value"].dtype == "float64" and frame["plant.mass"].dtype == "float64"
+    assert frame["value"].isna().sum() == sum(1 for r in records.values() for m in SCALAR_METRICS if r[m] is None or math.isnan(r[m]))
+    assert np.isinf(frame["value"]).sum() == sum(1 for r in records.values() for m in SCALAR_METRICS if r[m] == math.inf)  # kept in Parquet
+    assert table.num_rows == len(frame) == len(cases) * len(SCALAR_METRICS)

@@ -95,6 +95,23 @@ def precompile(cases: Sequence[Case]) -> None:
             compile_kernel(get_model(plant))
         except ValidationError:  # an unknown plant is that case's error, reported by its worker
             pass
+    # the compiled loop's code per plant, controller and observer: a two-sample run of the first such case
+    compiled = {(c.plant, c.controller, c.observer, c.sim.use_true_beta): c for c in cases if c.sim.loop != "python" and not c.faults}
+    for case in compiled.values():
+        _warm_compiled_loop(case)
+
+
+def _warm_compiled_loop(case: Case) -> None:
+    import dataclasses
+
+    from pathfollow.experiments.case import resolve
+    from pathfollow.sim.simulator import simulate
+
+    try:
+        r = resolve(dataclasses.replace(case, sim=case.sim.replace(duration=2 * case.sim.control_dt)))
+        simulate(r.path, r.controller, r.plant, r.case.sim, observer=r.observer, nominal_vehicle=r.case.nominal_vehicle)
+    except Exception:  # noqa: BLE001 - a case that cannot run says so in its own run
+        pass
 
 
 def _runtime_controllers(cases: Sequence[Case]) -> dict[str, type]:

@@ -51,12 +51,17 @@ def case_record(output: RunOutput, metrics_of: Callable[[RunOutput], dict[str, A
 @dataclasses.dataclass
 class SweepReport:
     rows: list[dict[str, Any]]  # results.csv rows
-    table: Any  # results.parquet as a pandas DataFrame
+    arrow: Any  # results.parquet as a pyarrow Table
     n_cases: int
     computed: int  # cases run now
     skipped: int  # cases found done
     errors: int  # cases that ended in an error (retried on the next run)
     out_dir: Path
+
+    @functools.cached_property
+    def table(self):
+        """results.parquet as a pandas DataFrame (made on first use)."""
+        return self.arrow.to_pandas()
 
     def status_counts(self) -> dict[str, int]:
         per_case = self.table.drop_duplicates("case_id")
@@ -160,7 +165,6 @@ def pack_records(out_dir: Path, records: dict[str, dict[str, Any]]) -> None:
 
 def _import_table_libraries() -> None:
     try:
-        import pandas  # noqa: F401
         import pyarrow.parquet  # noqa: F401
     except ImportError:  # pragma: no cover - write_tables reports it
         pass
@@ -269,14 +273,16 @@ def _column(values: list[Any]) -> list[Any]:
 
 def write_tables(out_dir: Path, cases: Sequence[Case], values: Sequence[dict[str, Any]] | None, extra_metrics: Sequence[str] = (), *,
                  records: dict[str, dict[str, Any]], keys: Sequence[str], csv: bool = True):
-    """``results.csv`` and ``results.parquet`` from the records of ``cases`` by key (cases without one are left out)."""
-    import pandas as pd
-
-    from pathfollow.io import write_frame_csv, write_frame_parquet
+    """``results.csv`` and ``results.parquet`` from the records of ``cases`` by key (cases without one
+    are left out); returns the CSV rows and the table (a pyarrow Table). Written with pyarrow and the
+    csv module, not pandas: a sweep's process need not load pandas (a third of a second) for them."""
+    import pyarrow as pa
 
     metrics = tuple(SCALAR_METRICS) + tuple(m for m in extra_metrics if m not in SCALAR_METRICS)
     axis_names = list(values[0]) if values else []
-    rows, tidy = [], []
+    names = ["case_id", *axis_names, "metric", "value", "status", *(c for c in FIXED_COLUMNS[4:] if c not in axis_names)]
+    tidy: dict[str, list[Any]] = {name: [] for name in names}
+    rows = []
     for k, case in enumerate(cases):
         rec = records.get(keys[k])
         if rec is None:
@@ -285,16 +291,79 @@ def write_tables(out_dir: Path, cases: Sequence[Case], values: Sequence[dict[str
             if metric in rec:
                 rows.append({"case": rec["label"], "key": rec["key"], "metric": metric, "value": rec[metric]})
         axes = values[k] if values else {}
+        fixed = {"case_id": rec["key"], "status": rec["status"], "controller": case.controller, "case": rec["label"], "error": rec.get("error", ""),
+                 "wall_s": float(rec.get("wall_s", math.nan))}
         for metric in metrics:
-            tidy.append({"case_id": rec["key"], **axes, "metric": metric, "value": _float(rec.get(metric)), "status": rec["status"],
-                         "controller": case.controller, "case": rec["label"], "error": rec.get("error", ""), "wall_s": float(rec.get("wall_s", math.nan))})
-    columns = ["case_id", *axis_names, "metric", "value", "status", *(c for c in FIXED_COLUMNS[4:] if c not in axis_names)]
-    table = pd.DataFrame(tidy, columns=columns)
+            row = {**axes, **fixed, "metric": metric, "value": _float(rec.get(metric))}
+            for name in names:
+                tidy[name].append(row.get(name))
     for name in axis_names:
-        table[name] = _column(table[name].tolist())
-    table["value"] = table["value"].astype("float64")
-    # no fsync: the tables are rebuilt from the committed cases by a re-run (as _commit, per case)
-    write_frame_parquet(Path(out_dir) / "results.parquet", table, durable=False)
+        tidy[name] = _column(tidy[name])
+    arrays = [_arrow_column(tidy[name], float_column=name in ("value", "wall_s")) for name in names]
+    table = pa.Table.from_arrays(arrays, names=names)
+    _write_parquet(Path(out_dir) / "results.parquet", table)
     if csv:
-        write_frame_csv(Path(out_dir) / "results.csv", pd.DataFrame(rows, columns=["case", "key", "metric", "value"]), durable=False)
+        _write_rows_csv(Path(out_dir) / "results.csv", rows)
     return rows, table
+
+
+def _arrow_column(values: list[Any], *, float_column: bool = False):
+    """A pyarrow array of ``values`` typed as pandas typed a DataFrame column of them (float64
+    with NaN as null, int64, bool, else large_string; None as null), built from buffers:
+    ``pa.array`` imports pandas, a third of a second a sweep need not spend."""
+    import numpy as np
+    import pyarrow as pa
+
+    n = len(values)
+    valid = np.fromiter((v is not None and v == v for v in values), dtype=bool, count=n)
+    kinds = {type(v) for v in values if v is not None}
+    mask = None if valid.all() else pa.py_buffer(np.packbits(valid, bitorder="little"))
+    nulls = int(n - valid.sum())
+    if float_column or (kinds <= {int, float} and kinds and (float in kinds or nulls)):
+        data = np.fromiter((float(v) if ok else 0.0 for v, ok in zip(values, valid)), dtype=np.float64, count=n)
+        return pa.Array.from_buffers(pa.float64(), n, [mask, pa.py_buffer(data)], null_count=nulls)
+    if kinds == {int}:
+        data = np.fromiter((v if ok else 0 for v, ok in zip(values, valid)), dtype=np.int64, count=n)
+        return pa.Array.from_buffers(pa.int64(), n, [mask, pa.py_buffer(data)], null_count=nulls)
+    if kinds == {bool}:
+        bits = np.packbits(np.fromiter((bool(v) for v in values), dtype=bool, count=n), bitorder="little")
+        return pa.Array.from_buffers(pa.bool_(), n, [mask, pa.py_buffer(bits)], null_count=nulls)
+    encoded = [str(v).encode("utf-8") if ok else b"" for v, ok in zip(values, valid)]
+    offsets = np.zeros(n + 1, dtype=np.int64)
+    np.cumsum(np.fromiter((len(b) for b in encoded), dtype=np.int64, count=n), out=offsets[1:])
+    return pa.Array.from_buffers(pa.large_string(), n, [mask, pa.py_buffer(offsets), pa.py_buffer(b"".join(encoded))], null_count=nulls)
+
+
+def _write_parquet(path: Path, table) -> None:
+    import io as _io
+
+    import pyarrow.parquet as pq
+
+    from pathfollow.io import write_bytes
+
+    buf = _io.BytesIO()
+    pq.write_table(table, buf)
+    # no fsync: the tables are rebuilt from the committed cases by a re-run (as _commit, per case)
+    write_bytes(path, buf.getvalue(), durable=False)
+
+
+def _csv_cell(value: Any) -> Any:
+    """A results.csv cell as pandas wrote it: None and non-finite numbers empty, floats by repr."""
+    if value is None:
+        return ""
+    if isinstance(value, float) and not math.isfinite(value):
+        return ""
+    return value
+
+
+def _write_rows_csv(path: Path, rows: list[dict[str, Any]]) -> None:
+    import csv as _csv
+    import io as _io
+
+    from pathfollow.io import write_text
+
+    buf = _io.StringIO()
+    writer = _csv.writer(buf, lineterminator="\n")
+    writer.writerow(["case", "key", "metric", "value"])
+    writer.writerows([r["case"], r["key"], r["metric"], _csv_cell(r["value"])] for r in rows)
+    write_text(path, buf.getvalue(), durable=False)
