@@ -72,11 +72,26 @@ def test_resampling_is_the_loop_it_replaced():
     assert np.array_equal(pyaw, np.interp(u, idx, np.unwrap(yaw)))
 
 
+def _every_pose_hits(x, y, yaw, cx, cy, length, width, front):
+    """Brute force: every cone against every pose of the whole resampled trace."""
+    import numpy as np
+
+    from pathfollow.metrics.cones import resample_poses
+
+    px, py, pyaw = resample_poses(x, y, yaw)
+    truth = np.zeros(cx.size, dtype=bool)
+    for j in range(cx.size):
+        lon = np.cos(pyaw) * (cx[j] - px) + np.sin(pyaw) * (cy[j] - py)
+        lat = -np.sin(pyaw) * (cx[j] - px) + np.cos(pyaw) * (cy[j] - py)
+        truth[j] = np.any((lon <= front) & (lon >= front - length) & (np.abs(lat) <= 0.5 * width))
+    return truth
+
+
 def test_cone_hits_equal_a_brute_force_check_of_every_pose():
     """The pruned search (poses sorted by x, within reach) finds exactly the cones a check of every pose finds."""
     import numpy as np
 
-    from pathfollow.metrics.cones import cones_hit, resample_poses
+    from pathfollow.metrics.cones import cones_hit
 
     rng = np.random.default_rng(3)
     cx, cy = rng.uniform(0.0, 60.0, 40), rng.uniform(-3.0, 3.0, 40)
@@ -84,12 +99,7 @@ def test_cone_hits_equal_a_brute_force_check_of_every_pose():
     y = np.cumsum(rng.normal(0.0, 0.15, 300))
     yaw = np.arctan2(np.gradient(y), np.gradient(x))
     length, width, front = 4.5, 1.8, 1.9
-    px, py, pyaw = resample_poses(x, y, yaw)
-    truth = np.zeros(cx.size, dtype=bool)
-    for j in range(cx.size):
-        lon = np.cos(pyaw) * (cx[j] - px) + np.sin(pyaw) * (cy[j] - py)
-        lat = -np.sin(pyaw) * (cx[j] - px) + np.cos(pyaw) * (cy[j] - py)
-        truth[j] = np.any((lon <= front) & (lon >= front - length) & (np.abs(lat) <= 0.5 * width))
+    truth = _every_pose_hits(x, y, yaw, cx, cy, length, width, front)
     hit = cones_hit(x, y, yaw, cx, cy, length=length, width=width, front_from_cg=front)
     assert 3 <= truth.sum() < cx.size and np.array_equal(hit, truth)
 
@@ -99,7 +109,7 @@ def test_cone_hits_resampling_only_near_the_cones_miss_nothing():
     equal a brute-force check of every pose of the whole resampled trace."""
     import numpy as np
 
-    from pathfollow.metrics.cones import cones_hit, resample_poses
+    from pathfollow.metrics.cones import cones_hit
 
     rng = np.random.default_rng(11)
     for trial in range(20):
@@ -110,12 +120,7 @@ def test_cone_hits_resampling_only_near_the_cones_miss_nothing():
         y = 2.0 * np.sin(2.0 * s) + rng.normal(0.0, 0.05, s.size)
         yaw = np.arctan2(np.gradient(y), np.gradient(x))
         length, width, front = 4.5, 1.8, 1.9
-        px, py, pyaw = resample_poses(x, y, yaw)
-        truth = np.zeros(cx.size, dtype=bool)
-        for j in range(cx.size):
-            lon = np.cos(pyaw) * (cx[j] - px) + np.sin(pyaw) * (cy[j] - py)
-            lat = -np.sin(pyaw) * (cx[j] - px) + np.cos(pyaw) * (cy[j] - py)
-            truth[j] = np.any((lon <= front) & (lon >= front - length) & (np.abs(lat) <= 0.5 * width))
+        truth = _every_pose_hits(x, y, yaw, cx, cy, length, width, front)
         hit = cones_hit(x, y, yaw, cx, cy, length=length, width=width, front_from_cg=front)
         assert np.array_equal(hit, truth), trial
         assert truth.any()
