@@ -107,8 +107,13 @@ def _warm_compiled_loop(case: Case) -> None:
     from pathfollow.experiments.case import resolve
     from pathfollow.sim.simulator import simulate
 
+    from pathfollow.models.registry import get_model
+    from pathfollow.sim.compiled_loop import why_not
+
     try:
         r = resolve(dataclasses.replace(case, sim=case.sim.replace(duration=2 * case.sim.control_dt)))
+        if why_not(r.controller, r.observer, r.faults, bool(getattr(get_model(case.plant), "external", False))) is not None:
+            return  # runs the Python loop: nothing to warm (and an MPC's solver would be built for nothing)
         simulate(r.path, r.controller, r.plant, r.case.sim, observer=r.observer, nominal_vehicle=r.case.nominal_vehicle)
     except Exception:  # noqa: BLE001 - a case that cannot run says so in its own run
         pass
