@@ -33,8 +33,8 @@ END_NAMES = ("", "command", "off-path", "spun", "duration", "end", "stopped", "s
 _COMMAND, _OFF_PATH, _SPUN, _DURATION, _END, _STOPPED, _STALLED, _TIMEOUT, _PLANT = range(1, 10)
 # layout of the run-constant vector of end conditions and flags
 E_MAX_E, E_MAX_BETA, E_DURATION, E_END_S, E_LENGTH, E_CLOSED, E_STOPS, E_MAX_TIME, E_N_MAX, E_STALL_TIME = range(10)
-E_STOP_ZONE, E_STOP_SPEED, E_STALL_DISTANCE, E_TICKS_PER_US, E_TRUE_BETA, E_HAS_OBSERVER = range(10, 16)
-N_ENDS = 16
+E_STOP_ZONE, E_STOP_SPEED, E_STALL_DISTANCE, E_TICKS_PER_US, E_TRUE_BETA = range(10, 15)
+N_ENDS = 15
 # layout of the loop's running state (kept between chunks)
 L_PROGRESS, L_S_PREV, L_STALL_MARK, L_STALL_DEADLINE, L_K = range(5)
 
@@ -188,8 +188,8 @@ def run_compiled(run, ends_tuple, stop, controller, observer, use_true_beta: boo
     ends[E_CLOSED], ends[E_STOPS], ends[E_N_MAX] = float(closed), float(stops), float(n_max)
     ends[E_STOP_ZONE], ends[E_STOP_SPEED], ends[E_STALL_DISTANCE] = stop
     ends[E_TICKS_PER_US] = ticks_per_us()
-    ends[E_TRUE_BETA], ends[E_HAS_OBSERVER] = float(use_true_beta), float(observer is not None)
-    loop = np.array([0.0, run.obs[K.O_S], stop[2], float(run.obs[K.O_T]) + ends_tuple[9], 0.0])
+    ends[E_TRUE_BETA] = float(use_true_beta)
+    loop = np.array([0.0, run.obs[K.O_S], stop[2], float(run.obs[K.O_T]) + ends_tuple.stall_time, 0.0])
     n_diag = len(controller.diagnostic_names)
     rows, extras, diag = np.empty((buffer.chunk, K.N_OBS)), np.empty((buffer.chunk, 3 + n_diag)), np.zeros(n_diag)
     runner = chunk_runner(run.step, law.compute, update)
