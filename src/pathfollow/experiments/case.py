@@ -83,9 +83,8 @@ class Case:
         return cls(**{k: fields[k].metadata["kind"].from_json(v) for k, v in data.items()})
 
     def key(self) -> str:
-        """Stable hash of the configuration (for caches and resumable sweeps). ``sim.loop`` is left
-        out: both loops give the same results bit for bit (only the timing differs), so a sweep
-        resumed with the other loop skips what is done, and keys stay those of 0.4.0."""
+        """Stable hash of the configuration (caches, resumable sweeps); without ``sim.loop``: both
+        loops give the same results bit for bit, so a sweep resumed with the other skips what is done."""
         return config_key(self.to_dict())
 
     def with_value(self, dotted: str, value: Any) -> "Case":
@@ -307,12 +306,10 @@ def resolve(case: Case) -> ResolvedCase:
             from pathfollow.sim.external import check_faults
 
             check_faults(case.plant, faults)
-    if case.sim.loop == "compiled":
-        from pathfollow.sim.compiled_loop import why_not
+    if case.sim.loop == "compiled":  # where it cannot run compiled, a ValidationError now
+        from pathfollow.sim.compiled_loop import takes_compiled
 
-        reason = why_not(controller, observer, faults, bool(getattr(model, "external", False)))
-        if reason is not None:
-            raise ValidationError("sim.loop", case.sim.loop, f"cannot run compiled: {reason}; use 'auto' or 'python'")
+        takes_compiled(case.sim.loop, controller, observer, faults, bool(getattr(model, "external", False)))
     path, cones = build_path_and_cones(case)
     plant = PlantSetup(model=case.plant, vehicle=case.vehicle, tire=tire, tire_rear=tire_rear)
     return ResolvedCase(case, path, cones, controller, observer, faults, plant)

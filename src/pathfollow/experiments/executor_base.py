@@ -105,16 +105,15 @@ def _warm_compiled_loop(case: Case) -> None:
     import dataclasses
 
     from pathfollow.experiments.case import resolve
-    from pathfollow.sim.simulator import simulate
-
     from pathfollow.models.registry import get_model
-    from pathfollow.sim.compiled_loop import why_not
+    from pathfollow.sim.compiled_loop import takes_compiled
+    from pathfollow.sim.simulator import simulate
 
     try:
         r = resolve(dataclasses.replace(case, sim=case.sim.replace(duration=2 * case.sim.control_dt)))
-        if why_not(r.controller, r.observer, r.faults, bool(getattr(get_model(case.plant), "external", False))) is not None:
-            return  # runs the Python loop: nothing to warm (and an MPC's solver would be built for nothing)
-        simulate(r.path, r.controller, r.plant, r.case.sim, observer=r.observer, nominal_vehicle=r.case.nominal_vehicle)
+        if takes_compiled(case.sim.loop, r.controller, r.observer, r.faults, bool(getattr(get_model(case.plant), "external", False))):
+            simulate(r.path, r.controller, r.plant, r.case.sim, observer=r.observer, nominal_vehicle=r.case.nominal_vehicle)
+        # (a case that runs the Python loop has nothing to warm: an MPC's solver would be built for nothing)
     except Exception:  # noqa: BLE001 - a case that cannot run says so in its own run
         pass
 

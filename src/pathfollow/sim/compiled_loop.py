@@ -25,6 +25,7 @@ from llvmlite import ir
 from numba.core import cgutils, types as nbtypes
 from numba.extending import intrinsic
 
+from pathfollow.errors import ValidationError
 from pathfollow.sim import kernel as K
 from pathfollow.sim.jitcache import bind, label_of
 
@@ -172,6 +173,17 @@ def why_not(controller, observer, faults, external: bool) -> str | None:
     if reason is not None:
         return f"controller {controller.name!r}: {reason}"
     return None
+
+
+def takes_compiled(loop: str, controller, observer, faults, external: bool) -> bool:
+    """Whether a run with ``sim.loop = loop`` takes the compiled loop; 'compiled' where it cannot is a
+    ValidationError naming the reason (the one check ``resolve``, the simulator and the warm-up share)."""
+    if loop == "python":
+        return False
+    reason = why_not(controller, observer, faults, external)
+    if reason is not None and loop == "compiled":
+        raise ValidationError("sim.loop", loop, f"cannot run compiled: {reason}; use 'auto' or 'python'")
+    return reason is None
 
 
 def run_compiled(run, ends_tuple, stop, controller, observer, use_true_beta: bool, buffer):

@@ -23,7 +23,6 @@ from typing import Any, NamedTuple, Sequence
 import numpy as np
 
 from pathfollow.controllers.base import ControlContext, Controller, Measurement
-from pathfollow.errors import ValidationError
 from pathfollow.models.external import is_external
 from pathfollow.models.registry import get_model
 from pathfollow.params.vehicle import C_CLASS, VehicleParams
@@ -215,7 +214,7 @@ def simulate(
             buffer.flush([run.obs.tolist()], [(math.nan, math.nan, 0.0) + (math.nan,) * len(controller.diagnostic_names)])
             wall = 0.0
         else:
-            if _compiled_loop(config, controller, observer, faults, run):
+            if config.loop != "python" and _takes_compiled(config, controller, observer, faults, run):
                 from pathfollow.sim.compiled_loop import run_compiled
 
                 end, last, progress, wall = run_compiled(run, ends, (STOP_ZONE, STOP_SPEED, STALL_DISTANCE), controller, observer, use_true_beta, buffer)
@@ -234,16 +233,10 @@ def simulate(
     return result
 
 
-def _compiled_loop(config: SimConfig, controller: Controller, observer, faults, run: _Run) -> bool:
-    """Whether this run takes the compiled loop (``sim.loop``); 'compiled' where it cannot is an error."""
-    if config.loop == "python":
-        return False
-    from pathfollow.sim.compiled_loop import why_not
+def _takes_compiled(config: SimConfig, controller: Controller, observer, faults, run: _Run) -> bool:
+    from pathfollow.sim.compiled_loop import takes_compiled
 
-    reason = why_not(controller, observer, faults, run.external is not None)
-    if reason is not None and config.loop == "compiled":
-        raise ValidationError("sim.loop", config.loop, f"cannot run compiled: {reason}; use 'auto' or 'python'")
-    return reason is None
+    return takes_compiled(config.loop, controller, observer, faults, run.external is not None)
 
 
 def _check_arguments(path, controller, plant, config, observer, nominal_vehicle, faults, trace_sink, keep_columns) -> tuple:

@@ -35,19 +35,20 @@ def trace_columns(obs_rows: list, extra_rows: list, diag_names: tuple[str, ...])
 
 def array_columns(obs: np.ndarray, extra: np.ndarray, diag_names: tuple[str, ...]) -> dict[str, np.ndarray]:
     """Trace columns of an (n, N_OBS) observation array and an (n, 3 + diagnostics) array of
-    (beta_est, steer_cmd, step_time_us, diagnostics...)."""
+    (beta_est, steer_cmd, step_time_us, diagnostics...). Every column is a copy (np.array): the
+    compiled loop reuses its row arrays."""
     columns: dict[str, np.ndarray] = {}
     for name in TRACE_COLUMNS:
         if name in _OBS_COLUMNS:
-            columns[name] = np.ascontiguousarray(obs[:, _OBS_COLUMNS[name]])
+            columns[name] = np.array(obs[:, _OBS_COLUMNS[name]])
         elif name in _EXTRA_COLUMNS:
-            columns[name] = np.ascontiguousarray(extra[:, _EXTRA_COLUMNS[name]])
+            columns[name] = np.array(extra[:, _EXTRA_COLUMNS[name]])
         elif name == "yaw_rate_ref":  # eq. 7: Vx*rho(s)
             columns[name] = obs[:, K.O_VX] * obs[:, K.O_KAPPA]
         else:  # pragma: no cover - a column without a source is a programming error
             raise KeyError(name)
     for i, name in enumerate(diag_names):
-        columns[name] = np.ascontiguousarray(extra[:, 3 + i])
+        columns[name] = np.array(extra[:, 3 + i])
     return columns
 
 
@@ -79,9 +80,9 @@ class TraceBuffer:
             self.chunks.append(columns if self.keep is None else {k: columns[k] for k in self.keep})
 
     def flush_arrays(self, obs: np.ndarray, extra: np.ndarray) -> None:
-        """As :meth:`flush`, from the compiled loop's row arrays (copied: the loop reuses them)."""
+        """As :meth:`flush`, from the compiled loop's row arrays."""
         if obs.shape[0]:
-            self._take(array_columns(obs.copy(), extra.copy(), self.diag_names))
+            self._take(array_columns(obs, extra, self.diag_names))
 
     def columns(self) -> dict[str, np.ndarray]:
         names = (*TRACE_COLUMNS, *self.diag_names) if self.keep is None else self.keep
