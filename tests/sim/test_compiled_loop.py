@@ -14,7 +14,8 @@ from pathfollow.experiments.case import Case, resolve, run_case
 from pathfollow.observers.sideslip import compiled_update, make_observer
 from pathfollow.params.vehicle import C_CLASS
 from pathfollow.sim import kernel as K
-from pathfollow.sim.compiled_loop import compiled, ticks_per_us
+from pathfollow.jit import compiled
+from pathfollow.sim.compiled_loop import ticks_per_us
 from pathfollow.sim.config import SimConfig
 from pathfollow.sim.simulator import simulate
 
@@ -42,6 +43,8 @@ COMPILED = ("sta-rate", "sta", "sta-literal", "smc", "stanley")  # the registere
     ("sta-rate", "dlc-120", {"tire": "B", "sim": SimConfig(initial_offset=1.0)}),
     ("sta-rate", "iso3888-1", {"plant": "linear-single-track"}),
     ("sta-rate", "dlc-120", {"gains": {"lam": 3.0, "c": 6.0, "k1": 20.0}}),  # leaves the path: an end condition other than the end
+    ("sta-rate", "dlc-120", {"gains": {"understeer_estimation": True}}),  # the estimator's state goes through the loop too
+    ("sta-rate", "slalom", {"gains": {"understeer_estimation": True, "estimator_min_ay": 0.5}, "tire": "B"}),
     ("sta", "dlc-120", {}),  # spins
     ("sta-literal", "iso3888-1", {}),
     ("smc", "dlc-120", {"sim": SimConfig(initial_offset=0.5)}),
@@ -70,7 +73,7 @@ def test_compiled_loop_hands_the_final_state_back():
     r1, r2 = resolve(case), resolve(Case(scenario="dlc-120", controller="sta-rate", sim=SimConfig(loop="compiled")))
     simulate(r1.path, r1.controller, r1.plant, r1.case.sim, observer=r1.observer)
     simulate(r2.path, r2.controller, r2.plant, r2.case.sim, observer=r2.observer)
-    assert r1.controller._w == r2.controller._w and r1.controller.diagnostics() == r2.controller.diagnostics()
+    assert np.array_equal(r1.controller._state, r2.controller._state) and r1.controller.diagnostics() == r2.controller.diagnostics()
     assert r1.observer.state == r2.observer.state
 
 
@@ -79,8 +82,6 @@ def test_compiled_is_an_error_before_the_run_where_it_cannot_run():
         resolve(Case(scenario="dlc-120", controller="sta-rate", faults=("sensor-noise",), sim=SimConfig(loop="compiled")))
     with pytest.raises(ValidationError, match="sim.loop.*'lqr'"):
         resolve(Case(scenario="dlc-120", controller="lqr", sim=SimConfig(loop="compiled")))
-    with pytest.raises(ValidationError, match="understeer_estimation"):
-        resolve(Case(scenario="dlc-120", controller="sta-rate", gains={"understeer_estimation": True}, sim=SimConfig(loop="compiled")))
     with pytest.raises(ValidationError, match="sim.loop"):
         SimConfig(loop="fast")
 
@@ -101,12 +102,12 @@ def _measurements(n: int, seed: int = 3):
         yield m._replace(t=0.01 * k, vx=float(abs(rng.normal(20.0, 12.0))), steer=float(rng.normal(0.0, 0.2)), s=float(abs(rng.normal(50.0, 40.0))))
 
 
-@pytest.mark.parametrize("controller", COMPILED)
-def test_compiled_law_and_observer_equal_their_python_objects_sample_by_sample(controller):
+@pytest.mark.parametrize("controller, gains", [(name, {}) for name in COMPILED] + [("sta-rate", {"understeer_estimation": True, "estimator_min_ay": 0.1})])
+def test_compiled_law_and_observer_equal_their_python_objects_sample_by_sample(controller, gains):
     """Random measurements (speeds 0-60 m/s, steer beyond the angle limit, NaN and a held sample included)."""
     path = resolve(Case(scenario="dlc-120", controller="sta-rate")).path
     context = ControlContext(path=path, vehicle=C_CLASS, control_dt=0.01)
-    ctl, obs = make_controller(controller), make_observer("sto")
+    ctl, obs = make_controller(controller, gains), make_observer("sto")
     ctl.reset(context)
     obs.reset(context)
     law = ctl.compiled()
@@ -128,7 +129,11 @@ def test_compiled_law_and_observer_equal_their_python_objects_sample_by_sample(c
         cmd_c = law_c(vector, beta_c, law.state, law.params, law.tables[0], law.tables[1], diag)
         assert cmd_py == cmd_c
         assert np.array_equal(np.array(ctl.diagnostics()), diag, equal_nan=True)
-        assert float(law.state[0]) == getattr(ctl, "_w", 0.0)
+        own = getattr(ctl, "_state", None)  # sta-rate: the integral and the estimator's state
+        if own is not None:
+            assert np.array_equal(law.state, own, equal_nan=True)
+        else:
+            assert float(law.state[0]) == getattr(ctl, "_w", 0.0)
 
 
 def test_compiled_update_is_the_python_function_compiled():

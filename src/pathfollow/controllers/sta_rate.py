@@ -43,6 +43,12 @@ started at the design value, updated only while |a_y| is large enough, clamped t
 [0, understeer_ratio_max*K_design]. It finds the plant's K (tests) but tracks worse
 than the design model's K on every course measured (docs/paper-notes.md 5.9).
 
+Code: :func:`sample_step` (the estimator, then :func:`law_step`) on a packed parameter
+vector and a state vector, plain arithmetic on floats and arrays. ``compute`` calls it
+compiled by numba (2.7 us per call where the Python law took 9.4 us, its estimator
+option 2.8 us where it took 13.8: ``benchmarks/bench_controllers.py``), and the simulator's
+compiled loop compiles the same function, so both give the same bits.
+
 Gain conditions: ``pathfollow.analysis.gains`` (sta-rate section) and
 docs/paper-notes.md 5.9.
 """
@@ -195,26 +201,115 @@ def law_step(law, model, limits, ff, tab, tay, k_us, vx, steer, ay, yaw_rate, e_
     return cmd, w_new, sigma, s, -w_new / g, u_ff, u, sat
 
 
-# the Measurement slots law_step reads, for the compiled loop's observation vector
+# layout of the packed parameter vector (SuperTwistingRateController._pack): the law, the design
+# model, the limits, the feed-forward table's grid, K of eq. 8, the estimator switch and its constants
+P_LAW, P_MODEL, P_LIMITS, P_FF, P_K_DESIGN, P_ESTIMATING, P_EST = 0, 9, 17, 20, 23, 24, 25
+N_PACKED = P_EST + 9
+# layout of the state vector: the integral w, then the estimator's filter, covariance and estimates
+S_W, S_HAVE_FILTER, S_YF, S_AF, S_RF, S_P11, S_P12, S_P22, S_K, S_D = range(10)
+N_STATE = 10
+
+
+def estimate_step(p, st, v, steer, ay, r):
+    """One step of the understeer estimator on the state vector ``st``; returns the current K
+    (rad per m/s^2). Plain arithmetic, so the Python controller and the compiled loop run one code.
+
+    Single-track identity (any instant, linear tyres; Cf, Cr axle stiffnesses):
+    alpha_f - alpha_r = delta - L*r/V and the axle forces follow from m*a_y and Iz*r_dot, so
+        delta - L*r/V = K*a_y + D*r_dot,  K = m/L*(lr/Cf - lf/Cr),  D = Iz/L*(1/Cf + 1/Cr).
+    All three signals pass the same first-order filter (r_dot as the filtered difference), then
+    a two-parameter RLS with exponential forgetting updates (K, D) while |a_y| is above the
+    excitation threshold and V above sqrt(g*L).
+    """
+    alpha, lam_f, min_ay, v_min, dt, wheelbase, k_max, p0k, p0d = (p[P_EST], p[P_EST + 1], p[P_EST + 2], p[P_EST + 3], p[P_EST + 4],
+                                                                   p[P_EST + 5], p[P_EST + 6], p[P_EST + 7], p[P_EST + 8])
+    y = steer - wheelbase * r / v
+    if st[S_HAVE_FILTER] == 0.0 or not (y == y and ay == ay and r == r):
+        if y == y and ay == ay and r == r:
+            st[S_YF], st[S_AF], st[S_RF], st[S_HAVE_FILTER] = y, ay, r, 1.0
+        return st[S_K]
+    f0, f1, f2 = st[S_YF], st[S_AF], st[S_RF]
+    yf = f0 + alpha * (y - f0)
+    af = f1 + alpha * (ay - f1)
+    rf = f2 + alpha * (r - f2)
+    st[S_YF], st[S_AF], st[S_RF] = yf, af, rf
+    k_us, d_us = st[S_K], st[S_D]
+    if (af if af > 0.0 else -af) < min_ay or v < v_min:
+        return k_us
+    bf = (rf - f2) / dt
+    p11, p12, p22 = st[S_P11], st[S_P12], st[S_P22]
+    q1 = p11 * af + p12 * bf
+    q2 = p12 * af + p22 * bf
+    den = lam_f + af * q1 + bf * q2
+    err = yf - k_us * af - d_us * bf
+    k = k_us + q1 / den * err
+    d = d_us + q2 / den * err
+    p11 = (p11 - q1 * q1 / den) / lam_f
+    p12 = (p12 - q1 * q2 / den) / lam_f
+    p22 = (p22 - q2 * q2 / den) / lam_f
+    if p11 > p0k:  # no covariance wind-up along a direction the data do not excite
+        p11 = p0k
+    if p22 > p0d:
+        p22 = p0d
+    lim = math.sqrt(p11 * p22)
+    if p12 > lim:
+        p12 = lim
+    elif p12 < -lim:
+        p12 = -lim
+    st[S_P11], st[S_P12], st[S_P22] = p11, p12, p22
+    k_us = 0.0 if k < 0.0 else (k_max if k > k_max else k)
+    st[S_K] = k_us
+    st[S_D] = 0.0 if d < 0.0 else d
+    return k_us
+
+
+def sample_step(p, tab, tay, st, vx, steer, ay, yaw_rate, e_dot, e, curvature, beta, s_path):
+    """One sample on the packed vectors: the estimator (when on), then :func:`law_step`; updates
+    ``st`` and returns (command, sigma, s, integral term, feed-forward, steer rate, saturation
+    side, K). Compiled for the Python controller and for the simulator's compiled loop alike."""
+    k_us = p[P_K_DESIGN]
+    if p[P_ESTIMATING] > 0.5:
+        v = abs(vx)
+        if v < p[P_LAW + 5]:
+            v = p[P_LAW + 5]
+        amax = p[P_LIMITS]
+        held = steer
+        if not -amax <= held <= amax:  # NaN lands here too
+            held = amax if held > amax else (-amax if held < -amax else 0.0)
+        k_us = estimate_step(p, st, v, held, ay, yaw_rate)
+    law = (p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8])
+    model = (p[9], p[10], p[11], p[12], p[13], p[14], p[15], p[16])
+    limits = (p[17], p[18], p[19])
+    ff = (p[20], p[21], p[22] > 0.5)
+    cmd, w_new, sigma, s, integral, u_ff, u, sat = law_step(law, model, limits, ff, tab, tay, k_us, vx, steer, ay, yaw_rate, e_dot, e,
+                                                         curvature, beta, s_path, st[S_W])
+    st[S_W] = w_new
+    return cmd, sigma, s, integral, u_ff, u, sat, k_us
+
+
+# the Measurement slots the law reads, for the compiled loop's observation vector
 _VX, _STEER, _AY, _YAW_RATE = (Measurement._fields.index(n) for n in ("vx", "steer", "ay", "yaw_rate"))
 _E_RATE, _E, _KAPPA, _S = (Measurement._fields.index(n) for n in ("lateral_error_rate", "lateral_error", "curvature", "s"))
 
 
 def compiled_compute(obs, beta, state, params, tab, tay, diag):
-    """:func:`law_step` on the simulator's arrays (observation vector, ``state`` = [w],
-    ``params`` as packed by :meth:`SuperTwistingRateController.compiled`); writes the
-    diagnostics into ``diag`` and returns the command. Compiled by the simulator."""
-    p = params
-    law = (p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8])
-    model = (p[9], p[10], p[11], p[12], p[13], p[14], p[15], p[16])
-    limits = (p[17], p[18], p[19])
-    ff = (p[20], p[21], p[22] > 0.5)
-    k_us = p[23]
-    cmd, w_new, sigma, s, integral, u_ff, u, sat = law_step(law, model, limits, ff, tab, tay, k_us, obs[_VX], obs[_STEER], obs[_AY], obs[_YAW_RATE],
-                                                         obs[_E_RATE], obs[_E], obs[_KAPPA], beta, obs[_S], state[0])
-    state[0] = w_new
+    """:func:`sample_step` on the simulator's observation vector; writes the diagnostics into
+    ``diag`` and returns the command. Compiled by the simulator."""
+    cmd, sigma, s, integral, u_ff, u, sat, k_us = sample_step(params, tab, tay, state, obs[_VX], obs[_STEER], obs[_AY], obs[_YAW_RATE],
+                                                             obs[_E_RATE], obs[_E], obs[_KAPPA], beta, obs[_S])
     diag[0], diag[1], diag[2], diag[3], diag[4], diag[5], diag[6] = sigma, s, integral, u_ff, u, sat, k_us
     return cmd
+
+
+_SAMPLE_STEP = []  # sample_step compiled, once per process (numba's disk cache makes it a load)
+
+
+def _compiled_sample_step():
+    if not _SAMPLE_STEP:
+        from pathfollow.jit import compiled  # numba: loaded at the first reset, not at import
+
+        _SAMPLE_STEP.append(compiled(sample_step))
+    return _SAMPLE_STEP[0]
 
 
 class SuperTwistingRateController(Controller):
@@ -227,90 +322,30 @@ class SuperTwistingRateController(Controller):
     def reset(self, context) -> None:
         super().reset(context)
         v = context.vehicle
-        self._coef = dm.coefficients(v)
-        self._g = dm.steer_gain(self._coef)
-        self._max_angle = float(v.max_steer_angle)
-        self._max_rate = float(v.max_steer_rate) * self.params.rate_budget
-        self._dt = float(context.control_dt)
-        self._g_wheelbase = self._g * v.wheelbase
-        self._estimating = bool(self.params.understeer_estimation)
         p = self.params
-        self._law = (p.lam, p.c, p.k1, p.k2, self._dt * p.gain_ratio_max, p.min_speed, p.model_drift, p.feedforward_gain, p.preview_time)
+        coef = dm.coefficients(v)
+        g = dm.steer_gain(coef)
+        dt = float(context.control_dt)
+        law = (p.lam, p.c, p.k1, p.k2, dt * p.gain_ratio_max, p.min_speed, p.model_drift, p.feedforward_gain, p.preview_time)
+        limits = (float(v.max_steer_angle), float(v.max_steer_rate) * p.rate_budget, dt)
         self._build_feedforward_table(context.path)
-        self._model = (*self._coef, self._g, self._g_wheelbase)
-        self._limits = (self._max_angle, self._max_rate, self._dt)
-        self._ff = (self._ff_ds, self._ff_length, self._ff_closed)
-        self._reset_estimator(v)
-        self._w = 0.0
-        self._diag = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, self._k_design)
-
-    def _reset_estimator(self, vehicle) -> None:
-        """Start the understeer estimate at the design model (Table I): K of eq. 8 and
-        D = Iz/L*(1/(mu Cf) + 1/(mu Cr)), the r_dot coefficient of the same relation."""
-        p = self.params
-        coef = self._coef
-        wheelbase = float(vehicle.wheelbase)
-        self._wheelbase = wheelbase
+        ff = (self._ff_ds, self._ff_length, 1.0 if self._ff_closed else 0.0)
+        # the estimator starts at the design model (Table I): K of eq. 8 and
+        # D = Iz/L*(1/(mu Cf) + 1/(mu Cr)), the r_dot coefficient of the same relation
+        wheelbase = float(v.wheelbase)
         self._k_design = float(dm.understeer_gradient(coef))
         d_design = coef.yaw_inertia / wheelbase * (1.0 / coef.axle_stiffness_front + 1.0 / coef.axle_stiffness_rear)
-        self._k_us = self._k_design
-        self._d_us = d_design
-        self._k_max = self._k_design * p.understeer_ratio_max
-        self._p0 = ((p.estimator_prior_ratio * self._k_design) ** 2, (p.estimator_prior_ratio * d_design) ** 2)
-        self._cov = (self._p0[0], 0.0, self._p0[1])
-        dt = self._dt
-        self._est = (dt / (p.estimator_filter_time + dt), 1.0 - dt / p.estimator_memory if p.estimator_memory > dt else 0.5,
-                     p.estimator_min_ay, math.sqrt(9.81 * wheelbase))
-        self._filt = None  # (y_f, ay_f, r_f) once the first sample arrives
-
-    def _estimate(self, v: float, steer: float, ay: float, r: float) -> float:
-        """One step of the understeer estimator; returns the current K (rad per m/s^2).
-
-        Single-track identity (any instant, linear tyres; Cf, Cr axle stiffnesses):
-        alpha_f - alpha_r = delta - L*r/V and the axle forces follow from m*a_y and Iz*r_dot, so
-            delta - L*r/V = K*a_y + D*r_dot,  K = m/L*(lr/Cf - lf/Cr),  D = Iz/L*(1/Cf + 1/Cr).
-        All three signals pass the same first-order filter (r_dot as the filtered
-        difference), then a two-parameter RLS with exponential forgetting updates (K, D)
-        while |a_y| is above the excitation threshold and V above sqrt(g*L).
-        """
-        alpha, lam_f, min_ay, v_min = self._est
-        y = steer - self._wheelbase * r / v
-        f = self._filt
-        if f is None or not (y == y and ay == ay and r == r):
-            if y == y and ay == ay and r == r:
-                self._filt = (y, ay, r)
-            return self._k_us
-        yf = f[0] + alpha * (y - f[0])
-        af = f[1] + alpha * (ay - f[1])
-        rf = f[2] + alpha * (r - f[2])
-        self._filt = (yf, af, rf)
-        if (af if af > 0.0 else -af) < min_ay or v < v_min:
-            return self._k_us
-        bf = (rf - f[2]) / self._dt
-        p11, p12, p22 = self._cov
-        q1 = p11 * af + p12 * bf
-        q2 = p12 * af + p22 * bf
-        den = lam_f + af * q1 + bf * q2
-        err = yf - self._k_us * af - self._d_us * bf
-        k = self._k_us + q1 / den * err
-        d = self._d_us + q2 / den * err
-        p11 = (p11 - q1 * q1 / den) / lam_f
-        p12 = (p12 - q1 * q2 / den) / lam_f
-        p22 = (p22 - q2 * q2 / den) / lam_f
-        p0k, p0d = self._p0
-        if p11 > p0k:  # no covariance wind-up along a direction the data do not excite
-            p11 = p0k
-        if p22 > p0d:
-            p22 = p0d
-        lim = math.sqrt(p11 * p22)
-        if p12 > lim:
-            p12 = lim
-        elif p12 < -lim:
-            p12 = -lim
-        self._cov = (p11, p12, p22)
-        self._k_us = 0.0 if k < 0.0 else (self._k_max if k > self._k_max else k)
-        self._d_us = 0.0 if d < 0.0 else d
-        return self._k_us
+        p0 = ((p.estimator_prior_ratio * self._k_design) ** 2, (p.estimator_prior_ratio * d_design) ** 2)
+        estimator = (dt / (p.estimator_filter_time + dt), 1.0 - dt / p.estimator_memory if p.estimator_memory > dt else 0.5,
+                     p.estimator_min_ay, math.sqrt(9.81 * wheelbase), dt, wheelbase, self._k_design * p.understeer_ratio_max, *p0)
+        packed = (*law, *coef, g, g * wheelbase, *limits, *ff, self._k_design, 1.0 if p.understeer_estimation else 0.0, *estimator)
+        assert len(packed) == N_PACKED
+        self._packed = np.array(packed, dtype=float)
+        self._state = np.zeros(N_STATE)
+        self._state[S_P11], self._state[S_P22] = p0
+        self._state[S_K], self._state[S_D] = self._k_design, d_design
+        self._diag = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, self._k_design)
+        _compiled_sample_step()
 
     def _build_feedforward_table(self, path) -> None:
         """Eq. 8 split as delta_ref = L*rho + K*(V^2 rho): the slopes d(L rho)/ds and d(V^2 rho)/ds
@@ -327,46 +362,31 @@ class SuperTwistingRateController(Controller):
         self._ff_length = float(path.length)
 
     @staticmethod
-    def _slope_table(ref: np.ndarray, path) -> list[float]:
-        """d(ref)/ds at every path sample (central differences, wrapped on closed paths), as floats."""
+    def _slope_table(ref: np.ndarray, path) -> np.ndarray:
+        """d(ref)/ds at every path sample (central differences, wrapped on closed paths)."""
         ref = np.asarray(ref, dtype=float)
         ds = float(path.ds)
         if path.closed:
-            return ((np.roll(ref, -1) - np.roll(ref, 1)) / (2.0 * ds)).tolist()
-        return np.gradient(ref, ds).tolist()
+            return np.ascontiguousarray((np.roll(ref, -1) - np.roll(ref, 1)) / (2.0 * ds))
+        return np.ascontiguousarray(np.gradient(ref, ds))
 
     def compute(self, m: Measurement) -> float:
         self.context  # raises RuntimeError before reset()
-        k_us = self._k_design
-        if self._estimating:
-            v = abs(m.vx)
-            if v < self._law[5]:
-                v = self._law[5]
-            amax = self._max_angle
-            steer = m.steer
-            if not -amax <= steer <= amax:  # NaN lands here too
-                steer = amax if steer > amax else (-amax if steer < -amax else 0.0)
-            k_us = self._estimate(v, steer, m.ay, m.yaw_rate)
-        cmd, self._w, sigma, s, integral, u_ff, u, sat = law_step(
-            self._law, self._model, self._limits, self._ff, self._ff_slope, self._ff_slope_ay, k_us,
-            m.vx, m.steer, m.ay, m.yaw_rate, m.lateral_error_rate, m.lateral_error, m.curvature, m.beta, m.s, self._w)
-        self._diag = (sigma, s, integral, u_ff, u, sat, k_us)
-        return cmd
+        # the compiled sample_step: the same code as the compiled loop's, a few us less per call
+        out = _SAMPLE_STEP[0](self._packed, self._ff_slope, self._ff_slope_ay, self._state, m.vx, m.steer, m.ay, m.yaw_rate,
+                              m.lateral_error_rate, m.lateral_error, m.curvature, m.beta, m.s)
+        self._diag = out[1:]
+        return out[0]
 
     def compiled_unavailable(self) -> str | None:
-        return "its understeer_estimation runs in Python" if self.params.understeer_estimation else None
+        return None
 
     def compiled(self):
-        """The law as arrays for the simulator's compiled loop (:func:`compiled_compute`), or None
-        with the understeer estimator on (it stays in Python)."""
-        if self.compiled_unavailable() is not None:
-            return None
-        packed = (*self._law, *self._model, *self._limits, self._ff[0], self._ff[1], 1.0 if self._ff[2] else 0.0, self._k_design)
-        return CompiledLaw(compiled_compute, np.array(packed, dtype=float), np.array([self._w]),
-                           (np.array(self._ff_slope), np.array(self._ff_slope_ay)), self._sync_compiled)
+        """The law as arrays for the simulator's compiled loop (:func:`compiled_compute`)."""
+        return CompiledLaw(compiled_compute, self._packed, self._state.copy(), (self._ff_slope, self._ff_slope_ay), self._sync_compiled)
 
     def _sync_compiled(self, state, diag) -> None:
-        self._w = float(state[0])
+        self._state[:] = state
         self._diag = tuple(float(d) for d in diag)
 
     def diagnostics(self) -> tuple[float, ...]:

@@ -18,7 +18,6 @@ from __future__ import annotations
 import functools
 import math
 import time
-import types
 
 import numpy as np
 from llvmlite import ir
@@ -26,8 +25,8 @@ from numba.core import cgutils, types as nbtypes
 from numba.extending import intrinsic
 
 from pathfollow.errors import ValidationError
+from pathfollow.jit import bind, compiled, label_of
 from pathfollow.sim import kernel as K
-from pathfollow.sim.jitcache import bind, label_of
 
 # end codes of the compiled loop (0: the chunk is full, call again)
 END_NAMES = ("", "command", "off-path", "spun", "duration", "end", "stopped", "stalled", "timeout", "plant")
@@ -134,18 +133,6 @@ def _run_chunk(x, p, path2d, cfg, obs, ends, loop, law_state, law_params, tab_a,
             break
     loop[L_PROGRESS], loop[L_S_PREV], loop[L_STALL_MARK], loop[L_STALL_DEADLINE], loop[L_K] = progress, s_prev, stall_mark, stall_deadline, k
     return n, code
-
-
-@functools.lru_cache(maxsize=None)
-def compiled(fn):
-    """``fn`` compiled and cached on disk (:func:`pathfollow.sim.jitcache.bind`), every plain
-    function it calls by a global name compiled the same way first."""
-    calls = {}
-    for name in fn.__code__.co_names:
-        target = fn.__globals__.get(name)
-        if isinstance(target, types.FunctionType):
-            calls[name] = compiled(target)
-    return bind(fn, label_of(fn), **calls)
 
 
 _CHUNKS: dict = {}

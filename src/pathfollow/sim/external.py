@@ -31,7 +31,7 @@ from pathfollow.models.external import ExternalPlant, PlantLimit
 from pathfollow.paths.reference_path import interp_uniform
 from pathfollow.sim import kernel as K
 from pathfollow.sim.integrators import steering_actuator
-from pathfollow.sim.jitcache import bind
+from pathfollow.jit import bind
 
 # the pose vector the observation is made from: x, y, yaw, then the model outputs
 N_POSE = 9

@@ -6,7 +6,7 @@ step for one model; ``make_advance`` wraps it with the steering actuator
 period. The controller's command is held (zero-order hold) over the period.
 
 The per-model functions are templates whose model functions are free globals,
-compiled per model by :func:`pathfollow.sim.jitcache.bind` so that numba caches
+compiled per model by :func:`pathfollow.jit.bind` so that numba caches
 them on disk.
 """
 
@@ -17,7 +17,7 @@ import math
 import numpy as np
 from numba import njit
 
-from pathfollow.sim.jitcache import bind, label_of
+from pathfollow.jit import bind, label_of
 
 
 def _rk4_step(t, x, u, p, dt):

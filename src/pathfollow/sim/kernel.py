@@ -7,7 +7,7 @@ Python-level work per sample to the controller itself.
 
 ``_observe`` and ``_step`` are templates whose model functions (``outputs``,
 ``advance``) are free globals; :func:`make_kernel` binds them per model with
-:func:`pathfollow.sim.jitcache.bind`, so that numba caches them on disk.
+:func:`pathfollow.jit.bind`, so that numba caches them on disk.
 """
 
 from __future__ import annotations
@@ -21,7 +21,7 @@ from pathfollow.controllers.base import Measurement
 from pathfollow.models.base import OUT_AX, OUT_AY, OUT_BETA, OUT_VX, OUT_VY, OUT_YAW_RATE, STATE_X, STATE_Y, STATE_YAW
 from pathfollow.paths.reference_path import interp_heading, interp_uniform, project_point  # noqa: F401
 from pathfollow.sim.integrators import make_advance_model
-from pathfollow.sim.jitcache import bind
+from pathfollow.jit import bind
 
 # layout of the observation vector the kernel fills: the Measurement a controller
 # sees, field for field, then the slots only the simulator reads

@@ -50,7 +50,7 @@ class DualTrackPlant(Fmi2Slave):
     def exit_initialization_mode(self):
         from pathfollow.models import dual_track
         from pathfollow.sim import integrators
-        from pathfollow.sim.jitcache import bind
+        from pathfollow.jit import bind
 
         self._model = dual_track
         # the simulator's RK4 step under a label of its own: compiled (and disk-cached) on its own,

@@ -4,7 +4,7 @@ import numpy as np
 from numba import njit
 
 from pathfollow.models.registry import get_model, model_names
-from pathfollow.sim import jitcache
+from pathfollow import jit as jitcache
 from pathfollow.sim.integrators import make_rk4
 from pathfollow.sim.kernel import make_kernel
 

@@ -1,4 +1,4 @@
-"""Per-model compiled code that numba can cache on disk.
+"""Compiled code that numba can cache on disk: per-model kernels and plain-float laws.
 
 numba caches a function by its source file and qualified name, and cannot
 usefully cache a closure over another compiled function (the closure's cache
@@ -32,7 +32,7 @@ import numba
 from numba import njit
 from numba.core.dispatcher import Dispatcher
 
-_PACKAGE = Path(__file__).resolve().parents[1]
+_PACKAGE = Path(__file__).resolve().parent
 # compiled code may be built from anything at or below the simulator (models, tyres,
 # parameters, paths, the Measurement layout in controllers/base.py, units): every file
 # of the package but the layers above it
@@ -95,3 +95,15 @@ def label_of(fn: Any) -> str:
     """``module_function`` of a compiled function, for :func:`bind` labels."""
     py = getattr(fn, "py_func", fn)
     return f"{py.__module__.rsplit('.', 1)[-1]}_{py.__name__}"
+
+
+@functools.lru_cache(maxsize=None)
+def compiled(fn):
+    """``fn`` compiled and cached on disk (:func:`bind`), every plain
+    function it calls by a global name compiled the same way first."""
+    calls = {}
+    for name in fn.__code__.co_names:
+        target = fn.__globals__.get(name)
+        if isinstance(target, types.FunctionType):
+            calls[name] = compiled(target)
+    return bind(fn, label_of(fn), **calls)
