@@ -21,6 +21,12 @@ case run again alone in this process (workers = the case's building, simulating,
 transfer; parent = dispatch, commits and the tables). Every 13th, not every 10th: the speed axis
 has 10 values and is the innermost, so every 10th case was always the slowest speed.
 
+Machines differ: what a case costs is almost all the plant (40 dual-track right-hand sides per
+10 ms sample), so the script also times the dual-track RK4 step as `bench_plant.py` does and
+prints the wall time scaled to REFERENCE_STEP_US, the step time of the machine on which the
+sweep first met its 15 s target (issue 12, with the Python loop: 14.0-15.4 s). The scaled
+figure is an estimate, printed as one; the measured wall time is the result.
+
     PYTHONPATH=src nice python benchmarks/bench_sweep.py [--workers 2] [--cases 1000] [--loop compiled|python|auto]
 """
 
@@ -41,6 +47,10 @@ from pathfollow.experiments.sweep import sweep_points
 from pathfollow.experiments.sweep_plan import validated_points
 from pathfollow.experiments.sweep_run import execute_sweep
 from pathfollow.sim.config import SimConfig
+
+# dual-track RK4 step (us) of the 2-core machine of the 0.4.0 measurements (its kernel took 16.9 us per
+# 10 ms sample of 10 plant steps); this script prints its own machine's beside it
+REFERENCE_STEP_US = 1.69
 
 
 def sim_wall(output) -> dict[str, float]:
@@ -119,6 +129,11 @@ def main() -> None:
     print(f"per case: workers outside the simulator (build, score, transfer) {1e3 * (worker_cpu - sim_cpu) / n:.1f} ms CPU, parent {1e3 * parent_cpu / n:.1f} ms CPU")
     print(f"overhead in CPU time: (sweep CPU - simulator CPU) / simulator CPU = {100 * (cpu - sim_cpu) / sim_cpu:.1f} %;"
           f" the sweep machinery alone (parent) {100 * parent_cpu / sim_cpu:.1f} %")
+    from bench_plant import per_step_cost  # benchmarks/ is this script's own folder
+
+    step = per_step_cost("dual-track")
+    print(f"this machine's dual-track RK4 step: {step:.2f} us (reference machine {REFERENCE_STEP_US} us); the wall time scaled to"
+          f" the reference machine's plant speed (an estimate): {wall * REFERENCE_STEP_US / step:.1f} s")
 
 
 if __name__ == "__main__":
