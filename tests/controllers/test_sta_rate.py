@@ -354,3 +354,43 @@ def test_understeer_estimation_flag_is_boolean():
 
     with pytest.raises(ValidationError, match="understeer_estimation"):
         make_controller("sta-rate", {"understeer_estimation": 1.0})
+
+
+@pytest.mark.parametrize("gains", [{}, {"understeer_estimation": True, "estimator_min_ay": 0.1}])
+def test_compute_is_the_plain_python_sample_step_bit_for_bit(gains):
+    """compute runs sample_step compiled; the same function run by the Python interpreter gives the same bits."""
+    from pathfollow.controllers import sta_rate
+
+    ctl = make_controller("sta-rate", gains)
+    ctl.reset(_ctx(kappa=1 / 150.0))
+    state = ctl._state.copy()
+    rng = np.random.default_rng(5)
+    for k in range(400):
+        m = _m(t=DT * k, vx=float(abs(rng.normal(20.0, 10.0))), steer=float(rng.normal(0.0, 0.2)), ay=float(rng.normal(0.0, 3.0)),
+               yaw_rate=float(rng.normal(0.0, 0.3)), lateral_error=float(rng.normal(0.0, 0.3)), lateral_error_rate=float(rng.normal(0.0, 0.5)),
+               beta=float(rng.normal(0.0, 0.02)), s=float(abs(rng.normal(50.0, 30.0))))
+        if k == 100:
+            m = m._replace(ay=math.nan)
+        cmd = ctl.compute(m)
+        py = sta_rate.sample_step(ctl._packed, ctl._ff_slope, ctl._ff_slope_ay, state, m.vx, m.steer, m.ay, m.yaw_rate,
+                                  m.lateral_error_rate, m.lateral_error, m.curvature, m.beta, m.s)
+        assert py[0] == cmd and np.array_equal(np.array(py[1:]), np.array(ctl.diagnostics()), equal_nan=True)
+        assert np.array_equal(state, ctl._state, equal_nan=True)
+    if gains:
+        assert ctl.diagnostics()[-1] != ctl._k_design  # the estimator moved
+
+
+def test_a_controller_pickled_after_reset_computes_in_a_fresh_process(tmp_path):
+    import pickle
+    import subprocess
+    import sys
+
+    ctl = make_controller("sta-rate")
+    ctl.reset(_ctx(kappa=1 / 150.0))
+    m = _m(lateral_error=0.2)
+    ctl.compute(m)
+    (tmp_path / "c.pkl").write_bytes(pickle.dumps((ctl, m)))
+    expected = ctl.compute(m)
+    code = f"import pickle; c, m = pickle.load(open({str(tmp_path / 'c.pkl')!r}, 'rb')); print(repr(c.compute(m)))"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert float(out) == expected

@@ -373,8 +373,9 @@ class SuperTwistingRateController(Controller):
     def compute(self, m: Measurement) -> float:
         self.context  # raises RuntimeError before reset()
         # the compiled sample_step: the same code as the compiled loop's, a few us less per call
-        out = _SAMPLE_STEP[0](self._packed, self._ff_slope, self._ff_slope_ay, self._state, m.vx, m.steer, m.ay, m.yaw_rate,
-                              m.lateral_error_rate, m.lateral_error, m.curvature, m.beta, m.s)
+        step = _SAMPLE_STEP[0] if _SAMPLE_STEP else _compiled_sample_step()  # (a controller unpickled after reset)
+        out = step(self._packed, self._ff_slope, self._ff_slope_ay, self._state, m.vx, m.steer, m.ay, m.yaw_rate,
+                   m.lateral_error_rate, m.lateral_error, m.curvature, m.beta, m.s)
         self._diag = out[1:]
         return out[0]
 
