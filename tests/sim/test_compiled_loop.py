@@ -34,7 +34,7 @@ def _assert_same(a, b):
         assert np.array_equal(a.columns[name], b.columns[name], equal_nan=True), name
 
 
-COMPILED = ("sta-rate", "sta", "sta-literal", "smc", "stanley")  # the registered controllers with a compiled law
+COMPILED = ("sta-rate", "sta", "sta-literal", "smc", "stanley", "lqr")  # the registered controllers with a compiled law
 
 
 @pytest.mark.parametrize("controller, scenario, extra", [
@@ -51,6 +51,8 @@ COMPILED = ("sta-rate", "sta", "sta-literal", "smc", "stanley")  # the registere
     ("smc", "slalom", {"gains": {"boundary_layer": 0.2}}),
     ("stanley", "dlc-120", {}),
     ("stanley", "iso3888-1", {"gains": {"yaw_rate_gain": 0.1}, "observer": None}),
+    ("lqr", "dlc-120", {}),
+    ("lqr", "slalom", {"gains": {"feedforward": False}, "sim": SimConfig(initial_offset=0.5)}),
 ])
 def test_compiled_loop_repeats_the_python_loop_bit_for_bit(controller, scenario, extra):
     case = Case(scenario=scenario, controller=controller, **extra)
@@ -80,14 +82,14 @@ def test_compiled_loop_hands_the_final_state_back():
 def test_compiled_is_an_error_before_the_run_where_it_cannot_run():
     with pytest.raises(ValidationError, match="sim.loop.*faults run in Python"):
         resolve(Case(scenario="dlc-120", controller="sta-rate", faults=("sensor-noise",), sim=SimConfig(loop="compiled")))
-    with pytest.raises(ValidationError, match="sim.loop.*'lqr'"):
-        resolve(Case(scenario="dlc-120", controller="lqr", sim=SimConfig(loop="compiled")))
+    with pytest.raises(ValidationError, match="sim.loop.*'mpc'"):
+        resolve(Case(scenario="dlc-120", controller="mpc", sim=SimConfig(loop="compiled")))
     with pytest.raises(ValidationError, match="sim.loop"):
         SimConfig(loop="fast")
 
 
 def test_auto_falls_back_to_python_and_gives_the_same_results():
-    for case in (Case(scenario="dlc-120", controller="lqr", sim=SimConfig(loop="auto")),
+    for case in (Case(scenario="dlc-120", controller="pure-pursuit", sim=SimConfig(loop="auto")),
                  Case(scenario="dlc-120", controller="sta-rate", faults=("sensor-noise",), sim=SimConfig(loop="auto"))):
         a = run_case(case)
         b = run_case(Case(**{**case.__dict__, "sim": case.sim.replace(loop="python")}))

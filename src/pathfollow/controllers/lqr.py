@@ -32,14 +32,18 @@ e_psi = -beta_ref (eq. 7), so
 
 k3 being the gain on e_psi. Nominal parameters come from context.vehicle. The
 command is clipped to +-max_steer_angle.
+
+Code: :func:`lqr_step`, plain arithmetic on floats and the flat gain table, is what
+``compute`` calls and what the simulator's compiled loop compiles (the same bits).
 """
 
 from __future__ import annotations
 
 import dataclasses
 
-from pathfollow.controllers.base import Controller, Measurement, clip_steer
+from pathfollow.controllers.base import CompiledLaw, Controller, Measurement, clip_steer
 from pathfollow.models import design_model
+from pathfollow.models.design_model import steady_state
 from pathfollow.params.base import Params, Tunable, boolean, integer_in, non_negative, param, positive
 
 _TABLE_CACHE: dict = {}
@@ -117,6 +121,49 @@ def gain_table(params: LQRParams, vehicle, dt: float) -> tuple[tuple[float, ...]
     return table
 
 
+def lqr_step(table, v0, dv, n, coefficients, limit, feedforward, vx, lateral_error, lateral_error_rate, heading_error, yaw_rate, curvature):
+    """One sample of the law (module docstring) on plain floats: ``table`` the gain rows of
+    :func:`gain_table` flattened (4 per speed), ``coefficients`` the design model's six.
+    Returns (delta, feedback term, feed-forward term, saturated)."""
+    f = (abs(vx) - v0) / dv
+    if not f > 0.0:  # also catches NaN
+        i, w = 0, 0.0
+    elif f >= n - 1:
+        i, w = n - 2, 1.0
+    else:
+        i = int(f)
+        w = f - i
+    lo = 4 * i
+    hi = lo + 4
+    u = 1.0 - w
+    k1 = u * table[lo] + w * table[hi]
+    k2 = u * table[lo + 1] + w * table[hi + 1]
+    k3 = u * table[lo + 2] + w * table[hi + 2]
+    k4 = u * table[lo + 3] + w * table[hi + 3]
+    fb = -(k1 * lateral_error + k2 * lateral_error_rate + k3 * heading_error + k4 * (yaw_rate - vx * curvature))
+    if feedforward:
+        beta_ref, _r_ref, steer_ref = steady_state(coefficients, vx, curvature)
+        ff = steer_ref - k3 * beta_ref
+    else:
+        ff = 0.0
+    delta, side = clip_steer(fb + ff, limit)
+    return delta, fb, ff, abs(side)
+
+
+_VX, _E, _E_RATE, _HEADING, _YAW_RATE, _KAPPA = (Measurement._fields.index(n) for n in
+                                                 ("vx", "lateral_error", "lateral_error_rate", "heading_error", "yaw_rate", "curvature"))
+
+
+def compiled_compute(obs, beta, state, params, table, unused, diag):
+    """:func:`lqr_step` on the simulator's arrays (``params``: first speed, speed step, number of
+    speeds, angle limit, feed-forward switch, the six design coefficients)."""
+    coefficients = (params[5], params[6], params[7], params[8], params[9], params[10])
+    delta, fb, ff, sat = lqr_step(table, params[0], params[1], int(params[2]), coefficients, params[3], params[4] > 0.5,
+                                  obs[_VX], obs[_E], obs[_E_RATE], obs[_HEADING], obs[_YAW_RATE], obs[_KAPPA])
+    diag[0], diag[1], diag[2] = fb, ff, sat
+    return delta
+
+
 class LQRController(Controller):
     name = "lqr"
     params_type = LQRParams
@@ -130,7 +177,7 @@ class LQRController(Controller):
         self._v0 = speeds[0]
         self._dv = speeds[1] - speeds[0]
         self._n = len(speeds)
-        self._rows = rows
+        self._table = [k for row in rows for k in row]  # flat: 4 gains per grid speed
         self._coefficients = design_model.coefficients(v)
         self._limit = v.max_steer_angle
         self._fb = 0.0
@@ -139,33 +186,22 @@ class LQRController(Controller):
 
     def compute(self, m: Measurement) -> float:
         self.context  # raises RuntimeError before reset()
-        vx = m.vx
-        f = (abs(vx) - self._v0) / self._dv
-        n = self._n
-        if not f > 0.0:  # also catches NaN
-            i, w = 0, 0.0
-        elif f >= n - 1:
-            i, w = n - 2, 1.0
-        else:
-            i = int(f)
-            w = f - i
-        k_lo = self._rows[i]
-        k_hi = self._rows[i + 1]
-        u = 1.0 - w
-        k1 = u * k_lo[0] + w * k_hi[0]
-        k2 = u * k_lo[1] + w * k_hi[1]
-        k3 = u * k_lo[2] + w * k_hi[2]
-        k4 = u * k_lo[3] + w * k_hi[3]
-        kappa = m.curvature
-        fb = -(k1 * m.lateral_error + k2 * m.lateral_error_rate + k3 * m.heading_error + k4 * (m.yaw_rate - vx * kappa))
-        if self.params.feedforward:
-            beta_ref, _r_ref, steer_ref = design_model.steady_state(self._coefficients, vx, kappa)
-            ff = steer_ref - k3 * beta_ref
-        else:
-            ff = 0.0
-        delta, side = clip_steer(fb + ff, self._limit)
-        self._fb, self._ff, self._sat = fb, ff, abs(side)
+        delta, self._fb, self._ff, self._sat = lqr_step(self._table, self._v0, self._dv, self._n, self._coefficients, self._limit,
+                                                        self.params.feedforward, m.vx, m.lateral_error, m.lateral_error_rate,
+                                                        m.heading_error, m.yaw_rate, m.curvature)
         return delta
+
+    def compiled_unavailable(self) -> str | None:
+        return None
+
+    def compiled(self) -> CompiledLaw:
+        import numpy as np
+
+        params = np.array([self._v0, self._dv, float(self._n), self._limit, 1.0 if self.params.feedforward else 0.0, *self._coefficients])
+        return CompiledLaw(compiled_compute, params, np.zeros(1), (np.array(self._table), np.zeros(1)), self._sync_compiled)
+
+    def _sync_compiled(self, state, diag) -> None:
+        self._fb, self._ff, self._sat = (float(d) for d in diag)
 
     def diagnostics(self) -> tuple[float, ...]:
         return (self._fb, self._ff, self._sat)
