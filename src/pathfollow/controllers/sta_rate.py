@@ -201,7 +201,7 @@ def law_step(law, model, limits, ff, tab, tay, k_us, vx, steer, ay, yaw_rate, e_
     return cmd, w_new, sigma, s, -w_new / g, u_ff, u, sat
 
 
-# layout of the packed parameter vector (SuperTwistingRateController._pack): the law, the design
+# layout of the packed parameter vector (built in SuperTwistingRateController.reset): the law, the design
 # model, the limits, the feed-forward table's grid, K of eq. 8, the estimator switch and its constants
 P_LAW, P_MODEL, P_LIMITS, P_FF, P_K_DESIGN, P_ESTIMATING, P_EST = 0, 9, 17, 20, 23, 24, 25
 N_PACKED = P_EST + 9
@@ -349,7 +349,7 @@ class SuperTwistingRateController(Controller):
 
     def _build_feedforward_table(self, path) -> None:
         """Eq. 8 split as delta_ref = L*rho + K*(V^2 rho): the slopes d(L rho)/ds and d(V^2 rho)/ds
-        at every path sample (path speed profile), as floats, so K can change online."""
+        at every path sample (path speed profile), two tables, so K can change online."""
         kappa = np.asarray(path.curvature, dtype=float)
         speed = np.maximum(np.asarray(path.speed, dtype=float), self.params.min_speed)
         wheelbase = float(self._context.vehicle.wheelbase)
