@@ -19,9 +19,10 @@ from pathfollow.paths.reference_path import ReferencePath
 
 
 # median compute-time targets (issue 10: sta-rate <= 5 us, its options included)
-TARGETS_US = {"sta-rate": 5.0, "sta-rate+est": 5.0}
+TARGETS_US = {"sta-rate": 5.0, "sta-rate+est": 5.0, "sta-rate+filter": 5.0}
 # non-default variants timed beside the registered defaults: label -> (controller, parameters)
-VARIANTS = {"sta-rate+est": ("sta-rate", {"understeer_estimation": True})}
+VARIANTS = {"sta-rate+est": ("sta-rate", {"understeer_estimation": True}),
+            "sta-rate+filter": ("sta-rate", {"filter_time_ay": 0.02, "filter_time_error": 0.05})}
 
 
 def measurements(n: int) -> list[Measurement]:

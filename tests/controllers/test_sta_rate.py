@@ -356,7 +356,7 @@ def test_understeer_estimation_flag_is_boolean():
         make_controller("sta-rate", {"understeer_estimation": 1.0})
 
 
-@pytest.mark.parametrize("gains", [{}, {"understeer_estimation": True, "estimator_min_ay": 0.1}])
+@pytest.mark.parametrize("gains", [{}, {"understeer_estimation": True, "estimator_min_ay": 0.1}, {"filter_time_ay": 0.02, "filter_time_error": 0.05}])
 def test_compute_is_the_plain_python_sample_step_bit_for_bit(gains):
     """compute runs sample_step compiled; the same function run by the Python interpreter gives the same bits."""
     from pathfollow.controllers import sta_rate
@@ -376,8 +376,10 @@ def test_compute_is_the_plain_python_sample_step_bit_for_bit(gains):
                                   m.lateral_error_rate, m.lateral_error, m.curvature, m.beta, m.s)
         assert py[0] == cmd and np.array_equal(np.array(py[1:]), np.array(ctl.diagnostics()), equal_nan=True)
         assert np.array_equal(state, ctl._state, equal_nan=True)
-    if gains:
+    if gains.get("understeer_estimation"):
         assert ctl.diagnostics()[-1] != ctl._k_design  # the estimator moved
+    if gains.get("filter_time_ay"):
+        assert state[sta_rate.S_MEASUREMENT_FILTER] == 1.0 and state[sta_rate.S_MEASUREMENT_FILTER + 1] != m.ay  # filtering
 
 
 def test_a_controller_pickled_after_reset_computes_in_a_fresh_process(tmp_path):

@@ -45,6 +45,7 @@ COMPILED = ("sta-rate", "sta", "sta-literal", "smc", "stanley", "lqr")  # the re
     ("sta-rate", "dlc-120", {"gains": {"lam": 3.0, "c": 6.0, "k1": 20.0}}),  # leaves the path: an end condition other than the end
     ("sta-rate", "dlc-120", {"gains": {"understeer_estimation": True}}),  # the estimator's state goes through the loop too
     ("sta-rate", "slalom", {"gains": {"understeer_estimation": True, "estimator_min_ay": 0.5}, "tire": "B"}),
+    ("sta-rate", "curvy", {"gains": {"filter_time_ay": 0.02, "filter_time_error": 0.05}}),  # the measurement filter's state too
     ("sta", "dlc-120", {}),  # spins
     ("sta-literal", "iso3888-1", {}),
     ("smc", "dlc-120", {"sim": SimConfig(initial_offset=0.5)}),
@@ -104,7 +105,8 @@ def _measurements(n: int, seed: int = 3):
         yield m._replace(t=0.01 * k, vx=float(abs(rng.normal(20.0, 12.0))), steer=float(rng.normal(0.0, 0.2)), s=float(abs(rng.normal(50.0, 40.0))))
 
 
-@pytest.mark.parametrize("controller, gains", [(name, {}) for name in COMPILED] + [("sta-rate", {"understeer_estimation": True, "estimator_min_ay": 0.1})])
+@pytest.mark.parametrize("controller, gains", [(name, {}) for name in COMPILED] + [("sta-rate", {"understeer_estimation": True, "estimator_min_ay": 0.1}),
+                                                                                  ("sta-rate", {"filter_time_ay": 0.02, "filter_time_error": 0.05})])
 def test_compiled_law_and_observer_equal_their_python_objects_sample_by_sample(controller, gains):
     """Random measurements (speeds 0-60 m/s, steer beyond the angle limit, NaN and a held sample included)."""
     path = resolve(Case(scenario="dlc-120", controller="sta-rate")).path

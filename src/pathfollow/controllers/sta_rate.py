@@ -35,19 +35,16 @@ Anti-windup (conditioning): when u saturates, the integral increment that
 would deepen the saturation is dropped, and |w| is bounded by g_eff times
 the rate budget (the integral can never ask for more than the actuator has).
 
-Option ``understeer_estimation`` (off by default): eq. 8's understeer gradient K
-in the feed-forward is estimated online from measured signals by recursive least
-squares with forgetting on the single-track identity
-delta - L*r/V = K*a_y + D*r_dot (see :meth:`SuperTwistingRateController._estimate`),
-started at the design value, updated only while |a_y| is large enough, clamped to
-[0, understeer_ratio_max*K_design]. It finds the plant's K (tests) but tracks worse
-than the design model's K on every course measured (docs/paper-notes.md 5.9).
+Options (off by default; docs/paper-notes.md 5.9): ``understeer_estimation``, eq. 8's K
+estimated online by recursive least squares on delta - L*r/V = K*a_y + D*r_dot
+(:func:`estimate_step`; it finds the plant's K but tracks worse than the design K), and
+``filter_time_ay`` / ``filter_time_error``, a complementary filter of the measured a_y,
+e_dot and e against sensor noise (:mod:`pathfollow.controllers.sta_rate_filter`).
 
-Code: :func:`sample_step` (the estimator, then :func:`law_step`) on a packed parameter
-vector and a state vector, plain arithmetic on floats and arrays. ``compute`` calls it
-compiled by numba (2.7 us per call where the Python law took 9.4 us, its estimator
-option 2.8 us where it took 13.8: ``benchmarks/bench_controllers.py``), and the simulator's
-compiled loop compiles the same function, so both give the same bits.
+Code: :func:`sample_step` (estimator, filter, :func:`law_step`) on a packed parameter vector
+and a state vector, plain arithmetic. ``compute`` calls it compiled by numba (2.7 us where the
+Python law took 9.4 us: ``benchmarks/bench_controllers.py``) and the simulator's compiled
+loop compiles the same function, so both give the same bits.
 
 Gain conditions: ``pathfollow.analysis.gains`` (sta-rate section) and
 docs/paper-notes.md 5.9.
@@ -61,6 +58,7 @@ import math
 import numpy as np
 
 from pathfollow.controllers.base import CompiledLaw, Controller, Measurement
+from pathfollow.controllers.sta_rate_filter import blend_gain, filter_step
 from pathfollow.errors import ValidationError
 from pathfollow.models import design_model as dm
 from pathfollow.models.design_model import eq1_rates
@@ -90,6 +88,8 @@ class SuperTwistingRateParams(Params):
     estimator_min_ay: float = param(1.0, "m/s^2", "excitation threshold: the estimator updates only while |filtered a_y| >= this; rule: >= 10 x the a_y noise (0.1 m/s^2) so noise cannot bias K", positive)
     estimator_prior_ratio: float = param(3.0, "-", "prior standard deviation of K and D as a multiple of the design values (initial covariance); rule: >= 1 (the plant may be several times off), larger converges faster", positive)
     understeer_ratio_max: float = param(1.5, "-", "upper clamp of K as a multiple of the design model's; lower clamp is 0 (neutral steer: production cars understeer)", positive)
+    filter_time_ay: float = param(0.0, "s", "measurement filter (sta_rate_filter.py) on a_y: time constant of the blend with its one-period prediction (design steer gain x last rate); 0 = off; rule: <= 2 control periods, a_y's lag is a lag inside the sigma loop (0.05 s doubles max |e| on curvy)", non_negative)
+    filter_time_error: float = param(0.0, "s", "measurement filter on e and e_dot (kinematic prediction, no lag on what it explains); 0 = off; rule: a few periods (0.05 s took a third off the noise-driven steer TV on curvy)", non_negative)
 
     # the law's slopes, gains, preview and feed-forward scale; the gain-condition-only and estimator fields are not searched
     search_space = (Tunable("lam", 0.3, 5.0, log=True), Tunable("c", 0.5, 8.0, log=True), Tunable("k1", 0.3, 30.0, log=True),
@@ -201,13 +201,14 @@ def law_step(law, model, limits, ff, tab, tay, k_us, vx, steer, ay, yaw_rate, e_
     return cmd, w_new, sigma, s, -w_new / g, u_ff, u, sat
 
 
-# layout of the packed parameter vector (built in SuperTwistingRateController.reset): the law, the design
-# model, the limits, the feed-forward table's grid, K of eq. 8, the estimator switch and its constants
-P_LAW, P_MODEL, P_LIMITS, P_FF, P_K_DESIGN, P_ESTIMATING, P_EST = 0, 9, 17, 20, 23, 24, 25
-N_PACKED = P_EST + 9
-# layout of the state vector: the integral w, then the estimator's filter, covariance and estimates
-S_W, S_HAVE_FILTER, S_YF, S_AF, S_RF, S_P11, S_P12, S_P22, S_K, S_D = range(10)
-N_STATE = 10
+# packed parameters (built in reset): law, design model, limits, feed-forward grid, K of eq. 8, the
+# estimator's switch and constants, the measurement filter's blend gains (a_y; e and e_dot)
+P_LAW, P_MODEL, P_LIMITS, P_FF, P_K_DESIGN, P_ESTIMATING, P_EST, P_FILTER = 0, 9, 17, 20, 23, 24, 25, 34
+N_PACKED = P_FILTER + 2
+# layout of the state vector: the integral w, the estimator's filter, covariance and estimates, then the
+# measurement filter's five slots (started flag, a_y, e_dot, e, last steer rate)
+S_W, S_HAVE_FILTER, S_YF, S_AF, S_RF, S_P11, S_P12, S_P22, S_K, S_D, S_MEASUREMENT_FILTER = range(11)
+N_STATE = S_MEASUREMENT_FILTER + 5
 
 
 def estimate_step(p, st, v, steer, ay, r):
@@ -264,19 +265,22 @@ def estimate_step(p, st, v, steer, ay, r):
 
 
 def sample_step(p, tab, tay, st, vx, steer, ay, yaw_rate, e_dot, e, curvature, beta, s_path):
-    """One sample on the packed vectors: the estimator (when on), then :func:`law_step`; updates
-    ``st`` and returns (command, sigma, s, integral term, feed-forward, steer rate, saturation
-    side, K). Compiled for the Python controller and for the simulator's compiled loop alike."""
+    """One sample on the packed vectors: the estimator and the measurement filter (when on), then
+    :func:`law_step`; updates ``st`` and returns (command, sigma, s, integral term, feed-forward,
+    steer rate, saturation side, K). Compiled for the Python controller and the compiled loop alike."""
     k_us = p[P_K_DESIGN]
+    v = abs(vx)
+    if v < p[P_LAW + 5]:
+        v = p[P_LAW + 5]
     if p[P_ESTIMATING] > 0.5:
-        v = abs(vx)
-        if v < p[P_LAW + 5]:
-            v = p[P_LAW + 5]
         amax = p[P_LIMITS]
         held = steer
         if not -amax <= held <= amax:  # NaN lands here too
             held = amax if held > amax else (-amax if held < -amax else 0.0)
         k_us = estimate_step(p, st, v, held, ay, yaw_rate)
+    if p[P_FILTER] < 1.0 or p[P_FILTER + 1] < 1.0:
+        gain = p[P_MODEL + 6] * v * v / (v * v + p[P_MODEL + 7])  # g_eff of the law
+        ay, e_dot, e = filter_step(st, S_MEASUREMENT_FILTER, p[P_FILTER], p[P_FILTER + 1], p[P_LIMITS + 2], gain, ay, e_dot, e, curvature, v)
     law = (p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8])
     model = (p[9], p[10], p[11], p[12], p[13], p[14], p[15], p[16])
     limits = (p[17], p[18], p[19])
@@ -284,6 +288,7 @@ def sample_step(p, tab, tay, st, vx, steer, ay, yaw_rate, e_dot, e, curvature, b
     cmd, w_new, sigma, s, integral, u_ff, u, sat = law_step(law, model, limits, ff, tab, tay, k_us, vx, steer, ay, yaw_rate, e_dot, e,
                                                          curvature, beta, s_path, st[S_W])
     st[S_W] = w_new
+    st[S_MEASUREMENT_FILTER + 4] = u
     return cmd, sigma, s, integral, u_ff, u, sat, k_us
 
 
@@ -338,7 +343,8 @@ class SuperTwistingRateController(Controller):
         p0 = ((p.estimator_prior_ratio * self._k_design) ** 2, (p.estimator_prior_ratio * d_design) ** 2)
         estimator = (dt / (p.estimator_filter_time + dt), 1.0 - dt / p.estimator_memory if p.estimator_memory > dt else 0.5,
                      p.estimator_min_ay, math.sqrt(9.81 * wheelbase), dt, wheelbase, self._k_design * p.understeer_ratio_max, *p0)
-        packed = (*law, *coef, g, g * wheelbase, *limits, *ff, self._k_design, 1.0 if p.understeer_estimation else 0.0, *estimator)
+        filters = (blend_gain(dt, p.filter_time_ay), blend_gain(dt, p.filter_time_error))
+        packed = (*law, *coef, g, g * wheelbase, *limits, *ff, self._k_design, 1.0 if p.understeer_estimation else 0.0, *estimator, *filters)
         assert len(packed) == N_PACKED
         self._packed = np.array(packed, dtype=float)
         self._state = np.zeros(N_STATE)
