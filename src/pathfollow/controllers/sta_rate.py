@@ -35,13 +35,15 @@ Anti-windup (conditioning): when u saturates, the integral increment that
 would deepen the saturation is dropped, and |w| is bounded by g_eff times
 the rate budget (the integral can never ask for more than the actuator has).
 
-Options (off by default; docs/paper-notes.md 5.9): ``understeer_estimation``, eq. 8's K
-estimated online by recursive least squares on delta - L*r/V = K*a_y + D*r_dot
-(:func:`estimate_step`; it finds the plant's K but tracks worse than the design K), and
-``filter_time_ay`` / ``filter_time_error``, a complementary filter of the measured a_y,
-e_dot and e against sensor noise (:mod:`pathfollow.controllers.sta_rate_filter`).
+Options (docs/paper-notes.md 5.9): ``lag_compensation`` (on; inert, bit for bit, without a
+lag), the steering lag's share per period measured and the step scaled by its inverse
+(:mod:`pathfollow.controllers.sta_rate_lag`: with a lag the command is no longer within R*T of
+the applied steer, the wheels' expected move is); off by default, ``understeer_estimation``, eq. 8's K
+estimated online (:mod:`pathfollow.controllers.sta_rate_understeer`; it finds the plant's K but
+tracks worse than the design K), and ``filter_time_ay`` / ``filter_time_error``, a complementary
+filter of the measured a_y, e_dot and e against sensor noise (:mod:`pathfollow.controllers.sta_rate_filter`).
 
-Code: :func:`sample_step` (estimator, filter, :func:`law_step`) on a packed parameter vector
+Code: :func:`sample_step` (estimators, filter, :func:`law_step`, compensation) on a packed parameter vector
 and a state vector, plain arithmetic. ``compute`` calls it compiled by numba (2.7 us where the
 Python law took 9.4 us: ``benchmarks/bench_controllers.py``) and the simulator's compiled
 loop compiles the same function, so both give the same bits.
@@ -58,7 +60,11 @@ import math
 import numpy as np
 
 from pathfollow.controllers.base import CompiledLaw, Controller, Measurement
+from pathfollow.controllers import sta_rate_lag as lag_slots
+from pathfollow.controllers import sta_rate_understeer as understeer
 from pathfollow.controllers.sta_rate_filter import blend_gain, filter_step
+from pathfollow.controllers.sta_rate_lag import compensate, lag_step
+from pathfollow.controllers.sta_rate_understeer import estimate_step
 from pathfollow.errors import ValidationError
 from pathfollow.models import design_model as dm
 from pathfollow.models.design_model import eq1_rates
@@ -90,6 +96,11 @@ class SuperTwistingRateParams(Params):
     understeer_ratio_max: float = param(1.5, "-", "upper clamp of K as a multiple of the design model's; lower clamp is 0 (neutral steer: production cars understeer)", positive)
     filter_time_ay: float = param(0.0, "s", "measurement filter (sta_rate_filter.py) on a_y: time constant of the blend with its one-period prediction (design steer gain x last rate); 0 = off; rule: <= 2 control periods, a_y's lag is a lag inside the sigma loop (0.05 s doubles max |e| on curvy)", non_negative)
     filter_time_error: float = param(0.0, "s", "measurement filter on e and e_dot (kinematic prediction, no lag on what it explains); 0 = off; rule: a few periods (0.05 s took a third off the noise-driven steer TV on curvy)", non_negative)
+    lag_compensation: bool = param(True, "-", "measure the share phi of each commanded step the actuator reaches in one period (RLS, sta_rate_lag.py) and command the step / phi; phi = 1 (no lag) leaves the command untouched, bit for bit", boolean)
+    lag_memory: float = param(0.5, "s", "forgetting time of the lag estimate; rule: several lag time constants, short against a manoeuvre", positive)
+    lag_min_step: float = param(2e-4, "rad", "excitation: the estimate moves only while the mean |commanded step| over lag_memory exceeds this; rule: well above the steer's rounding, below R*T (4.4e-3 rad)", positive)
+    lag_share_min: float = param(0.05, "-", "lowest phi (a stuck or very slow actuator is not amplified beyond 1/phi)", in_range(0.0, 1.0, low_open=True))
+    lag_move_share_max: float = param(0.25, "-", "only samples whose measured steer move is at most this share of R*T enter the lag estimate (a lag moves the wheels slowly, a rate limit by its full rate); rule: below the rate share a rate fault may leave, above phi", in_range(0.0, 1.0, low_open=True))
 
     # the law's slopes, gains, preview and feed-forward scale; the gain-condition-only and estimator fields are not searched
     search_space = (Tunable("lam", 0.3, 5.0, log=True), Tunable("c", 0.5, 8.0, log=True), Tunable("k1", 0.3, 30.0, log=True),
@@ -202,85 +213,38 @@ def law_step(law, model, limits, ff, tab, tay, k_us, vx, steer, ay, yaw_rate, e_
 
 
 # packed parameters (built in reset): law, design model, limits, feed-forward grid, K of eq. 8, the
-# estimator's switch and constants, the measurement filter's blend gains (a_y; e and e_dot)
-P_LAW, P_MODEL, P_LIMITS, P_FF, P_K_DESIGN, P_ESTIMATING, P_EST, P_FILTER = 0, 9, 17, 20, 23, 24, 25, 34
-N_PACKED = P_FILTER + 2
-# layout of the state vector: the integral w, the estimator's filter, covariance and estimates, then the
-# measurement filter's five slots (started flag, a_y, e_dot, e, last steer rate)
-S_W, S_HAVE_FILTER, S_YF, S_AF, S_RF, S_P11, S_P12, S_P22, S_K, S_D, S_MEASUREMENT_FILTER = range(11)
-N_STATE = S_MEASUREMENT_FILTER + 5
-
-
-def estimate_step(p, st, v, steer, ay, r):
-    """One step of the understeer estimator on the state vector ``st``; returns the current K
-    (rad per m/s^2). Plain arithmetic, so the Python controller and the compiled loop run one code.
-
-    Single-track identity (any instant, linear tyres; Cf, Cr axle stiffnesses):
-    alpha_f - alpha_r = delta - L*r/V and the axle forces follow from m*a_y and Iz*r_dot, so
-        delta - L*r/V = K*a_y + D*r_dot,  K = m/L*(lr/Cf - lf/Cr),  D = Iz/L*(1/Cf + 1/Cr).
-    All three signals pass the same first-order filter (r_dot as the filtered difference), then
-    a two-parameter RLS with exponential forgetting updates (K, D) while |a_y| is above the
-    excitation threshold and V above sqrt(g*L).
-    """
-    alpha, lam_f, min_ay, v_min, dt, wheelbase, k_max, p0k, p0d = (p[P_EST], p[P_EST + 1], p[P_EST + 2], p[P_EST + 3], p[P_EST + 4],
-                                                                   p[P_EST + 5], p[P_EST + 6], p[P_EST + 7], p[P_EST + 8])
-    y = steer - wheelbase * r / v
-    if st[S_HAVE_FILTER] == 0.0 or not (y == y and ay == ay and r == r):
-        if y == y and ay == ay and r == r:
-            st[S_YF], st[S_AF], st[S_RF], st[S_HAVE_FILTER] = y, ay, r, 1.0
-        return st[S_K]
-    f0, f1, f2 = st[S_YF], st[S_AF], st[S_RF]
-    yf = f0 + alpha * (y - f0)
-    af = f1 + alpha * (ay - f1)
-    rf = f2 + alpha * (r - f2)
-    st[S_YF], st[S_AF], st[S_RF] = yf, af, rf
-    k_us, d_us = st[S_K], st[S_D]
-    if (af if af > 0.0 else -af) < min_ay or v < v_min:
-        return k_us
-    bf = (rf - f2) / dt
-    p11, p12, p22 = st[S_P11], st[S_P12], st[S_P22]
-    q1 = p11 * af + p12 * bf
-    q2 = p12 * af + p22 * bf
-    den = lam_f + af * q1 + bf * q2
-    err = yf - k_us * af - d_us * bf
-    k = k_us + q1 / den * err
-    d = d_us + q2 / den * err
-    p11 = (p11 - q1 * q1 / den) / lam_f
-    p12 = (p12 - q1 * q2 / den) / lam_f
-    p22 = (p22 - q2 * q2 / den) / lam_f
-    if p11 > p0k:  # no covariance wind-up along a direction the data do not excite
-        p11 = p0k
-    if p22 > p0d:
-        p22 = p0d
-    lim = math.sqrt(p11 * p22)
-    if p12 > lim:
-        p12 = lim
-    elif p12 < -lim:
-        p12 = -lim
-    st[S_P11], st[S_P12], st[S_P22] = p11, p12, p22
-    k_us = 0.0 if k < 0.0 else (k_max if k > k_max else k)
-    st[S_K] = k_us
-    st[S_D] = 0.0 if d < 0.0 else d
-    return k_us
+# estimator's switch and constants, the measurement filter's blend gains (a_y; e and e_dot), the lag's
+P_LAW, P_MODEL, P_LIMITS, P_FF, P_K_DESIGN, P_ESTIMATING, P_EST = 0, 9, 17, 20, 23, 24, 25
+P_FILTER = P_EST + understeer.N_CONSTANTS
+P_LAG = P_FILTER + 2
+N_PACKED = P_LAG + lag_slots.N_CONSTANTS
+# state: the integral w, the estimator's slots, the measurement filter's five (started flag, a_y, e_dot, e,
+# last steer rate), the lag estimator's
+S_W, S_EST = 0, 1
+S_MEASUREMENT_FILTER = S_EST + understeer.N_SLOTS
+S_LAG = S_MEASUREMENT_FILTER + 5
+N_STATE = S_LAG + lag_slots.N_SLOTS
 
 
 def sample_step(p, tab, tay, st, vx, steer, ay, yaw_rate, e_dot, e, curvature, beta, s_path):
-    """One sample on the packed vectors: the estimator and the measurement filter (when on), then
-    :func:`law_step`; updates ``st`` and returns (command, sigma, s, integral term, feed-forward,
-    steer rate, saturation side, K). Compiled for the Python controller and the compiled loop alike."""
+    """One sample on the packed vectors: the estimator, the measurement filter and the lag estimate
+    (each when on), :func:`law_step`, the lag compensation; updates ``st`` and returns (command, sigma,
+    s, integral term, feed-forward, steer rate, saturation side, K, the lag's share phi). Compiled for
+    the Python controller and the compiled loop alike."""
     k_us = p[P_K_DESIGN]
     v = abs(vx)
     if v < p[P_LAW + 5]:
         v = p[P_LAW + 5]
+    amax = p[P_LIMITS]
+    held = steer
+    if not -amax <= held <= amax:  # NaN lands here too
+        held = amax if held > amax else (-amax if held < -amax else 0.0)
     if p[P_ESTIMATING] > 0.5:
-        amax = p[P_LIMITS]
-        held = steer
-        if not -amax <= held <= amax:  # NaN lands here too
-            held = amax if held > amax else (-amax if held < -amax else 0.0)
-        k_us = estimate_step(p, st, v, held, ay, yaw_rate)
+        k_us = estimate_step(p, P_EST, st, S_EST, v, held, ay, yaw_rate)
     if p[P_FILTER] < 1.0 or p[P_FILTER + 1] < 1.0:
         gain = p[P_MODEL + 6] * v * v / (v * v + p[P_MODEL + 7])  # g_eff of the law
         ay, e_dot, e = filter_step(st, S_MEASUREMENT_FILTER, p[P_FILTER], p[P_FILTER + 1], p[P_LIMITS + 2], gain, ay, e_dot, e, curvature, v)
+    share = lag_step(p, P_LAG, st, S_LAG, steer) if p[P_LAG] > 0.5 else 1.0
     law = (p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8])
     model = (p[9], p[10], p[11], p[12], p[13], p[14], p[15], p[16])
     limits = (p[17], p[18], p[19])
@@ -289,7 +253,9 @@ def sample_step(p, tab, tay, st, vx, steer, ay, yaw_rate, e_dot, e, curvature, b
                                                          curvature, beta, s_path, st[S_W])
     st[S_W] = w_new
     st[S_MEASUREMENT_FILTER + 4] = u
-    return cmd, sigma, s, integral, u_ff, u, sat, k_us
+    if p[P_LAG] > 0.5:
+        cmd = compensate(st, S_LAG, cmd, held, steer, share, amax)
+    return cmd, sigma, s, integral, u_ff, u, sat, k_us, share
 
 
 # the Measurement slots the law reads, for the compiled loop's observation vector
@@ -300,9 +266,9 @@ _E_RATE, _E, _KAPPA, _S = (Measurement._fields.index(n) for n in ("lateral_error
 def compiled_compute(obs, beta, state, params, tab, tay, diag):
     """:func:`sample_step` on the simulator's observation vector; writes the diagnostics into
     ``diag`` and returns the command. Compiled by the simulator."""
-    cmd, sigma, s, integral, u_ff, u, sat, k_us = sample_step(params, tab, tay, state, obs[_VX], obs[_STEER], obs[_AY], obs[_YAW_RATE],
+    cmd, sigma, s, integral, u_ff, u, sat, k_us, share = sample_step(params, tab, tay, state, obs[_VX], obs[_STEER], obs[_AY], obs[_YAW_RATE],
                                                              obs[_E_RATE], obs[_E], obs[_KAPPA], beta, obs[_S])
-    diag[0], diag[1], diag[2], diag[3], diag[4], diag[5], diag[6] = sigma, s, integral, u_ff, u, sat, k_us
+    diag[0], diag[1], diag[2], diag[3], diag[4], diag[5], diag[6], diag[7] = sigma, s, integral, u_ff, u, sat, k_us, share
     return cmd
 
 
@@ -321,7 +287,8 @@ class SuperTwistingRateController(Controller):
     name = "sta-rate"
     params_type = SuperTwistingRateParams
     description = "super-twisting on sigma = s_dot + c*s with the steer rate as control (eq. 14 inside the design): never clipped by the actuator"
-    diagnostic_names = ("sigma", "sliding_variable", "integral_term", "feedforward", "steer_rate", "saturated", "understeer_gradient")
+    diagnostic_names = ("sigma", "sliding_variable", "integral_term", "feedforward", "steer_rate", "saturated", "understeer_gradient",
+                        "steering_lag_share")
     needs_beta = True
 
     def reset(self, context) -> None:
@@ -344,13 +311,16 @@ class SuperTwistingRateController(Controller):
         estimator = (dt / (p.estimator_filter_time + dt), 1.0 - dt / p.estimator_memory if p.estimator_memory > dt else 0.5,
                      p.estimator_min_ay, math.sqrt(9.81 * wheelbase), dt, wheelbase, self._k_design * p.understeer_ratio_max, *p0)
         filters = (blend_gain(dt, p.filter_time_ay), blend_gain(dt, p.filter_time_error))
-        packed = (*law, *coef, g, g * wheelbase, *limits, *ff, self._k_design, 1.0 if p.understeer_estimation else 0.0, *estimator, *filters)
+        lag = (1.0 if p.lag_compensation else 0.0, 1.0 - dt / p.lag_memory if p.lag_memory > dt else 0.5, p.lag_min_step**2 * max(p.lag_memory / dt, 1.0),
+               p.lag_share_min, p.lag_move_share_max * limits[1] * dt)
+        packed = (*law, *coef, g, g * wheelbase, *limits, *ff, self._k_design, 1.0 if p.understeer_estimation else 0.0, *estimator, *filters, *lag)
         assert len(packed) == N_PACKED
         self._packed = np.array(packed, dtype=float)
         self._state = np.zeros(N_STATE)
-        self._state[S_P11], self._state[S_P22] = p0
-        self._state[S_K], self._state[S_D] = self._k_design, d_design
-        self._diag = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, self._k_design)
+        self._state[S_EST + understeer.P11], self._state[S_EST + understeer.P22] = p0
+        self._state[S_EST + understeer.K], self._state[S_EST + understeer.D] = self._k_design, d_design
+        self._state[S_LAG + lag_slots.SHARE] = 1.0  # no lag until one is measured
+        self._diag = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, self._k_design, 1.0)
         _compiled_sample_step()
 
     def _build_feedforward_table(self, path) -> None:
