@@ -133,7 +133,7 @@ def test_saturates_at_rate_and_angle_limits_with_anti_windup():
     # the integral does not wind deeper into saturation
     assert d["integral_term"] == 0.0
     # at the angle limit the command cannot leave it, whatever the error
-    cmd = ctl.compute(_m(lateral_error=1.5, steer=-ANGLE + 0.001))
+    cmd = ctl.compute(_m(t=DT, lateral_error=1.5, steer=-ANGLE + 0.001))  # (a sample with the same t is a held one)
     assert cmd == pytest.approx(-ANGLE)
 
 
@@ -340,9 +340,9 @@ def test_feedforward_uses_the_estimated_understeer_gradient():
     path = ReferencePath.from_curvature(np.array([0.0, 100.0, 300.0]), np.array([0.0, 0.0, 0.01]), speed)
     ctl = make_controller("sta-rate", ESTIMATE)
     ctl.reset(ControlContext(path=path, vehicle=C_CLASS, control_dt=DT))
-    for _ in range(1500):  # 15 s of a steady turn at a_y = 2 m/s^2, steered as a car with K = 3e-3 would be; the
+    for k in range(1500):  # 15 s of a steady turn at a_y = 2 m/s^2, steered as a car with K = 3e-3 would be; the
         # error decays with the 2 s memory once the covariance settles
-        ctl.compute(_m(s=150.0, vx=speed, ay=2.0, yaw_rate=0.1, steer=C_CLASS.wheelbase * 0.1 / speed + 3e-3 * 2.0))
+        ctl.compute(_m(t=DT * k, s=150.0, vx=speed, ay=2.0, yaw_rate=0.1, steer=C_CLASS.wheelbase * 0.1 / speed + 3e-3 * 2.0))
     d = dict(zip(ctl.diagnostic_names, ctl.diagnostics()))
     assert d["understeer_gradient"] == pytest.approx(3e-3, rel=1e-2)
     slope = (C_CLASS.wheelbase + d["understeer_gradient"] * speed**2) * 0.01 / 200.0
@@ -372,7 +372,7 @@ def test_compute_is_the_plain_python_sample_step_bit_for_bit(gains):
         if k == 100:
             m = m._replace(ay=math.nan)
         cmd = ctl.compute(m)
-        py = sta_rate.sample_step(ctl._packed, ctl._ff_slope, ctl._ff_slope_ay, state, m.vx, m.steer, m.ay, m.yaw_rate,
+        py = sta_rate.sample_step(ctl._packed, ctl._ff_slope, ctl._ff_slope_ay, state, m.t, m.vx, m.steer, m.ay, m.yaw_rate,
                                   m.lateral_error_rate, m.lateral_error, m.curvature, m.beta, m.s)
         assert py[0] == cmd and np.array_equal(np.array(py[1:]), np.array(ctl.diagnostics()), equal_nan=True)
         assert np.array_equal(state, ctl._state, equal_nan=True)

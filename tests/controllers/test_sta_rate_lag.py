@@ -124,3 +124,33 @@ def test_holds_with_the_vehicles_own_steering_lag_on_the_compiled_loop():
     assert out.metrics["status"] == "completed" and out.metrics["max_abs_lateral_error_m"] < 0.22
     # the trace's estimate is the actuator's share per period (10 plant steps of 1 ms)
     assert out.result["steering_lag_share"][-1] == pytest.approx(1.0 - (1.0 - 0.001 / 0.1) ** 10, rel=1e-6)
+
+
+# ----------------------------------------------------------------- a lost sample, held (dropout)
+def test_a_held_sample_steps_from_the_last_command_not_from_the_stale_steer():
+    from pathfollow.controllers.base import ControlContext, Measurement
+    from pathfollow.paths.reference_path import ReferencePath
+
+    path = ReferencePath.from_curvature(np.array([0.0, 500.0]), np.array([1 / 150.0, 1 / 150.0]), 20.0)
+    ctl = make_controller("sta-rate")
+    ctl.reset(ControlContext(path=path, vehicle=C_CLASS, control_dt=T))
+    m = Measurement(*([0.0] * len(Measurement._fields)))._replace(t=1.0, vx=20.0, s=100.0, ay=1.0, lateral_error=0.2, steer=0.01)
+    first = ctl.compute(m)
+    held = ctl.compute(m)  # the same sample again: its time did not advance
+    assert first != m.steer and held == first + T * ctl.diagnostics()[4]  # from the last command, at the law's rate
+    fresh = ctl.compute(m._replace(t=1.0 + T, steer=held))
+    assert abs(fresh - held) <= RATE * T * (1 + 1e-9)
+
+
+@pytest.mark.parametrize("scenario, bound", [("dlc-120", 0.25), ("slalom", 0.06)])
+def test_holds_when_three_samples_in_ten_are_lost(scenario, bound):
+    """dropout 0.3 (each lost sample the last one held). Measured: dlc-120 0.209 m, slalom 0.043 m;
+    stepping from the held (stale) steer gave 0.876 and 0.277 m."""
+    out = run_case(_case(scenario, faults=("dropout:probability=0.3",))).metrics
+    assert out["status"] == "completed" and out["max_abs_lateral_error_m"] < bound
+
+
+def test_the_lag_estimate_learns_nothing_from_held_samples():
+    out = run_case(_case("dlc-120", faults=("dropout", "actuator-lag")))
+    assert out.metrics["status"] == "completed"
+    assert out.result["steering_lag_share"][-1] == pytest.approx(1.0 - (1.0 - H / 0.1) ** 10, rel=1e-9)

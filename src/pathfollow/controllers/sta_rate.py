@@ -219,18 +219,28 @@ P_FILTER = P_EST + understeer.N_CONSTANTS
 P_LAG = P_FILTER + 2
 N_PACKED = P_LAG + lag_slots.N_CONSTANTS
 # state: the integral w, the estimator's slots, the measurement filter's five (started flag, a_y, e_dot, e,
-# last steer rate), the lag estimator's
+# last steer rate), the lag estimator's, the held-sample pair
 S_W, S_EST = 0, 1
 S_MEASUREMENT_FILTER = S_EST + understeer.N_SLOTS
 S_LAG = S_MEASUREMENT_FILTER + 5
-N_STATE = S_LAG + lag_slots.N_SLOTS
+S_HOLD = S_LAG + lag_slots.N_SLOTS  # time of the last fresh sample, the law's last command
+N_STATE = S_HOLD + 2
 
 
-def sample_step(p, tab, tay, st, vx, steer, ay, yaw_rate, e_dot, e, curvature, beta, s_path):
+def sample_step(p, tab, tay, st, t, vx, steer, ay, yaw_rate, e_dot, e, curvature, beta, s_path):
     """One sample on the packed vectors: the estimator, the measurement filter and the lag estimate
     (each when on), :func:`law_step`, the lag compensation; updates ``st`` and returns (command, sigma,
     s, integral term, feed-forward, steer rate, saturation side, K, the lag's share phi). Compiled for
-    the Python controller and the compiled loop alike."""
+    the Python controller and the compiled loop alike.
+
+    A sample whose time did not advance is a lost one, held (``dropout``): its steer is where the
+    wheels were a period ago, and stepping from it would pull them back by the last step, so the
+    law steps from its own last command instead (and the lag estimate learns nothing from it)."""
+    repeated = t <= st[S_HOLD]
+    if repeated:
+        steer = st[S_HOLD + 1]
+    else:
+        st[S_HOLD] = t
     k_us = p[P_K_DESIGN]
     v = abs(vx)
     if v < p[P_LAW + 5]:
@@ -244,7 +254,9 @@ def sample_step(p, tab, tay, st, vx, steer, ay, yaw_rate, e_dot, e, curvature, b
     if p[P_FILTER] < 1.0 or p[P_FILTER + 1] < 1.0:
         gain = p[P_MODEL + 6] * v * v / (v * v + p[P_MODEL + 7])  # g_eff of the law
         ay, e_dot, e = filter_step(st, S_MEASUREMENT_FILTER, p[P_FILTER], p[P_FILTER + 1], p[P_LIMITS + 2], gain, ay, e_dot, e, curvature, v)
-    share = lag_step(p, P_LAG, st, S_LAG, steer) if p[P_LAG] > 0.5 else 1.0
+    share = 1.0
+    if p[P_LAG] > 0.5:
+        share = st[S_LAG + lag_slots.SHARE] if repeated else lag_step(p, P_LAG, st, S_LAG, steer)
     law = (p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8])
     model = (p[9], p[10], p[11], p[12], p[13], p[14], p[15], p[16])
     limits = (p[17], p[18], p[19])
@@ -253,20 +265,21 @@ def sample_step(p, tab, tay, st, vx, steer, ay, yaw_rate, e_dot, e, curvature, b
                                                          curvature, beta, s_path, st[S_W])
     st[S_W] = w_new
     st[S_MEASUREMENT_FILTER + 4] = u
+    st[S_HOLD + 1] = cmd
     if p[P_LAG] > 0.5:
-        cmd = compensate(st, S_LAG, cmd, held, steer, share, amax)
+        cmd = compensate(st, S_LAG, cmd, held, math.nan if repeated else steer, share, amax)
     return cmd, sigma, s, integral, u_ff, u, sat, k_us, share
 
 
 # the Measurement slots the law reads, for the compiled loop's observation vector
-_VX, _STEER, _AY, _YAW_RATE = (Measurement._fields.index(n) for n in ("vx", "steer", "ay", "yaw_rate"))
+_T, _VX, _STEER, _AY, _YAW_RATE = (Measurement._fields.index(n) for n in ("t", "vx", "steer", "ay", "yaw_rate"))
 _E_RATE, _E, _KAPPA, _S = (Measurement._fields.index(n) for n in ("lateral_error_rate", "lateral_error", "curvature", "s"))
 
 
 def compiled_compute(obs, beta, state, params, tab, tay, diag):
     """:func:`sample_step` on the simulator's observation vector; writes the diagnostics into
     ``diag`` and returns the command. Compiled by the simulator."""
-    cmd, sigma, s, integral, u_ff, u, sat, k_us, share = sample_step(params, tab, tay, state, obs[_VX], obs[_STEER], obs[_AY], obs[_YAW_RATE],
+    cmd, sigma, s, integral, u_ff, u, sat, k_us, share = sample_step(params, tab, tay, state, obs[_T], obs[_VX], obs[_STEER], obs[_AY], obs[_YAW_RATE],
                                                              obs[_E_RATE], obs[_E], obs[_KAPPA], beta, obs[_S])
     diag[0], diag[1], diag[2], diag[3], diag[4], diag[5], diag[6], diag[7] = sigma, s, integral, u_ff, u, sat, k_us, share
     return cmd
@@ -320,6 +333,7 @@ class SuperTwistingRateController(Controller):
         self._state[S_EST + understeer.P11], self._state[S_EST + understeer.P22] = p0
         self._state[S_EST + understeer.K], self._state[S_EST + understeer.D] = self._k_design, d_design
         self._state[S_LAG + lag_slots.SHARE] = 1.0  # no lag until one is measured
+        self._state[S_HOLD] = -math.inf
         self._diag = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, self._k_design, 1.0)
         _compiled_sample_step()
 
@@ -350,7 +364,7 @@ class SuperTwistingRateController(Controller):
         self.context  # raises RuntimeError before reset()
         # the compiled sample_step: the same code as the compiled loop's, a few us less per call
         step = _SAMPLE_STEP[0] if _SAMPLE_STEP else _compiled_sample_step()  # (a controller unpickled after reset)
-        out = step(self._packed, self._ff_slope, self._ff_slope_ay, self._state, m.vx, m.steer, m.ay, m.yaw_rate,
+        out = step(self._packed, self._ff_slope, self._ff_slope_ay, self._state, m.t, m.vx, m.steer, m.ay, m.yaw_rate,
                    m.lateral_error_rate, m.lateral_error, m.curvature, m.beta, m.s)
         self._diag = out[1:]
         return out[0]
