@@ -379,7 +379,8 @@ def test_compute_is_the_plain_python_sample_step_bit_for_bit(gains):
     if gains.get("understeer_estimation"):
         assert ctl.diagnostics()[-1] != ctl._k_design  # the estimator moved
     if gains.get("filter_time_ay"):
-        assert state[sta_rate.S_MEASUREMENT_FILTER] == 1.0 and state[sta_rate.S_MEASUREMENT_FILTER + 1] != m.ay  # filtering
+        base, names = sta_rate.S_MEASUREMENT_FILTER, sta_rate.measurement_filter
+        assert state[base + names.STARTED] == 1.0 and state[base + names.AY] != m.ay  # filtering
 
 
 def test_a_controller_pickled_after_reset_computes_in_a_fresh_process(tmp_path):

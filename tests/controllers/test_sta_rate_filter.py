@@ -16,7 +16,7 @@ import pytest
 
 from pathfollow.controllers.registry import make_controller
 from pathfollow.controllers.sta_rate import S_MEASUREMENT_FILTER
-from pathfollow.controllers.sta_rate_filter import blend_gain, filter_step
+from pathfollow.controllers.sta_rate_filter import LAST_RATE, N_SLOTS, blend_gain, filter_step
 from pathfollow.errors import ValidationError
 from pathfollow.experiments.case import Case, run_case
 
@@ -25,10 +25,10 @@ SLOT = S_MEASUREMENT_FILTER
 
 
 def _run(samples, gain_ay, gain_error, steer_gain=50.0, rate=0.0, curvature=0.0, v=20.0):
-    st = np.zeros(SLOT + 5)
+    st = np.zeros(SLOT + N_SLOTS)
     out = []
     for ay, e_dot, e in samples:
-        st[SLOT + 4] = rate
+        st[SLOT + LAST_RATE] = rate
         out.append(filter_step(st, SLOT, gain_ay, gain_error, DT, steer_gain, ay, e_dot, e, curvature, v))
     return np.array(out)
 

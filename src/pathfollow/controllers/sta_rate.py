@@ -60,6 +60,7 @@ import math
 import numpy as np
 
 from pathfollow.controllers.base import CompiledLaw, Controller, Measurement
+from pathfollow.controllers import sta_rate_filter as measurement_filter
 from pathfollow.controllers import sta_rate_lag as lag_slots
 from pathfollow.controllers import sta_rate_understeer as understeer
 from pathfollow.controllers.sta_rate_filter import blend_gain, filter_step
@@ -216,13 +217,13 @@ def law_step(law, model, limits, ff, tab, tay, k_us, vx, steer, ay, yaw_rate, e_
 # estimator's switch and constants, the measurement filter's blend gains (a_y; e and e_dot), the lag's
 P_LAW, P_MODEL, P_LIMITS, P_FF, P_K_DESIGN, P_ESTIMATING, P_EST = 0, 9, 17, 20, 23, 24, 25
 P_FILTER = P_EST + understeer.N_CONSTANTS
-P_LAG = P_FILTER + 2
+P_LAG = P_FILTER + measurement_filter.N_CONSTANTS
 N_PACKED = P_LAG + lag_slots.N_CONSTANTS
-# state: the integral w, the estimator's slots, the measurement filter's five (started flag, a_y, e_dot, e,
-# last steer rate), the lag estimator's, the held-sample pair
+# state: the integral w, then the slots of the estimator, the measurement filter and the lag estimate
+# (named in their modules), then the held-sample pair
 S_W, S_EST = 0, 1
 S_MEASUREMENT_FILTER = S_EST + understeer.N_SLOTS
-S_LAG = S_MEASUREMENT_FILTER + 5
+S_LAG = S_MEASUREMENT_FILTER + measurement_filter.N_SLOTS
 S_HOLD = S_LAG + lag_slots.N_SLOTS  # time of the last fresh sample, the law's last command
 N_STATE = S_HOLD + 2
 
@@ -264,7 +265,7 @@ def sample_step(p, tab, tay, st, t, vx, steer, ay, yaw_rate, e_dot, e, curvature
     cmd, w_new, sigma, s, integral, u_ff, u, sat = law_step(law, model, limits, ff, tab, tay, k_us, vx, steer, ay, yaw_rate, e_dot, e,
                                                          curvature, beta, s_path, st[S_W])
     st[S_W] = w_new
-    st[S_MEASUREMENT_FILTER + 4] = u
+    st[S_MEASUREMENT_FILTER + measurement_filter.LAST_RATE] = u
     st[S_HOLD + 1] = cmd
     if p[P_LAG] > 0.5:
         cmd = compensate(st, S_LAG, cmd, held, math.nan if repeated else steer, share, amax)

@@ -27,6 +27,12 @@ from __future__ import annotations
 
 import math
 
+# constants (packed by the caller): the blend gains of a_y and of (e, e_dot)
+N_CONSTANTS = 2
+# state at st[slot:]: started flag, the filtered a_y, e_dot, e, the law's last steer rate
+STARTED, AY, E_DOT, E, LAST_RATE = range(5)
+N_SLOTS = 5
+
 
 def blend_gain(dt: float, time_constant: float) -> float:
     """g = 1 - exp(-dt/tau) of a first-order filter sampled at dt; 1 (no filtering) for tau = 0."""
@@ -34,24 +40,24 @@ def blend_gain(dt: float, time_constant: float) -> float:
 
 
 def filter_step(st, slot, gain_ay, gain_error, dt, steer_gain, ay, e_dot, e, curvature, v):
-    """One sample: the filtered (a_y, e_dot, e), written to ``st[slot + 1 : slot + 4]``.
+    """One sample: the filtered (a_y, e_dot, e), kept in the state at ``slot`` (the names above).
 
-    ``st[slot]`` is 0 until the first sample (which the filter takes as it is), ``st[slot + 4]``
-    the law's last steer rate (the caller writes it after the law). A non-finite measurement is
+    Until the first sample (``STARTED`` 0) the filter takes the measurement as it is; ``LAST_RATE``
+    is the law's last steer rate (the caller writes it after the law). A non-finite measurement is
     passed through (the law holds the wheels on it) and restarts the filter at the next sample."""
     if not (math.isfinite(ay) and math.isfinite(e_dot) and math.isfinite(e)):
-        st[slot] = 0.0
+        st[slot + STARTED] = 0.0
         return ay, e_dot, e
-    if st[slot] < 0.5:
-        st[slot] = 1.0
-        st[slot + 1], st[slot + 2], st[slot + 3] = ay, e_dot, e
+    if st[slot + STARTED] < 0.5:
+        st[slot + STARTED] = 1.0
+        st[slot + AY], st[slot + E_DOT], st[slot + E] = ay, e_dot, e
         return ay, e_dot, e
-    ay_f, e_dot_f, e_f = st[slot + 1], st[slot + 2], st[slot + 3]
+    ay_f, e_dot_f, e_f = st[slot + AY], st[slot + E_DOT], st[slot + E]
     e_pred = e_f + dt * e_dot_f
     e_dot_pred = e_dot_f + dt * (ay_f - curvature * v * v)
-    ay_pred = ay_f + dt * steer_gain * st[slot + 4]
+    ay_pred = ay_f + dt * steer_gain * st[slot + LAST_RATE]
     ay_f = ay_pred + gain_ay * (ay - ay_pred)
     e_dot_f = e_dot_pred + gain_error * (e_dot - e_dot_pred)
     e_f = e_pred + gain_error * (e - e_pred)
-    st[slot + 1], st[slot + 2], st[slot + 3] = ay_f, e_dot_f, e_f
+    st[slot + AY], st[slot + E_DOT], st[slot + E] = ay_f, e_dot_f, e_f
     return ay_f, e_dot_f, e_f

@@ -25,8 +25,8 @@ N_SLOTS = 9
 
 
 def estimate_step(p, pb, st, sb, v, steer, ay, r):
-    """One step of the estimator: its constants are ``p[pb : pb + N_CONSTANTS]`` (CONSTANTS), its state
-    ``st[sb : sb + N_SLOTS]`` (the slot names above); returns the current K (rad per m/s^2).
+    """One step of the estimator: its constants are ``p[pb : pb + N_CONSTANTS]`` (in the order listed
+    above), its state ``st[sb : sb + N_SLOTS]`` (the slot names above); returns the current K (rad per m/s^2).
 
     Single-track identity (any instant, linear tyres; Cf, Cr axle stiffnesses):
     alpha_f - alpha_r = delta - L*r/V and the axle forces follow from m*a_y and Iz*r_dot, so
