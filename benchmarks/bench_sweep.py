@@ -24,7 +24,7 @@ has 10 values and is the innermost, so every 10th case was always the slowest sp
 Machines differ: what a case costs is almost all the plant (40 dual-track right-hand sides per
 10 ms sample), so the script also times the dual-track RK4 step as `bench_plant.py` does and
 prints the wall time scaled to REFERENCE_STEP_US, the step time of the machine on which the
-sweep first met its 15 s target (issue 12, with the Python loop: 14.0-15.4 s). The scaled
+sweep first met its 15 s target (issue 12, with the Python loop: 14.0-15.4 s), scaled to this kernel. The scaled
 figure is an estimate, printed as one; the measured wall time is the result.
 
     PYTHONPATH=src nice python benchmarks/bench_sweep.py [--workers 2] [--cases 1000] [--loop compiled|python|auto]
@@ -49,8 +49,11 @@ from pathfollow.experiments.sweep_run import execute_sweep
 from pathfollow.sim.config import SimConfig
 
 # dual-track RK4 step (us) of the 2-core machine of the 0.4.0 measurements (its kernel took 16.9 us per
-# 10 ms sample of 10 plant steps); this script prints its own machine's beside it
-REFERENCE_STEP_US = 1.69
+# 10 ms sample of 10 plant steps): 1.69 us. The plant has since read its tyres in place instead of
+# slicing them out of the parameter vector (a reference count per slice): 0.87 of the step in an A/B in
+# one process on one machine (2.24 -> 1.96 us), so the reference machine would time this kernel at about
+# 1.69 * 0.87 = 1.47 us (an estimate); this script prints its own machine's beside it
+REFERENCE_STEP_US = 1.47
 
 
 def sim_wall(output) -> dict[str, float]:

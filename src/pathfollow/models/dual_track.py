@@ -56,7 +56,7 @@ from numba import njit
 FASTMATH = {"nsz", "arcp", "contract", "afn"}
 
 from pathfollow.models.base import SPEED_TARGET, STEER, ModelTags, VehicleModel
-from pathfollow.models.tyres import N_TIRE, T_RELAXATION_LATERAL, T_RELAXATION_LONGITUDINAL, combined_forces, pack_tire
+from pathfollow.models.tyres import N_TIRE, T_RELAXATION_LATERAL, T_RELAXATION_LONGITUDINAL, combined_forces_at, pack_tire
 from pathfollow.params.tyres import TIRE_A, TireParams
 from pathfollow.units import AIR_DENSITY, GRAVITY
 
@@ -181,8 +181,6 @@ def derivative_into(t, x, u, p, dx):
     radius = p[P_WHEEL_RADIUS]
     inertia = p[P_WHEEL_INERTIA]
     mu = p[P_MU]
-    tire_front = p[P_TIRE:P_TIRE + N_TIRE]
-    tire_rear = p[P_TIRE_REAR:P_TIRE_REAR + N_TIRE]
     yaw = x[S_YAW]
     vx = x[S_VX]
     vy = x[S_VY]
@@ -234,7 +232,7 @@ def derivative_into(t, x, u, p, dx):
             sn = sin_d
             t_drive = drive_front
             t_brake = brake_front
-            tp = tire_front
+            tp = P_TIRE
         else:
             xi = -lr
             half = 0.5 * p[P_TRACK_REAR]
@@ -244,7 +242,7 @@ def derivative_into(t, x, u, p, dx):
             sn = 0.0
             t_drive = drive_rear
             t_brake = brake_rear
-            tp = tire_rear
+            tp = P_TIRE_REAR
         if left:
             yi = half
             fz -= lat
@@ -261,12 +259,12 @@ def derivative_into(t, x, u, p, dx):
         omega = x[S_OMEGA + i]
         slip_ratio = x[S_SLIP_RATIO + i]
         lateral_slip = x[S_LATERAL_SLIP + i]
-        dx[S_SLIP_RATIO + i] = (omega * radius - vwx - v_relax * slip_ratio) / tp[T_RELAXATION_LONGITUDINAL]
-        dx[S_LATERAL_SLIP + i] = (-vwy - v_relax * lateral_slip) / tp[T_RELAXATION_LATERAL]
+        dx[S_SLIP_RATIO + i] = (omega * radius - vwx - v_relax * slip_ratio) / p[tp + T_RELAXATION_LONGITUDINAL]
+        dx[S_LATERAL_SLIP + i] = (-vwy - v_relax * lateral_slip) / p[tp + T_RELAXATION_LATERAL]
         mu_wheel = mu * (p[P_MU_SCALE_LEFT] if left else p[P_MU_SCALE_RIGHT])
         # the Magic Formula takes tan(alpha) as its slip input (Pacejka's MF 5.2/6.1: alpha* = tan(alpha)),
         # which is exactly the transient lateral slip state: no atan needed
-        fxw, fyw = combined_forces(slip_ratio, lateral_slip, fz, mu_wheel, tp)  # tp: this axle's tyre
+        fxw, fyw = combined_forces_at(slip_ratio, lateral_slip, fz, mu_wheel, p, tp)  # tp: where this axle's tyre is packed
         # traction control and ABS: fade the torque out as the slip ratio passes the limit
         t_drive *= min(max((SLIP_RATIO_LIMIT + SLIP_RATIO_BAND - slip_ratio) / SLIP_RATIO_BAND, 0.0), 1.0)
         t_brake *= min(max((SLIP_RATIO_LIMIT + SLIP_RATIO_BAND + slip_ratio) / SLIP_RATIO_BAND, 0.0), 1.0)

@@ -164,18 +164,25 @@ def longitudinal_force(kappa, fz, mu, tp):
 
 @njit(fastmath=FASTMATH, error_model="numpy")
 def combined_forces(kappa, alpha, fz, mu, tp):
-    """(F_x, F_y) in N at slip ratio ``kappa`` and slip angle ``alpha`` (normalised-slip method).
+    """(F_x, F_y) in N at slip ratio ``kappa`` and slip angle ``alpha`` (normalised-slip method)."""
+    return combined_forces_at(kappa, alpha, fz, mu, tp, 0)
 
-    The plant's innermost call: the load terms are computed once and shared.
+
+@njit(fastmath=FASTMATH, error_model="numpy")
+def combined_forces_at(kappa, alpha, fz, mu, p, base):
+    """:func:`combined_forces` of the tyre packed at ``p[base:base + N_TIRE]``.
+
+    The plant's innermost call: the load terms are computed once and shared, and the tyre is
+    read in place (a slice of ``p`` per call would cost the compiled plant a reference count).
     """
     if fz <= 0.0:
         return 0.0, 0.0
-    fz0 = tp[T_NOMINAL_LOAD]
+    fz0 = p[base + T_NOMINAL_LOAD]
     dfz = _load_change(fz, fz0)
-    kx = _slip_stiffness(fz, dfz, tp[T_SLIP_STIFFNESS], tp[T_SLIP_STIFFNESS_LOAD])
-    ky = _cornering_stiffness(fz, fz0, tp[T_CORNERING_FACTOR], tp[T_CORNERING_LOAD])
-    dx = _peak(fz, dfz, mu, tp[T_LON_PEAK], tp[T_LON_PEAK_LOAD])
-    dy = _peak(fz, dfz, mu, tp[T_LAT_PEAK], tp[T_LAT_PEAK_LOAD])
-    ex = _curvature_factor(tp[T_LON_CURVATURE], tp[T_LON_CURVATURE_LOAD], dfz)
-    ey = _curvature_factor(tp[T_LAT_CURVATURE], tp[T_LAT_CURVATURE_LOAD], dfz)
-    return _combined_slip_forces(kappa, alpha, kx, ky, dx, dy, tp[T_LON_SHAPE], tp[T_LAT_SHAPE], ex, ey)
+    kx = _slip_stiffness(fz, dfz, p[base + T_SLIP_STIFFNESS], p[base + T_SLIP_STIFFNESS_LOAD])
+    ky = _cornering_stiffness(fz, fz0, p[base + T_CORNERING_FACTOR], p[base + T_CORNERING_LOAD])
+    dx = _peak(fz, dfz, mu, p[base + T_LON_PEAK], p[base + T_LON_PEAK_LOAD])
+    dy = _peak(fz, dfz, mu, p[base + T_LAT_PEAK], p[base + T_LAT_PEAK_LOAD])
+    ex = _curvature_factor(p[base + T_LON_CURVATURE], p[base + T_LON_CURVATURE_LOAD], dfz)
+    ey = _curvature_factor(p[base + T_LAT_CURVATURE], p[base + T_LAT_CURVATURE_LOAD], dfz)
+    return _combined_slip_forces(kappa, alpha, kx, ky, dx, dy, p[base + T_LON_SHAPE], p[base + T_LAT_SHAPE], ex, ey)
