@@ -15,13 +15,14 @@ import math
 import numpy as np
 import pytest
 
-from pathfollow.controllers.base import ControlContext, Measurement
+from pathfollow.controllers.base import ControlContext
 from pathfollow.controllers.registry import make_controller
 from pathfollow.controllers.sta_rate import implicit_twist
 from pathfollow.experiments.case import Case, run_case
 from pathfollow.params.vehicle import C_CLASS
 from pathfollow.paths.reference_path import ReferencePath
 from pathfollow.sim.config import SimConfig
+from pathfollow.testing.measurements import measurement
 
 DT = 0.01
 RATE = C_CLASS.max_steer_rate
@@ -51,11 +52,7 @@ def _ctx(kappa=0.0, speed=20.0):
 
 
 def _m(**kw):
-    base = dict(t=0.0, x=0.0, y=0.0, yaw=0.0, vx=20.0, vy=0.0, yaw_rate=0.0, ay=0.0, beta=0.0, steer=0.0, s=100.0,
-                lateral_error=0.0, heading_error=0.0, lateral_error_rate=0.0, curvature=0.0, speed_ref=20.0,
-                lateral_error_front=0.0, heading_error_front=0.0, s_front=101.0)
-    base.update(kw)
-    return Measurement(**base)
+    return measurement(**{"vx": 20.0, "s": 100.0, "s_front": 101.0, "speed_ref": 20.0, **kw})
 
 
 def test_implicit_twist_branches_by_hand():

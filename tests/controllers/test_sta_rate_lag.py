@@ -128,13 +128,13 @@ def test_holds_with_the_vehicles_own_steering_lag_on_the_compiled_loop():
 
 # ----------------------------------------------------------------- a lost sample, held (dropout)
 def test_a_held_sample_steps_from_the_last_command_not_from_the_stale_steer():
-    from pathfollow.controllers.base import ControlContext, Measurement
     from pathfollow.paths.reference_path import ReferencePath
+    from pathfollow.testing.measurements import context, measurement
 
     path = ReferencePath.from_curvature(np.array([0.0, 500.0]), np.array([1 / 150.0, 1 / 150.0]), 20.0)
     ctl = make_controller("sta-rate")
-    ctl.reset(ControlContext(path=path, vehicle=C_CLASS, control_dt=T))
-    m = Measurement(*([0.0] * len(Measurement._fields)))._replace(t=1.0, vx=20.0, s=100.0, ay=1.0, lateral_error=0.2, steer=0.01)
+    ctl.reset(context(path, control_dt=T))
+    m = measurement(t=1.0, vx=20.0, s=100.0, ay=1.0, lateral_error=0.2, steer=0.01)
     first = ctl.compute(m)
     held = ctl.compute(m)  # the same sample again: its time did not advance
     assert first != m.steer and held == first + T * ctl.diagnostics()[4]  # from the last command, at the law's rate
