@@ -1,0 +1,184 @@
+"""Experiment (issue 10, not part of the package): sta-rate around a feed-forward planned offline under eq. 14.
+
+What it tests. sta-rate loses the 120 km/h lane change to the MPC because the MPC anticipates within
+the rate limit and sta-rate's feed-forward (the rate of eq. 8's steady steer at a 0.2 s preview) does
+not (docs/paper-notes.md 5.9). Here the anticipation is computed once, before the run, as the MPC would
+over the whole path, and sta-rate regulates the deviation from that plan:
+
+1. Plan. On eq. 6 (the design model, x = (beta, r, e_dot, e), steer delta, path curvature kappa) along
+   the path at its speed profile, sampled at the control period T: minimise
+       sum_k T * [ (e_k / E)^2 + W * ((delta_{k+1} - delta_k) / (T * R))^2 ]
+   subject to the exact zero-order-hold discretisation (matrix exponential per speed) from the steady
+   state of eqs. 7-8 at the start, |delta_{k+1} - delta_k| <= S*R*T and |delta_k| <= S*A
+   (R, A: eq. 14's rate and angle; S: the share the plan may use, the rest is left to the feedback).
+   An OSQP quadratic programme, E = 0.1 m, W = 1e-3; about 1,000 steps for dlc-120.
+2. Feedback on the deviation. Each sample, the plan's (beta, r, e_dot, e, a_y - kappa V^2, delta) at the
+   car's arc length are subtracted from the measurement (r and e_ddot taken at the car's own speed),
+   sta-rate's law runs on the difference with its own feed-forward off, and its command is shifted
+   back by the plan's steer one period ahead. Eq. 1 is linear, so the law's design-model drift on the
+   difference is the drift of the deviation.
+
+Printed: for S in --shares and for sta-rate as it is, per course max/rms |e|, steer TV, share at
+the rate limit, cones; then Per over the six robustness plants on dlc-120 and handling beside the
+MPC (`robustness`, normalisers shared within each run of it, so IWPEI here is not Table IV's).
+
+Findings (2026-12-23, dual-track, eq. 14, `sto`; docs/paper-notes.md 5.9):
+- S = 0.6 on dlc-120, tyre A at 1270 kg: max |e| 0.078 m (sta-rate 0.179, MPC 0.125) and TV 0.099 rad/s
+  (sta-rate 0.103, MPC 0.065). Per over the six plants 15.8 % (MPC 17.6 %, sta-rate 27.3 %).
+- Curvy improves (0.0133 against 0.0140 m), whatever S, so curvy cannot choose S. S was picked
+  from {0.6, 0.8} after seeing dlc-120: a tuned result, not the issue's claim.
+- What it costs: handling max |e| 0.107 m (sta-rate 0.033) at a 22 m bend driven at 9.5 m/s against
+  the plan's 9.0. The plan assumes the profile's speed and the full dynamic model, where the law fades
+  to kinematic below 7 m/s. The slalom is also worse: 0.107 m and one cone against 0.043 m.
+- iso3888-1 (80 km/h): 0.078 m and 2 cones against 0.112 m and 6. dlc-120 matched-tyres: 0.131 m
+  and no cone against 0.800 m and 8 (MPC 0.096 m).
+- S = 0.8 is worse on dlc-120: 0.116 m, TV 0.190 and 21 % of the time at the rate limit. Planning
+  near the full rate leaves the feedback too little.
+
+Run: PYTHONPATH=src python benchmarks/experiment_sta_rate_plan.py [--shares 0.6,0.8] [--no-robustness]
+(a few minutes, the MPC's robustness runs among them).
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+import numpy as np
+
+from pathfollow.controllers.registry import CONTROLLERS
+from pathfollow.controllers.sta_rate import SuperTwistingRateController
+from pathfollow.experiments.case import Case, run_case
+from pathfollow.models import design_model as dm
+
+ERROR_SCALE = 0.1  # m: E of the plan's cost
+SMOOTHNESS = 1e-3  # W of the plan's cost
+SHARE = {"value": 0.6}  # S, set per run by main()
+PLAN_STATUS = {"last": ""}
+
+
+def plan(coef, curvature, speed, ds: float, max_angle: float, max_rate: float, dt: float, share: float):
+    """(s, states (beta, r, e_dot, e), steer, e_ddot, speed) of the plan at its samples, and OSQP's status."""
+    import osqp
+    import scipy.linalg as la
+    import scipy.sparse as sp
+
+    s_path = np.arange(len(curvature)) * ds
+    s = [0.0]
+    while s[-1] < s_path[-1]:
+        s.append(s[-1] + max(float(np.interp(s[-1], s_path, speed)), 1.0) * dt)
+    s = np.array(s)
+    n = len(s) - 1
+    kappa = np.interp(s, s_path, curvature)
+    v = np.maximum(np.interp(s, s_path, speed), 1.0)
+    nx, n_states = 4, 4 * (n + 1)
+    rows, cols, vals = list(range(nx)), list(range(nx)), [1.0] * nx
+    rhs = np.zeros(n_states)
+    rhs[0], rhs[1], _ = dm.steady_state(coef, float(v[0]), float(kappa[0]))
+    discrete = {}
+    for k in range(n):
+        key = float(v[k])
+        if key not in discrete:  # zero-order hold of eq. 6 at this speed
+            a, b1, b2 = dm.error_dynamics_matrices(coef, key)
+            m = np.zeros((nx + 2, nx + 2))
+            m[:nx, :nx], m[:nx, nx], m[:nx, nx + 1] = a, b1, b2
+            e = la.expm(m * dt)
+            discrete[key] = (e[:nx, :nx], e[:nx, nx], e[:nx, nx + 1])
+        ad, bd, ed = discrete[key]
+        row = nx * (k + 1)
+        for i in range(nx):  # x_{k+1} - Ad x_k - Bd delta_k = Ed kappa_k
+            entries = [(row + i, 1.0)] + [(nx * k + j, -ad[i, j]) for j in range(nx)] + [(n_states + k, -bd[i])]
+            rows.extend([row + i] * len(entries))
+            cols.extend(c for c, _ in entries)
+            vals.extend(value for _, value in entries)
+            rhs[row + i] = ed[i] * kappa[k]
+    dynamics = sp.csc_matrix((vals, (rows, cols)), shape=(n_states, n_states + n))
+    diff = sp.diags([-np.ones(n - 1), np.ones(n - 1)], [0, 1], shape=(n - 1, n))
+    constraints = sp.vstack([dynamics, sp.hstack([sp.csc_matrix((n - 1, n_states)), diff]),
+                             sp.hstack([sp.csc_matrix((n, n_states)), sp.eye(n)])]).tocsc()
+    step, angle = share * max_rate * dt, share * max_angle
+    lower = np.concatenate([rhs, -step * np.ones(n - 1), -angle * np.ones(n)])
+    upper = np.concatenate([rhs, step * np.ones(n - 1), angle * np.ones(n)])
+    weights = np.zeros(n_states)
+    weights[3::nx] = 1.0 / ERROR_SCALE**2
+    cost = sp.block_diag([sp.diags(weights), SMOOTHNESS * (diff.T @ diff) / (dt * max_rate) ** 2]).tocsc() * dt
+    solver = osqp.OSQP()
+    solver.setup(P=sp.triu(cost).tocsc(), q=np.zeros(n_states + n), A=constraints, l=lower, u=upper, verbose=False,
+                 eps_abs=1e-7, eps_rel=1e-7, max_iter=200000, polish=True)
+    result = solver.solve()
+    x = result.x[:n_states].reshape(n + 1, nx)[:-1]
+    steer = result.x[n_states:]
+    m_, _iz, lf, lr, cf, cr = coef
+    ay = -(cf + cr) / m_ * x[:, 0] - (lf * cf - lr * cr) / (m_ * v[:-1]) * x[:, 1] + cf / m_ * steer
+    return (s[:-1], x, steer, ay - kappa[:-1] * v[:-1] ** 2, v[:-1]), result.info.status
+
+
+class PlannedStaRate(SuperTwistingRateController):
+    """sta-rate on the deviation from :func:`plan` (the module docstring); Python loop only."""
+
+    name = "sta-rate-plan"
+    description = "experiment: sta-rate around an offline eq. 14-feasible plan"
+
+    def reset(self, context) -> None:
+        super().reset(context)
+        path, vehicle = context.path, context.vehicle
+        self._plan, status = plan(dm.coefficients(vehicle), np.asarray(path.curvature, float), np.asarray(path.speed, float),
+                                  float(path.ds), float(vehicle.max_steer_angle), float(vehicle.max_steer_rate), float(context.control_dt),
+                                  SHARE["value"])
+        PLAN_STATUS["last"] = status  # printed beside the run: an unconverged plan is still used, as it stands
+        self._ff_slope[:] = 0.0  # the plan is the feed-forward
+        self._ff_slope_ay[:] = 0.0
+
+    def compiled_unavailable(self) -> str | None:
+        return "experiment: the plan's shift runs in Python"
+
+    def compute(self, m):
+        s, x, steer, e_ddot, v = self._plan
+        dt = float(self.context.control_dt)
+
+        def at(values, where=m.s):
+            return float(np.interp(where, s, values))
+
+        speed = max(m.vx, 1.0)
+        steer_now = at(steer)
+        steer_next = at(steer, m.s + speed * dt)
+        beta = m.beta if math.isfinite(m.beta) else 0.0
+        deviation = m._replace(lateral_error=m.lateral_error - at(x[:, 3]), lateral_error_rate=m.lateral_error_rate - at(x[:, 2]),
+                               ay=m.ay - at(e_ddot), beta=beta - at(x[:, 0]), yaw_rate=m.yaw_rate - at(x[:, 1]) * speed / at(v),
+                               steer=m.steer - steer_now)
+        command = super().compute(deviation) + steer_next
+        limit = float(self.context.vehicle.max_steer_angle)
+        return min(max(command, -limit), limit)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--shares", default="0.6,0.8", help="S values, comma-separated")
+    parser.add_argument("--no-robustness", action="store_true")
+    args = parser.parse_args()
+    CONTROLLERS.register(PlannedStaRate.name, PlannedStaRate, replace=True)
+    courses = [("curvy", "A"), ("handling", "A"), ("slalom", "A"), ("iso3888-1", "A"), ("dlc-120", "A"), ("dlc-120", "B"), ("dlc-120", "A-matched")]
+    shares = [float(v) for v in args.shares.split(",")]
+    print("course tyre | controller | status, max |e| m, rms |e| m, steer TV rad/s, share at the rate limit, cones")
+    for scenario, tire in courses:
+        for label, controller, share in [("sta-rate", "sta-rate", None)] + [(f"plan S={v}", PlannedStaRate.name, v) for v in shares]:
+            if share is not None:
+                SHARE["value"] = share
+            out = run_case(Case(scenario=scenario, controller=controller, tire=tire)).metrics
+            print(f"{scenario} {tire} | {label} | {out['status']}, {out['max_abs_lateral_error_m']:.3f}, {out['rms_lateral_error_m']:.3f},"
+                  f" {out['steer_tv_per_s']:.4f}, {out['share_at_rate_limit']:.3f}, {out['cone_hits']}"
+                  + (f" (plan: {PLAN_STATUS['last']})" if share is not None else ""), flush=True)
+    if args.no_robustness:
+        return
+    from pathfollow.experiments.robustness import robustness
+
+    SHARE["value"] = shares[0]
+    for scenario in ("dlc-120", "handling"):
+        _, per = robustness(Case(scenario=scenario), ["mpc", "sta-rate", PlannedStaRate.name])
+        for row in per:
+            print(f"{scenario} Per (S={shares[0]}) | {row['controller']} | completed {row['n_completed']}/6, Per {row['per_pct']:.1f} %,"
+                  f" IWPEI {row['iwpei_shared_min_pct']:.2f}-{row['iwpei_shared_max_pct']:.2f} %", flush=True)
+
+
+if __name__ == "__main__":
+    main()
