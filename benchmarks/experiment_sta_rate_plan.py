@@ -15,7 +15,8 @@ over the whole path, and sta-rate regulates the deviation from that plan:
 2. Feedback on the deviation. Each sample, the plan's (beta, r, e_dot, e, a_y - kappa V^2, delta) at the
    car's arc length are subtracted from the measurement (r and e_ddot taken at the car's own speed),
    sta-rate's law runs on the difference with its own feed-forward off, and its command is shifted
-   back by the plan's steer one period ahead. Eq. 1 is linear, so the law's design-model drift on the
+   back by the plan's steer one period ahead. Where the car is off the profile's speed, the plan's
+   steer and sideslip move by their steady-state sensitivities to V^2 (eqs. 7-8). Eq. 1 is linear, so the law's design-model drift on the
    difference is the drift of the deviation.
 
 Printed: for S in --shares and for sta-rate as it is, per course max/rms |e|, steer TV, share at
@@ -23,17 +24,23 @@ the rate limit, cones; then Per over the six robustness plants on dlc-120 and ha
 MPC (`robustness`, normalisers shared within each run of it, so IWPEI here is not Table IV's).
 
 Findings (2026-12-23, dual-track, eq. 14, `sto`; docs/paper-notes.md 5.9):
-- S = 0.6 on dlc-120, tyre A at 1270 kg: max |e| 0.078 m (sta-rate 0.179, MPC 0.125) and TV 0.099 rad/s
-  (sta-rate 0.103, MPC 0.065). Per over the six plants 15.8 % (MPC 17.6 %, sta-rate 27.3 %).
-- Curvy improves (0.0133 against 0.0140 m), whatever S, so curvy cannot choose S. S was picked
-  from {0.6, 0.8} after seeing dlc-120: a tuned result, not the issue's claim.
-- What it costs: handling max |e| 0.107 m (sta-rate 0.033) at a 22 m bend driven at 9.5 m/s against
-  the plan's 9.0. The plan assumes the profile's speed and the full dynamic model, where the law fades
-  to kinematic below 7 m/s. The slalom is also worse: 0.107 m and one cone against 0.043 m.
-- iso3888-1 (80 km/h): 0.078 m and 2 cones against 0.112 m and 6. dlc-120 matched-tyres: 0.131 m
-  and no cone against 0.800 m and 8 (MPC 0.096 m).
-- S = 0.8 is worse on dlc-120: 0.116 m, TV 0.190 and 21 % of the time at the rate limit. Planning
-  near the full rate leaves the feedback too little.
+- S = 0.6 on dlc-120, tyre A at 1270 kg: max |e| 0.074 m (sta-rate 0.179, MPC 0.125), TV 0.099 rad/s
+  (sta-rate 0.103, MPC 0.065).
+- Per over the six plants: dlc-120 15.3 % (MPC 17.6 %, sta-rate 27.3 %); handling 8.9 % (36.0 %,
+  9.7 %).
+- IWPEI on dlc-120 over the six plants: 14.6-17.3 % against the MPC's 11.3-13.7 %. It still loses
+  to the MPC there.
+- Curvy is 0.014 m at any S, so curvy cannot choose S. S was picked from {0.6, 0.8} after seeing
+  dlc-120: a tuned result, not the issue's claim.
+- What it costs at S = 0.6:
+  - handling max |e| 0.061 m against sta-rate's 0.033 (rms 0.012 for both; without the speed
+    correction of the plan 0.107 m);
+  - the slalom 0.108 m and one cone against 0.043 m. A plan held to 60 % of the rate accepts error
+    where the slalom needs more, and the feedback tracks the plan, not the path.
+- S = 0.8 does better on handling (0.029 m) but worse on dlc-120: 0.136 m, TV 0.195 and 23 % at the
+  rate limit. Planning near the full rate leaves the feedback too little.
+- Elsewhere at S = 0.6: iso3888-1 (80 km/h) 0.080 m and 2 cones against 0.112 m and 6; dlc-120
+  matched-tyres 0.133 m and no cone against 0.800 m and 8 (MPC 0.096 m).
 
 Run: PYTHONPATH=src python benchmarks/experiment_sta_rate_plan.py [--shares 0.6,0.8] [--no-robustness]
 (a few minutes, the MPC's robustness runs among them).
@@ -126,6 +133,8 @@ class PlannedStaRate(SuperTwistingRateController):
                                   float(path.ds), float(vehicle.max_steer_angle), float(vehicle.max_steer_rate), float(context.control_dt),
                                   SHARE["value"])
         PLAN_STATUS["last"] = status  # printed beside the run: an unconverged plan is still used, as it stands
+        self._coef = dm.coefficients(vehicle)
+        self._understeer = float(dm.understeer_gradient(self._coef))
         self._ff_slope[:] = 0.0  # the plan is the feed-forward
         self._ff_slope_ay[:] = 0.0
 
@@ -140,11 +149,16 @@ class PlannedStaRate(SuperTwistingRateController):
             return float(np.interp(where, s, values))
 
         speed = max(m.vx, 1.0)
-        steer_now = at(steer)
-        steer_next = at(steer, m.s + speed * dt)
+        # the car is not at the profile's speed: move the plan's steer and sideslip by their
+        # steady-state sensitivities to V^2 (eqs. 7-8: K kappa and -lf m/(Cr L) kappa)
+        off_speed = (speed * speed - at(v) ** 2) * m.curvature
+        mass, _iz, lf, lr, _cf, cr = self._coef
+        steer_now = at(steer) + self._understeer * off_speed
+        steer_next = at(steer, m.s + speed * dt) + self._understeer * off_speed
+        beta_plan = at(x[:, 0]) - lf * mass / (cr * (lf + lr)) * off_speed
         beta = m.beta if math.isfinite(m.beta) else 0.0
         deviation = m._replace(lateral_error=m.lateral_error - at(x[:, 3]), lateral_error_rate=m.lateral_error_rate - at(x[:, 2]),
-                               ay=m.ay - at(e_ddot), beta=beta - at(x[:, 0]), yaw_rate=m.yaw_rate - at(x[:, 1]) * speed / at(v),
+                               ay=m.ay - at(e_ddot), beta=beta - beta_plan, yaw_rate=m.yaw_rate - at(x[:, 1]) * speed / at(v),
                                steer=m.steer - steer_now)
         command = super().compute(deviation) + steer_next
         limit = float(self.context.vehicle.max_steer_angle)
