@@ -39,10 +39,12 @@ Findings (2026-12-23, dual-track, eq. 14, `sto`; docs/paper-notes.md 5.9):
     where the slalom needs more, and the feedback tracks the plan, not the path.
 - S = 0.8 does better on handling (0.029 m) but worse on dlc-120: 0.136 m, TV 0.195 and 23 % at the
   rate limit. Planning near the full rate leaves the feedback too little.
+- Other (S, W) pairs, with W the plan's steer-rate weight (`--smoothness`), are in paper-notes 5.9.
+  From S = 0.7 up, handling beats sta-rate (0.029 m). None of them is best everywhere.
 - Elsewhere at S = 0.6: iso3888-1 (80 km/h) 0.080 m and 2 cones against 0.112 m and 6; dlc-120
   matched-tyres 0.133 m and no cone against 0.800 m and 8 (MPC 0.096 m).
 
-Run: PYTHONPATH=src python benchmarks/experiment_sta_rate_plan.py [--shares 0.6,0.8] [--no-robustness]
+Run: PYTHONPATH=src python benchmarks/experiment_sta_rate_plan.py [--shares 0.6,0.8] [--smoothness 1e-3] [--no-robustness]
 (a few minutes, the MPC's robustness runs among them).
 """
 
@@ -59,7 +61,7 @@ from pathfollow.experiments.case import Case, run_case
 from pathfollow.models import design_model as dm
 
 ERROR_SCALE = 0.1  # m: E of the plan's cost
-SMOOTHNESS = 1e-3  # W of the plan's cost
+SMOOTHNESS = {"value": 1e-3}  # W of the plan's cost (--smoothness)
 SHARE = {"value": 0.6}  # S, set per run by main()
 PLAN_STATUS = {"last": ""}
 
@@ -108,7 +110,7 @@ def plan(coef, curvature, speed, ds: float, max_angle: float, max_rate: float, d
     upper = np.concatenate([rhs, step * np.ones(n - 1), angle * np.ones(n)])
     weights = np.zeros(n_states)
     weights[3::nx] = 1.0 / ERROR_SCALE**2
-    cost = sp.block_diag([sp.diags(weights), SMOOTHNESS * (diff.T @ diff) / (dt * max_rate) ** 2]).tocsc() * dt
+    cost = sp.block_diag([sp.diags(weights), SMOOTHNESS["value"] * (diff.T @ diff) / (dt * max_rate) ** 2]).tocsc() * dt
     solver = osqp.OSQP()
     solver.setup(P=sp.triu(cost).tocsc(), q=np.zeros(n_states + n), A=constraints, l=lower, u=upper, verbose=False,
                  eps_abs=1e-7, eps_rel=1e-7, max_iter=200000, polish=True)
@@ -168,8 +170,10 @@ class PlannedStaRate(SuperTwistingRateController):
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--shares", default="0.6,0.8", help="S values, comma-separated")
+    parser.add_argument("--smoothness", type=float, default=SMOOTHNESS["value"], help="W, the weight of the plan's steer rate")
     parser.add_argument("--no-robustness", action="store_true")
     args = parser.parse_args()
+    SMOOTHNESS["value"] = args.smoothness
     CONTROLLERS.register(PlannedStaRate.name, PlannedStaRate, replace=True)
     courses = [("curvy", "A"), ("handling", "A"), ("slalom", "A"), ("iso3888-1", "A"), ("dlc-120", "A"), ("dlc-120", "B"), ("dlc-120", "A-matched")]
     shares = [float(v) for v in args.shares.split(",")]
