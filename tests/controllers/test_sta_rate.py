@@ -15,14 +15,13 @@ import math
 import numpy as np
 import pytest
 
-from pathfollow.controllers.base import ControlContext
 from pathfollow.controllers.registry import make_controller
 from pathfollow.controllers.sta_rate import implicit_twist
 from pathfollow.experiments.case import Case, run_case
 from pathfollow.params.vehicle import C_CLASS
 from pathfollow.paths.reference_path import ReferencePath
 from pathfollow.sim.config import SimConfig
-from pathfollow.testing.measurements import measurement
+from pathfollow.testing.measurements import context, measurement
 
 DT = 0.01
 RATE = C_CLASS.max_steer_rate
@@ -48,7 +47,7 @@ def run(scenario, *, tire="A", mass=1270.0, plant="dual-track", params=None, sim
 # ----------------------------------------------------------------- the law, by hand
 def _ctx(kappa=0.0, speed=20.0):
     path = ReferencePath.from_curvature(np.array([0.0, 500.0]), np.array([kappa, kappa]), speed)
-    return ControlContext(path=path, vehicle=C_CLASS, control_dt=DT)
+    return context(path, control_dt=DT)
 
 
 def _m(**kw):
@@ -139,7 +138,7 @@ def test_feedforward_is_eq8_rate_ahead_on_the_path():
     speed = 20.0
     path = ReferencePath.from_curvature(np.array([0.0, 100.0, 300.0]), np.array([0.0, 0.0, 0.01]), speed)
     ctl = make_controller("sta-rate")
-    ctl.reset(ControlContext(path=path, vehicle=C_CLASS, control_dt=DT))
+    ctl.reset(context(path, control_dt=DT))
     ctl.compute(_m(s=150.0, vx=speed))
     ff = dict(zip(ctl.diagnostic_names, ctl.diagnostics()))["feedforward"]
     v = C_CLASS  # eq. 8 written out: delta_ref = L*rho + m*V^2*(lr*Cr - lf*Cf)/(mu*Cf*Cr*L)*rho
@@ -336,7 +335,7 @@ def test_feedforward_uses_the_estimated_understeer_gradient():
     speed = 20.0
     path = ReferencePath.from_curvature(np.array([0.0, 100.0, 300.0]), np.array([0.0, 0.0, 0.01]), speed)
     ctl = make_controller("sta-rate", ESTIMATE)
-    ctl.reset(ControlContext(path=path, vehicle=C_CLASS, control_dt=DT))
+    ctl.reset(context(path, control_dt=DT))
     for k in range(1500):  # 15 s of a steady turn at a_y = 2 m/s^2, steered as a car with K = 3e-3 would be; the
         # error decays with the 2 s memory once the covariance settles
         ctl.compute(_m(t=DT * k, s=150.0, vx=speed, ay=2.0, yaw_rate=0.1, steer=C_CLASS.wheelbase * 0.1 / speed + 3e-3 * 2.0))
