@@ -37,7 +37,7 @@ Findings (2026-12-23, dual-track, eq. 14, `sto`; docs/paper-notes.md 5.9):
     correction of the plan 0.107 m);
   - the slalom 0.108 m and one cone against 0.043 m. A plan held to 60 % of the rate accepts error
     where the slalom needs more, and the feedback tracks the plan, not the path.
-- S = 0.8 does better on handling (0.029 m) but worse on dlc-120: 0.136 m, TV 0.195 and 23 % at the
+- S = 0.8 does better on handling (0.029 m) but worse on dlc-120: 0.136 m, TV 0.197 and 24 % at the
   rate limit. Planning near the full rate leaves the feedback too little.
 - Other (S, W) pairs, with W the plan's steer-rate weight (`--smoothness`), are in paper-notes 5.9.
   From S = 0.7 up, handling beats sta-rate (0.029 m). None of them is best everywhere.
@@ -117,9 +117,8 @@ def plan(coef, curvature, speed, ds: float, max_angle: float, max_rate: float, d
     result = solver.solve()
     x = result.x[:n_states].reshape(n + 1, nx)[:-1]
     steer = result.x[n_states:]
-    m_, _iz, lf, lr, cf, cr = coef
-    ay = -(cf + cr) / m_ * x[:, 0] - (lf * cf - lr * cr) / (m_ * v[:-1]) * x[:, 1] + cf / m_ * steer
-    return (s[:-1], x, steer, ay - kappa[:-1] * v[:-1] ** 2, v[:-1]), result.info.status
+    e_ddot = dm.lateral_error_acceleration(coef, v[:-1], x[:, 0], x[:, 1], steer, kappa[:-1])  # eq. 5
+    return (s[:-1], x, steer, e_ddot, v[:-1]), result.info.status
 
 
 class PlannedStaRate(SuperTwistingRateController):
@@ -131,11 +130,11 @@ class PlannedStaRate(SuperTwistingRateController):
     def reset(self, context) -> None:
         super().reset(context)
         path, vehicle = context.path, context.vehicle
-        self._plan, status = plan(dm.coefficients(vehicle), np.asarray(path.curvature, float), np.asarray(path.speed, float),
+        self._coef = dm.coefficients(vehicle)
+        self._plan, status = plan(self._coef, np.asarray(path.curvature, float), np.asarray(path.speed, float),
                                   float(path.ds), float(vehicle.max_steer_angle), float(vehicle.max_steer_rate), float(context.control_dt),
                                   SHARE["value"])
         PLAN_STATUS["last"] = status  # printed beside the run: an unconverged plan is still used, as it stands
-        self._coef = dm.coefficients(vehicle)
         self._understeer = float(dm.understeer_gradient(self._coef))
         self._ff_slope[:] = 0.0  # the plan is the feed-forward
         self._ff_slope_ay[:] = 0.0
