@@ -107,3 +107,56 @@ def test_tables_keep_their_format_without_pandas_writing_them(tmp_path):
     assert frame["value"].isna().sum() == sum(1 for r in records.values() for m in SCALAR_METRICS if r[m] is None or math.isnan(r[m]))
     assert np.isinf(frame["value"]).sum() == sum(1 for r in records.values() for m in SCALAR_METRICS if r[m] == math.inf)  # kept in Parquet
     assert table.num_rows == len(frame) == len(cases) * len(SCALAR_METRICS)
+
+
+def test_tables_equal_a_row_by_row_build(tmp_path):
+    """write_tables builds per case (columns repeated by index, csv cells formatted by hand): its
+    results.csv equals the csv module writing each row, and its results.parquet a pandas frame of
+    one dict per row, with odd values (quotes, commas, newlines, bools, lists, inf, None), a
+    missing record, an axis named like a fixed column and an axis of mixed types."""
+    import csv
+    import io
+
+    from pathfollow.experiments.case import Case, run_record
+    from pathfollow.experiments.sweep import sweep_points
+    from pathfollow.experiments.sweep_run import SCALAR_METRICS, write_tables
+
+    points = list(sweep_points(Case(scenario="dlc-120", controller="stanley"), {"plant.mass": [1270, 1470.5, 1670], "plant.tire": ["A", "B"]}))
+    cases = [p.case for p in points]
+    values = [{**p.values, "controller": "axis", "mixed": i if i % 2 else "a", "listed": [i, 2] if i % 3 else None} for i, p in enumerate(points)]
+    keys = [c.key() for c in cases]
+    odd = ["a,b", 'q"x', "l\nm", "r\rs", "", True, 7, -3, 1.5e-300, math.inf, -math.nan, None, [1, 2], {"a": 1}, " sp "]
+    labels = ["lab,el", 'la"b', "x\ny", "plain"]
+    records = {}
+    for i, (k, c) in enumerate(zip(keys, cases)):
+        if i == 2:
+            continue  # a case without a record is left out of both tables
+        rec = {"label": labels[i % 4], "key": k, "wall_s": 0.25 * i, **run_record(c), "status": "completed" if i % 2 else 'odd,"one"'}
+        rec.update({m: odd[(i + j) % len(odd)] for j, m in enumerate(SCALAR_METRICS)})
+        records[k] = rec
+    rows, table = write_tables(tmp_path, cases, values, records=records, keys=keys)
+    kept = [(c, v, records[k]) for c, v, k in zip(cases, values, keys) if k in records]
+    expected_rows = [{"case": r["label"], "key": r["key"], "metric": m, "value": r[m]} for _, _, r in kept for m in ("status", *SCALAR_METRICS)]
+    assert rows == expected_rows or [repr(r) for r in rows] == [repr(r) for r in expected_rows]  # NaN != NaN
+    buf = io.StringIO()
+    writer = csv.writer(buf, lineterminator="\n")
+    writer.writerow(["case", "key", "metric", "value"])
+    for r in expected_rows:
+        v = r["value"]
+        writer.writerow([r["case"], r["key"], r["metric"], "" if v is None or (isinstance(v, float) and not math.isfinite(v)) else v])
+    assert (tmp_path / "results.csv").read_bytes().decode() == buf.getvalue()
+
+    def number(v):
+        try:
+            return math.nan if v is None else float(v)
+        except (TypeError, ValueError):
+            return math.nan
+
+    mixed = [json.dumps(v["listed"]) if v["listed"] is not None else None for _, v, _ in kept]
+    frame = pd.DataFrame([{"case_id": r["key"], "plant.mass": float(v["plant.mass"]), "plant.tire": v["plant.tire"], "controller": c.controller,
+                           "mixed": str(v["mixed"]), "listed": lst, "metric": m, "value": number(r[m]), "status": r["status"], "case": r["label"],
+                           "error": "", "wall_s": r["wall_s"]} for (c, v, r), lst in zip(kept, mixed) for m in SCALAR_METRICS])
+    got = pd.read_parquet(tmp_path / "results.parquet")
+    assert list(got.columns) == ["case_id", "plant.mass", "plant.tire", "controller", "mixed", "listed", "metric", "value", "status", "case", "error", "wall_s"]
+    pd.testing.assert_frame_equal(got, frame[list(got.columns)], check_dtype=False)
+    assert got["value"].dtype == "float64" and got["wall_s"].dtype == "float64" and (got["controller"] == "stanley").all()
