@@ -143,3 +143,36 @@ def test_resampling_selected_intervals_gives_the_same_poses():
     rows = np.concatenate([np.arange(first[i], first[i + 1]) for i in picked] + [[first[-1]]])
     for a, b in zip(whole, part):
         assert np.array_equal(a[rows], b)
+
+
+def test_compiled_unwrap_is_numpys():
+    """The resampling unwraps the yaw in compiled code: the same bits as np.unwrap, jumps of
+    exactly pi and multiples of pi included."""
+    from pathfollow.metrics.cones import _unwrap
+
+    rng = np.random.default_rng(2)
+    for scale in (0.5, 2.0, 4.0, 10.0, 100.0):
+        for k in range(60):
+            p = np.cumsum(rng.normal(0.0, scale, rng.integers(1, 300)))
+            if k % 5 == 0:
+                p[rng.integers(0, p.size)] = np.pi * rng.choice([1, -1, 3])
+            if k % 7 == 0:
+                p = np.round(p / np.pi) * np.pi
+            assert np.array_equal(_unwrap(p), np.unwrap(p)), (scale, k)
+
+
+def test_cones_near_the_x_window_edge_are_found_as_a_full_search_finds_them():
+    """The compiled search looks at cones by x within reach (plus a margin): cones 1e-7 m inside and
+    outside the footprint's corners and edges, at coordinates far from the origin, give the same hits as the
+    brute force over every pose."""
+    length, width, front = 4.5, 1.8, 1.9
+    for x0 in (0.0, 1.0e4, -3.0e5):
+        x = x0 + np.linspace(0.0, 30.0, 91)
+        y = np.zeros_like(x)
+        yaw = np.zeros_like(x)
+        eps = 1e-7  # inside or outside the edge by far more than a rounding at 3e5 m (6e-11 m)
+        ends = np.array([x[-1] + front - eps, x[-1] + front + eps, x[0] - (length - front) + eps, x[0] - (length - front) - eps, x0 + 10.0, x0 + 10.0])
+        cy = np.array([0.0, 0.0, 0.5 * width - eps, 0.5 * width - eps, 0.5 * width - eps, 0.5 * width + eps])
+        truth = _every_pose_hits(x, y, yaw, ends, cy, length, width, front)
+        hit = cones_hit(x, y, yaw, ends, cy, length=length, width=width, front_from_cg=front)
+        assert np.array_equal(hit, truth) and truth.tolist() == [True, False, True, False, True, False], x0

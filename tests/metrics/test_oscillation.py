@@ -101,3 +101,47 @@ def test_every_run_reports_the_flag_and_a_chattering_smc_is_caught():
     stanley = run_case(dataclasses.replace(base, controller="stanley")).metrics
     assert stanley["status"] == "completed"
     assert stanley["oscillation"] is False and stanley["oscillation_share"] == 0.0
+
+
+def _flag_by_definition(t, steer, max_angle, max_rate, window_s, min_share, min_reversals, tol):
+    """The module docstring's definition, sample by sample and window by window in plain Python."""
+    n_total = len(t)
+    side = []
+    for i in range(n_total):
+        if abs(steer[i]) >= (1.0 - tol) * max_angle:
+            side.append(math.copysign(1.0, steer[i]))
+            continue
+        rate = (steer[i] - steer[i - 1]) / (t[i] - t[i - 1]) if i > 0 and t[i] > t[i - 1] else 0.0
+        side.append(math.copysign(1.0, rate) if abs(rate) >= (1.0 - tol) * max_rate else 0.0)
+    rev, last = [], 0.0
+    for s in side:
+        rev.append(1 if s != 0 and last != 0 and s != last else 0)
+        last = s if s != 0 else last
+    n = max(2, round(window_s / float(np.median(np.diff(t)))))
+    inside = [False] * n_total
+    for start in range(n_total - n + 1):
+        window = range(start, start + n)
+        if sum(side[i] != 0 for i in window) >= min_share * n and sum(rev[i] for i in window) >= min_reversals:
+            for i in window:
+                inside[i] = True
+    return any(inside), sum(inside) / n_total
+
+
+def test_flag_and_share_equal_the_definition_window_by_window():
+    """The compiled flag against the definition counted window by window, on random rate-limited
+    steering with uneven time steps and a range of window settings."""
+    from pathfollow.metrics.tracking import LIMIT_TOL
+
+    rng = np.random.default_rng(4)
+    flagged = 0
+    for trial in range(40):
+        n = int(rng.integers(50, 700))
+        t = np.arange(n) * DT if trial % 3 else np.cumsum(rng.uniform(0.002, 0.02, n))
+        steps = rng.choice([-1.0, 0.0, 1.0], n) * MAX_RATE * DT * rng.uniform(0.6, 1.1, n)
+        steer = np.clip(np.cumsum(steps), -MAX_ANGLE, MAX_ANGLE)
+        for window_s, min_share, min_rev in ((6.0, 0.15, 6), (0.5, 0.15, 2), (1.0, 0.05, 3)):
+            got = limit_cycle(t, steer, MAX_ANGLE, MAX_RATE, window_s=window_s, min_share=min_share, min_reversals=min_rev)
+            want = _flag_by_definition(t, steer, MAX_ANGLE, MAX_RATE, window_s, min_share, min_rev, LIMIT_TOL)
+            assert got[0] is want[0] and got[1] == want[1], (trial, window_s, got, want)
+            flagged += got[0]
+    assert 10 < flagged < 110  # both outcomes are exercised

@@ -85,11 +85,14 @@ def worker_stats() -> dict[str, Any]:
 
 
 def precompile(cases: Sequence[Case]) -> None:
-    """Build (or load from the disk cache) the plant kernels ``cases`` need, in this process."""
+    """Build (or load from the disk cache) the plant kernels ``cases`` need and the metrics' compiled
+    code, in this process."""
     from pathfollow.errors import ValidationError
+    from pathfollow.metrics.summary import warm_compiled
     from pathfollow.models.registry import get_model
     from pathfollow.sim.kernel import precompile as compile_kernel
 
+    warm_compiled()  # every case is scored
     for plant in dict.fromkeys(c.plant for c in cases):
         try:
             compile_kernel(get_model(plant))

@@ -15,78 +15,140 @@ import math
 from typing import Mapping
 
 import numpy as np
+from numba import njit
 
 MAX_STEP = 0.1  # m between checked poses
 
 
+@njit(cache=True)
+def _interp_at(u, values):
+    """np.interp(u, arange(n), values), operation for operation (numpy's compiled loop)."""
+    n = values.size
+    if u >= n - 1:
+        return values[n - 1]
+    j = int(math.floor(u))
+    if float(j) == u:
+        return values[j]
+    slope = (values[j + 1] - values[j]) / (float(j + 1) - float(j))
+    out = slope * (u - float(j)) + values[j]
+    if out != out:  # numpy's second try from the right end, then the flat case
+        out = slope * (u - float(j + 1)) + values[j + 1]
+        if out != out and values[j] == values[j + 1]:
+            out = values[j]
+    return out
+
+
+@njit(cache=True)
+def _resample(x, y, yaw, max_step, intervals):
+    # compiled: scored for every run of a course with cones; as numpy calls it cost 0.5 ms a run
+    n_sub = np.empty(intervals.size, dtype=np.int64)
+    total = 1
+    for q in range(intervals.size):
+        i = intervals[q]
+        n_sub[q] = max(1, int(math.ceil(math.hypot(x[i + 1] - x[i], y[i + 1] - y[i]) / max_step)))
+        total += n_sub[q]
+    px, py, pyaw = np.empty(total), np.empty(total), np.empty(total)
+    at = 0
+    for q in range(intervals.size):
+        k = n_sub[q]
+        for j in range(k):
+            u = float(intervals[q]) + float(j) / float(k)  # i + j/k, as the vectorised form had it
+            px[at], py[at], pyaw[at] = _interp_at(u, x), _interp_at(u, y), _interp_at(u, yaw)
+            at += 1
+    px[at], py[at], pyaw[at] = x[-1], y[-1], yaw[-1]
+    return px, py, pyaw
+
+
+@njit(cache=True)
+def _intervals_near(x, sorted_cone_x, reach):
+    """Indices of the sample intervals whose x span, widened by ``reach``, holds a cone's x: a pose
+    between two samples lies on the segment joining them and the footprint reaches no farther
+    than ``reach`` from it, so no other interval can touch a cone."""
+    a, b = x[:-1], x[1:]
+    lo = np.searchsorted(sorted_cone_x, np.minimum(a, b) - reach, side="left")
+    hi = np.searchsorted(sorted_cone_x, np.maximum(a, b) + reach, side="right")
+    return np.flatnonzero(hi > lo)
+
+
+@njit(cache=True)
+def _unwrap(p):
+    """np.unwrap(p) (period 2 pi, jumps of at least pi), operation for operation."""
+    up = p.copy()
+    correction = 0.0  # numpy's cumulative sum of the corrections, in the same order
+    for i in range(1, p.size):
+        dd = p[i] - p[i - 1]
+        shifted = dd + math.pi  # dd - interval_low
+        m = np.fmod(shifted, 2.0 * math.pi)  # then numpy's floor-modulo correction
+        if m != 0.0:
+            if m < 0.0:
+                m += 2.0 * math.pi
+        else:
+            m = 0.0
+        ddmod = m - math.pi
+        if ddmod == -math.pi and dd > 0:
+            ddmod = math.pi
+        ph_correct = 0.0 if abs(dd) < math.pi else ddmod - dd
+        correction = correction + ph_correct
+        up[i] = p[i] + correction
+    return up
+
+
+@njit(cache=True)
+def _hits(px, py, pyaw, cx, cy, reach, length, width, front_from_cg):
+    hit = np.zeros(cx.size, dtype=np.bool_)
+    rear, half_width, reach2 = front_from_cg - length, 0.5 * width, reach * reach
+    order = np.argsort(cx)
+    sorted_x = cx[order]
+    margin = 1e-6 * (1.0 + reach)  # candidates by x, widened beyond any rounding; the exact test follows
+    for p in range(px.size):
+        c = math.nan  # cos and sin of this pose's yaw, once a cone is near
+        s = math.nan
+        first = np.searchsorted(sorted_x, px[p] - reach - margin - 1e-12 * abs(px[p]))
+        for q in range(first, sorted_x.size):
+            if sorted_x[q] > px[p] + reach + margin + 1e-12 * abs(px[p]):
+                break
+            k = order[q]
+            if hit[k] or not (px[p] >= cx[k] - reach and px[p] <= cx[k] + reach):
+                continue
+            dx, dy = cx[k] - px[p], cy[k] - py[p]
+            if not dx * dx + dy * dy <= reach2:
+                continue
+            if c != c:
+                c, s = math.cos(pyaw[p]), math.sin(pyaw[p])
+            lon = c * dx + s * dy  # the cone in body axes
+            lat = -s * dx + c * dy
+            if lon <= front_from_cg and lon >= rear and abs(lat) <= half_width:
+                hit[k] = True
+    return hit
+
+
 def resample_poses(x, y, yaw, max_step: float = MAX_STEP, intervals: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Poses at most ``max_step`` apart along the trace (linear in x, y and unwrapped yaw); with
-    ``intervals`` (indices i of the sample intervals [i, i+1]) only those intervals' poses, each
-    the same bits as in the whole resampling, and the last sample."""
-    x = np.asarray(x, dtype=float)
-    y = np.asarray(y, dtype=float)
-    yaw = np.unwrap(np.asarray(yaw, dtype=float))
+    """Poses at most ``max_step`` apart along the trace (linear in x, y and unwrapped yaw: interval i
+    holds ceil(length / max_step) poses at i + j/k); with ``intervals`` (indices i of the sample
+    intervals [i, i+1]) only those intervals' poses, each the same bits as in the whole
+    resampling, and the last sample."""
+    x = np.ascontiguousarray(x, dtype=float)
+    y = np.ascontiguousarray(y, dtype=float)
+    yaw = _unwrap(np.ascontiguousarray(yaw, dtype=float))
     if x.size < 2:
         return x, y, yaw
-    step = np.hypot(np.diff(x), np.diff(y))
-    n_sub = np.maximum(1, np.ceil(step / max_step).astype(int))
-    first = np.arange(n_sub.size, dtype=float)
-    if intervals is not None:
-        first, n_sub = first[intervals], n_sub[intervals]
-    # parameter u: sample index plus fractions inside each interval
-    # (vectorised: i + j/k for j < k in interval i, the same floating-point operations as a loop)
-    start = np.repeat(first, n_sub)
-    k = np.repeat(n_sub, n_sub)
-    j = np.arange(k.size) - np.repeat(np.cumsum(n_sub) - n_sub, n_sub)
-    u = np.concatenate([start + j / k, np.array([x.size - 1.0])])
-    idx = np.arange(x.size, dtype=float)
-    return np.interp(u, idx, x), np.interp(u, idx, y), np.interp(u, idx, yaw)
-
-
-def _intervals_near(x: np.ndarray, cone_x: np.ndarray, reach: float) -> np.ndarray:
-    """Indices of the sample intervals whose x span, widened by ``reach``, holds a cone's x: a
-    pose between two samples lies on the segment joining them and the footprint reaches no
-    farther than ``reach`` from it, so no other interval can touch a cone."""
-    sorted_cones = np.sort(cone_x)
-    a, b = x[:-1], x[1:]
-    lo = np.searchsorted(sorted_cones, np.minimum(a, b) - reach, "left")
-    hi = np.searchsorted(sorted_cones, np.maximum(a, b) + reach, "right")
-    return np.flatnonzero(hi > lo)
+    picked = np.arange(x.size - 1, dtype=np.int64) if intervals is None else np.ascontiguousarray(intervals, dtype=np.int64)
+    return _resample(x, y, yaw, float(max_step), picked)
 
 
 def cones_hit(x, y, yaw, cone_x, cone_y, *, length: float, width: float, front_from_cg: float, max_step: float = MAX_STEP) -> np.ndarray:
     """Boolean per cone: inside the footprint at some pose of the (resampled) trajectory."""
-    cx = np.asarray(cone_x, dtype=float)
-    cy = np.asarray(cone_y, dtype=float)
-    hit = np.zeros(cx.size, dtype=bool)
+    cx = np.ascontiguousarray(cone_x, dtype=float)
+    cy = np.ascontiguousarray(cone_y, dtype=float)
     if cx.size == 0 or np.size(x) == 0:
-        return hit
+        return np.zeros(cx.size, dtype=bool)
     reach = math.hypot(max(front_from_cg, length - front_from_cg), 0.5 * width)
-    x = np.asarray(x, dtype=float)
+    x = np.ascontiguousarray(x, dtype=float)
     # only the stretches of the trace near a cone are resampled (a lane change's cones span a
     # fifth of its course)
-    px, py, pyaw = resample_poses(x, y, yaw, max_step, _intervals_near(x, cx, reach) if x.size >= 2 else None)
-    order = np.argsort(px, kind="stable")  # poses by x: each cone looks only at those within reach in x
-    sorted_x = px[order]
-    lo = np.searchsorted(sorted_x, cx - reach, "left")
-    hi = np.searchsorted(sorted_x, cx + reach, "right")
-    count = np.maximum(hi - lo, 0)
-    if not count.any():
-        return hit
-    # every (cone, pose) pair within reach in x, flattened: cone ids and pose indices
-    cone = np.repeat(np.arange(cx.size), count)
-    offset = np.arange(cone.size) - np.repeat(np.cumsum(count) - count, count)
-    pose = order[np.repeat(lo, count) + offset]
-    dx = cx[cone] - px[pose]
-    dy = cy[cone] - py[pose]
-    near = dx * dx + dy * dy <= reach * reach
-    cone, pose, dx, dy = cone[near], pose[near], dx[near], dy[near]
-    c, s = np.cos(pyaw[pose]), np.sin(pyaw[pose])
-    lon = c * dx + s * dy  # cone in body axes
-    lat = -s * dx + c * dy
-    inside = (lon <= front_from_cg) & (lon >= front_from_cg - length) & (np.abs(lat) <= 0.5 * width)
-    hit[cone[inside]] = True
-    return hit
+    near = _intervals_near(x, np.sort(cx), reach) if x.size >= 2 else None
+    px, py, pyaw = resample_poses(x, y, yaw, max_step, near)
+    return _hits(px, py, pyaw, cx, cy, float(reach), float(length), float(width), float(front_from_cg))
 
 
 def count_cone_hits(x, y, yaw, cone_x, cone_y, vehicle) -> int:

@@ -28,7 +28,10 @@ window): hence six reversals and 15 %.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+from numba import njit
 
 from pathfollow.metrics.tracking import LIMIT_TOL  # the same 'at the limit' as share_at_*_limit
 
@@ -37,23 +40,69 @@ MIN_SHARE = 0.15
 MIN_REVERSALS = 6
 
 
+@njit(cache=True)
+def _saturation_side(t, d, max_angle, max_rate, tol):
+    # compiled: the flag is computed for every run, and two dozen small numpy calls cost 0.2 ms a run
+    n = d.size
+    side = np.zeros(n)
+    angle_limit, rate_limit = (1.0 - tol) * max_angle, (1.0 - tol) * max_rate
+    for i in range(n):
+        if abs(d[i]) >= angle_limit:
+            side[i] = np.sign(d[i])
+        elif i > 0:
+            dt = t[i] - t[i - 1]
+            rate = (d[i] - d[i - 1]) / dt if dt > 0 else 0.0
+            if abs(rate) >= rate_limit:
+                side[i] = np.sign(rate)
+    return side
+
+
+@njit(cache=True)
+def _limit_cycle_of_side(t, side, window_s, min_share, min_reversals):
+    n_total = t.size
+    if n_total < 2 or t[-1] <= t[0]:
+        return False, 0.0
+    dt = np.median(np.diff(t))
+    if not dt > 0.0:  # repeated time stamps: no window length
+        return False, 0.0
+    n = max(2, int(np.rint(window_s / dt)))  # rint: round half to even, as Python's round
+    if n > n_total:
+        return False, 0.0
+    # integer prefix counts: saturated samples and reversals before sample i
+    sat = np.zeros(n_total + 1, dtype=np.int64)
+    rev = np.zeros(n_total + 1, dtype=np.int64)
+    last = 0.0
+    for i in range(n_total):
+        s = side[i]
+        flip = 0
+        if s != 0:
+            if last != 0 and s != last:
+                flip = 1
+            last = s
+        sat[i + 1] = sat[i] + (1 if s != 0 else 0)
+        rev[i + 1] = rev[i] + flip
+    # a window starting at sample i covers i..i+n-1; the samples of qualifying windows are inside
+    inside = 0
+    covered_to = 0  # samples below this index are counted already
+    found = False
+    for i in range(n_total - n + 1):
+        if sat[i + n] - sat[i] >= min_share * n and rev[i + n] - rev[i] >= min_reversals:
+            found = True
+            inside += i + n - max(i, covered_to)
+            covered_to = i + n
+    if not found:
+        return False, 0.0
+    return True, inside / n_total
+
+
 def saturation_side(t, steer, max_angle: float, max_rate: float, tol: float = LIMIT_TOL) -> np.ndarray:
-    """Per sample: +1/-1 when the steer is at its angle or rate limit on that side, else 0."""
+    """Per sample: +1/-1 when the steer is at its angle or rate limit on that side, else 0 (the angle
+    first; the rate is that of the interval that ends at the sample, 0 where time does not advance)."""
     t = np.asarray(t, dtype=float)
     d = np.asarray(steer, dtype=float)
-    side = np.zeros(d.shape)
     if d.size == 0:
-        return side
-    if d.size > 1:
-        dt = np.diff(t)
-        dd = np.diff(d)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            rate = np.where(dt > 0, dd / np.where(dt > 0, dt, 1.0), 0.0)
-        at_rate = np.abs(rate) >= (1.0 - tol) * max_rate
-        side[1:] = np.where(at_rate, np.sign(rate), 0.0)
-    at_angle = np.abs(d) >= (1.0 - tol) * max_angle
-    side = np.where(at_angle, np.sign(d), side)
-    return side
+        return np.zeros(d.shape)
+    return _saturation_side(np.ascontiguousarray(t), np.ascontiguousarray(d), float(max_angle), float(max_rate), float(tol)).reshape(d.shape)
 
 
 def reversals(side: np.ndarray) -> np.ndarray:
@@ -72,8 +121,7 @@ def limit_cycle(t, steer, max_angle: float, max_rate: float, *, window_s: float 
                 min_reversals: int = MIN_REVERSALS, tol: float = LIMIT_TOL) -> tuple[bool, float]:
     """(oscillation flag, share of samples inside qualifying windows) of an applied-steer trace."""
     t = np.asarray(t, dtype=float)
-    n_total = t.size
-    if n_total < 2 or t[-1] <= t[0]:
+    if t.size < 2 or t[-1] <= t[0]:
         return False, 0.0
     side = saturation_side(t, steer, max_angle, max_rate, tol)
     return limit_cycle_of_side(t, side, window_s=window_s, min_share=min_share, min_reversals=min_reversals)
@@ -81,35 +129,9 @@ def limit_cycle(t, steer, max_angle: float, max_rate: float, *, window_s: float 
 
 def limit_cycle_of_side(t, side, *, window_s: float = WINDOW_S, min_share: float = MIN_SHARE, min_reversals: int = MIN_REVERSALS) -> tuple[bool, float]:
     """:func:`limit_cycle` from the per-sample saturation side (a streamed run keeps only t and the side)."""
-    t = np.asarray(t, dtype=float)
-    n_total = t.size
-    if n_total < 2 or t[-1] <= t[0]:
-        return False, 0.0
-    dt = float(np.median(np.diff(t)))
-    n = max(2, int(round(window_s / dt)))
-    if n > n_total:
-        return False, 0.0
-    # integer window counts (exact, and a quarter of float64 memory on a long streamed run)
-    side = np.asarray(side)
-    sat = np.zeros(n_total + 1, dtype=np.int32)
-    np.cumsum(side != 0, out=sat[1:])
-    idx = np.flatnonzero(side)
-    rev = np.zeros(n_total + 1, dtype=np.int32)
-    if idx.size > 1:
-        s = side[idx]
-        rev[idx[1:][s[1:] != s[:-1]] + 1] = 1
-    np.cumsum(rev, out=rev)
-    sat_w = sat[n:] - sat[:-n]  # window starting at sample i covers i..i+n-1
-    del sat
-    rev_w = rev[n:] - rev[:-n]
-    del rev
-    hit = (sat_w >= min_share * n) & (rev_w >= min_reversals)
-    del sat_w, rev_w
-    if not np.any(hit):
-        return False, 0.0
-    covered = np.zeros(n_total + 1, dtype=np.int32)
-    starts = np.flatnonzero(hit)
-    np.add.at(covered, starts, 1)
-    np.add.at(covered, starts + n, -1)
-    inside = np.cumsum(covered)[:n_total] > 0
-    return True, float(np.mean(inside))
+    t = np.ascontiguousarray(t, dtype=float)
+    side = np.ascontiguousarray(side, dtype=float)
+    if not math.isfinite(window_s):
+        raise ValueError(f"window_s must be finite, got {window_s}")
+    flag, share = _limit_cycle_of_side(t, side, float(window_s), float(min_share), int(min_reversals))
+    return bool(flag), float(share)

@@ -49,6 +49,16 @@ def score_run(result, *, controller: str, vehicle, control_dt: float, cones=None
     return metrics
 
 
+def warm_compiled() -> None:
+    """Load the metrics' compiled code (cone hits, the limit-cycle flag) from numba's disk cache, or
+    compile it, in this process: a sweep's parent does it once before it forks its workers."""
+    from pathfollow.metrics import cones, oscillation
+
+    t, zero = np.array([0.0, 0.01, 0.02]), np.zeros(3)
+    cones.cones_hit(t, zero, zero, np.array([0.01]), np.array([0.0]), length=4.0, width=1.8, front_from_cg=2.0)
+    oscillation.limit_cycle(t, zero, 0.3, 0.4, window_s=0.02)
+
+
 def renormalise(metrics: dict[str, Any], norm_error: float, norm_steer: float, weights: Sequence[float] = iw.DEFAULT_WEIGHTS) -> dict[str, Any]:
     """The run's metrics with IWPEI rescored on shared normalisers, from its stored integrals (no trace pass).
 
