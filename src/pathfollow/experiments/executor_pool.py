@@ -3,6 +3,8 @@
 Each worker holds one pipe to the parent and runs its cases one at a time, in the order
 sent; the parent keeps :data:`PREFETCH` cases in each worker's pipe, so that a worker
 starts its next case at once instead of waiting for the parent to wake up and send it.
+A forked worker inherits the list of cases and is sent each case's index only (a spawned
+one is sent the case itself, pickled).
 When a worker dies the parent knows exactly which case it was running (the oldest one
 it has not answered): that case is retried once on a fresh worker and, if that one dies
 too, its result is a :class:`WorkerDied`; the cases queued behind it go back to the
@@ -45,9 +47,10 @@ def _die_with_parent(parent_pid: int) -> None:
         os._exit(0)
 
 
-def _serve(conn, reduce: Reduce | None, registrations: dict, parent_pid: int | None = None) -> None:
-    """Worker loop: receive (index, case), send back (index, result, wall seconds); None ends it.
-    The worker ends when its parent dies (killed included)."""
+def _serve(conn, reduce: Reduce | None, registrations: dict, parent_pid: int | None = None, inherited: Sequence[Case] | None = None) -> None:
+    """Worker loop: receive (index, case), or the index alone of a case in ``inherited`` (a forked
+    worker's copy of the parent's list: no case is pickled), send back (index, result, wall
+    seconds); None ends it. The worker ends when its parent dies (killed included)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent decides when to stop
     parent_pid = os.getppid() if parent_pid is None else parent_pid
     _die_with_parent(parent_pid)
@@ -65,7 +68,7 @@ def _serve(conn, reduce: Reduce | None, registrations: dict, parent_pid: int | N
             return
         if msg is None:
             return
-        index, case = msg
+        index, case = (msg, inherited[msg]) if inherited is not None else msg
         result, wall = run_one(case, reduce)
         if isinstance(result, BaseException):
             result = transportable(result)
@@ -78,9 +81,11 @@ def _serve(conn, reduce: Reduce | None, registrations: dict, parent_pid: int | N
 
 
 class _Worker:
-    def __init__(self, ctx, reduce: Reduce | None, registrations: dict | None = None) -> None:
+    def __init__(self, ctx, reduce: Reduce | None, registrations: dict | None = None, cases: Sequence[Case] | None = None) -> None:
         self.conn, child = ctx.Pipe()
-        self.process = ctx.Process(target=_serve, args=(child, reduce, registrations or {}, os.getpid()), daemon=True)
+        # a forked worker inherits the case list as it is in memory; a spawned one gets each case pickled
+        self.inherits = cases is not None and ctx.get_start_method() == "fork"
+        self.process = ctx.Process(target=_serve, args=(child, reduce, registrations or {}, os.getpid(), cases if self.inherits else None), daemon=True)
         self.process.start()
         child.close()
         self.tasks: deque[int] = deque()  # case indices sent and not answered, oldest (running) first
@@ -113,7 +118,7 @@ def _dispatch(pool: list[_Worker], queue: deque[int], cases: Sequence[Case], att
             attempts[i] += 1
             w.tasks.append(i)
             try:
-                w.conn.send((i, cases[i]))
+                w.conn.send(i if w.inherits else (i, cases[i]))
             except OSError:  # died between cases: found dead by the next wait
                 break
 
@@ -124,7 +129,7 @@ def iter_pool(cases: Sequence[Case], *, workers: int, reduce: Reduce | None = No
     queue: deque[int] = deque(range(len(cases)))
     attempts = [0] * len(cases)
     pending = len(cases)
-    pool = [_Worker(ctx, reduce, registrations) for _ in range(min(workers, len(cases)))]
+    pool = [_Worker(ctx, reduce, registrations, cases) for _ in range(min(workers, len(cases)))]
     clean = False
     try:
         while pending:
@@ -155,7 +160,7 @@ def iter_pool(cases: Sequence[Case], *, workers: int, reduce: Reduce | None = No
                 w.tasks.clear()
                 code = w.process.exitcode
                 w.stop(now=True)
-                pool[k] = _Worker(ctx, reduce, registrations)
+                pool[k] = _Worker(ctx, reduce, registrations, cases)
                 if attempts[i] < MAX_ATTEMPTS:
                     queue.appendleft(i)
                 else:
