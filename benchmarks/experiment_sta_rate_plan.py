@@ -45,7 +45,9 @@ Findings (2026-12-23, dual-track, eq. 14, `sto`; docs/paper-notes.md 5.9):
   matched-tyres 0.133 m and no cone against 0.800 m and 8 (MPC 0.096 m).
 
 Run: PYTHONPATH=src python benchmarks/experiment_sta_rate_plan.py [--shares 0.6,0.8] [--smoothness 1e-3] [--no-robustness]
-(a few minutes, the MPC's robustness runs among them).
+(a few minutes, the MPC's robustness runs among them). `--plan-error --shares 1.0,0.8,0.7,0.6,0.5` prints
+the plans' own error per course and S, the rule for S that paper-notes 5.9 tried and rejected (up to
+ten minutes: handling's QP at S = 0.4-0.5 is slow).
 """
 
 from __future__ import annotations
@@ -166,13 +168,36 @@ class PlannedStaRate(SuperTwistingRateController):
         return min(max(command, -limit), limit)
 
 
+def plan_errors(shares) -> None:
+    """The plan's own max |e| on the design model of the nominal car, per course and S (the rule for S
+    that paper-notes 5.9 tried: the smallest S whose plan keeps its own error in a band)."""
+    import time
+
+    from pathfollow.experiments.case import resolve
+
+    for scenario in ("curvy", "handling", "slalom", "iso3888-1", "dlc-120"):
+        r = resolve(Case(scenario=scenario, controller="sta-rate"))
+        path, vehicle = r.path, r.case.nominal_vehicle
+        for share in shares:
+            t0 = time.perf_counter()
+            (_, x, steer, _, _), status = plan(dm.coefficients(vehicle), np.asarray(path.curvature, float), np.asarray(path.speed, float),
+                                               float(path.ds), float(vehicle.max_steer_angle), float(vehicle.max_steer_rate), 0.01, share)
+            at_limit = np.mean(np.abs(np.diff(steer)) / 0.01 >= 0.99 * share * vehicle.max_steer_rate)
+            print(f"{scenario} S={share}: plan max |e| {np.max(np.abs(x[:, 3])):.4f} m, {at_limit:.3f} of the steps at S x rate,"
+                  f" OSQP {status}, {time.perf_counter() - t0:.1f} s", flush=True)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser()
     parser.add_argument("--shares", default="0.6,0.8", help="S values, comma-separated")
     parser.add_argument("--smoothness", type=float, default=SMOOTHNESS["value"], help="W, the weight of the plan's steer rate")
     parser.add_argument("--no-robustness", action="store_true")
+    parser.add_argument("--plan-error", action="store_true", help="print only the plan's own max |e| per course and S, before any run")
     args = parser.parse_args()
     SMOOTHNESS["value"] = args.smoothness
+    if args.plan_error:
+        plan_errors([float(v) for v in args.shares.split(",")])
+        return
     CONTROLLERS.register(PlannedStaRate.name, PlannedStaRate, replace=True)
     courses = [("curvy", "A"), ("handling", "A"), ("slalom", "A"), ("iso3888-1", "A"), ("dlc-120", "A"), ("dlc-120", "B"), ("dlc-120", "A-matched")]
     shares = [float(v) for v in args.shares.split(",")]
