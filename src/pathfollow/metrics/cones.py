@@ -60,14 +60,49 @@ def _resample(x, y, yaw, max_step, intervals):
 
 
 @njit(cache=True)
+def _first_at_least(sorted_values, value):
+    """np.searchsorted(sorted_values, value, "left") for a finite sorted array (plain loops compile in a
+    fraction of the time numpy's functions take numba)."""
+    lo, hi = 0, sorted_values.size
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if sorted_values[mid] < value:
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo
+
+
+@njit(cache=True)
+def _first_above(sorted_values, value):
+    """np.searchsorted(sorted_values, value, "right") for a finite sorted array."""
+    lo, hi = 0, sorted_values.size
+    while lo < hi:
+        mid = (lo + hi) // 2
+        if sorted_values[mid] <= value:
+            lo = mid + 1
+        else:
+            hi = mid
+    return lo
+
+
+@njit(cache=True)
 def _intervals_near(x, sorted_cone_x, reach):
     """Indices of the sample intervals whose x span, widened by ``reach``, holds a cone's x: a pose
     between two samples lies on the segment joining them and the footprint reaches no farther
-    than ``reach`` from it, so no other interval can touch a cone."""
-    a, b = x[:-1], x[1:]
-    lo = np.searchsorted(sorted_cone_x, np.minimum(a, b) - reach, side="left")
-    hi = np.searchsorted(sorted_cone_x, np.maximum(a, b) + reach, side="right")
-    return np.flatnonzero(hi > lo)
+    than ``reach`` from it, so no other interval can touch a cone. (A NaN end holds none, as numpy's
+    search put it past every cone.)"""
+    picked = np.empty(max(x.size - 1, 0), dtype=np.int64)
+    count = 0
+    for i in range(x.size - 1):
+        a, b = x[i], x[i + 1]
+        if a != a or b != b:
+            continue
+        low, high = (a, b) if a < b else (b, a)
+        if _first_above(sorted_cone_x, high + reach) > _first_at_least(sorted_cone_x, low - reach):
+            picked[count] = i
+            count += 1
+    return picked[:count]
 
 
 @njit(cache=True)
@@ -94,16 +129,18 @@ def _unwrap(p):
 
 
 @njit(cache=True)
-def _hits(px, py, pyaw, cx, cy, reach, length, width, front_from_cg):
+def _hits(px, py, pyaw, cx, cy, order, reach, length, width, front_from_cg):
+    """Per cone (``order``: the cones by x): inside the footprint at some pose."""
     hit = np.zeros(cx.size, dtype=np.bool_)
     rear, half_width, reach2 = front_from_cg - length, 0.5 * width, reach * reach
-    order = np.argsort(cx)
     sorted_x = cx[order]
     margin = 1e-6 * (1.0 + reach)  # candidates by x, widened beyond any rounding; the exact test follows
     for p in range(px.size):
         c = math.nan  # cos and sin of this pose's yaw, once a cone is near
         s = math.nan
-        first = np.searchsorted(sorted_x, px[p] - reach - margin - 1e-12 * abs(px[p]))
+        if px[p] != px[p]:
+            continue  # no cone is within reach of a NaN pose
+        first = _first_at_least(sorted_x, px[p] - reach - margin - 1e-12 * abs(px[p]))
         for q in range(first, sorted_x.size):
             if sorted_x[q] > px[p] + reach + margin + 1e-12 * abs(px[p]):
                 break
@@ -146,9 +183,10 @@ def cones_hit(x, y, yaw, cone_x, cone_y, *, length: float, width: float, front_f
     x = np.ascontiguousarray(x, dtype=float)
     # only the stretches of the trace near a cone are resampled (a lane change's cones span a
     # fifth of its course)
-    near = _intervals_near(x, np.sort(cx), reach) if x.size >= 2 else None
+    order = np.argsort(cx, kind="stable")
+    near = _intervals_near(x, cx[order], reach) if x.size >= 2 else None
     px, py, pyaw = resample_poses(x, y, yaw, max_step, near)
-    return _hits(px, py, pyaw, cx, cy, float(reach), float(length), float(width), float(front_from_cg))
+    return _hits(px, py, pyaw, cx, cy, order, float(reach), float(length), float(width), float(front_from_cg))
 
 
 def count_cone_hits(x, y, yaw, cone_x, cone_y, vehicle) -> int:

@@ -28,8 +28,6 @@ window): hence six reversals and 15 %.
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from numba import njit
 
@@ -58,16 +56,9 @@ def _saturation_side(t, d, max_angle, max_rate, tol):
 
 
 @njit(cache=True)
-def _limit_cycle_of_side(t, side, window_s, min_share, min_reversals):
-    n_total = t.size
-    if n_total < 2 or t[-1] <= t[0]:
-        return False, 0.0
-    dt = np.median(np.diff(t))
-    if not dt > 0.0:  # repeated time stamps: no window length
-        return False, 0.0
-    n = max(2, int(np.rint(window_s / dt)))  # rint: round half to even, as Python's round
-    if n > n_total:
-        return False, 0.0
+def _limit_cycle_of_side(side, n, min_share, min_reversals):
+    """(flag, share) with windows of ``n`` samples."""
+    n_total = side.size
     # integer prefix counts: saturated samples and reversals before sample i
     sat = np.zeros(n_total + 1, dtype=np.int64)
     rev = np.zeros(n_total + 1, dtype=np.int64)
@@ -129,9 +120,15 @@ def limit_cycle(t, steer, max_angle: float, max_rate: float, *, window_s: float 
 
 def limit_cycle_of_side(t, side, *, window_s: float = WINDOW_S, min_share: float = MIN_SHARE, min_reversals: int = MIN_REVERSALS) -> tuple[bool, float]:
     """:func:`limit_cycle` from the per-sample saturation side (a streamed run keeps only t and the side)."""
-    t = np.ascontiguousarray(t, dtype=float)
-    side = np.ascontiguousarray(side, dtype=float)
-    if not math.isfinite(window_s):
-        raise ValueError(f"window_s must be finite, got {window_s}")
-    flag, share = _limit_cycle_of_side(t, side, float(window_s), float(min_share), int(min_reversals))
+    t = np.asarray(t, dtype=float)
+    n_total = t.size
+    if n_total < 2 or t[-1] <= t[0]:
+        return False, 0.0
+    dt = float(np.median(np.diff(t)))
+    if not dt > 0.0:  # repeated time stamps: no window length
+        return False, 0.0
+    n = max(2, int(round(window_s / dt)))
+    if n > n_total:
+        return False, 0.0
+    flag, share = _limit_cycle_of_side(np.ascontiguousarray(side, dtype=float), n, float(min_share), int(min_reversals))
     return bool(flag), float(share)
