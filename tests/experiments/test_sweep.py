@@ -83,7 +83,7 @@ def test_tables_keep_their_format_without_pandas_writing_them(tmp_path):
 
     from pathfollow.experiments.case import Case, run_record
     from pathfollow.experiments.sweep import sweep_points
-    from pathfollow.experiments.sweep_run import SCALAR_METRICS, write_tables
+    from pathfollow.experiments.sweep_tables import SCALAR_METRICS, write_tables
 
     points = list(sweep_points(Case(scenario="dlc-120", controller="sta-rate"), {"plant.mass": [1270, 1470.5], "plant.tire": ["A", "B"]}))
     cases, values = [p.case for p in points], [p.values for p in points]
@@ -119,7 +119,7 @@ def test_tables_equal_a_row_by_row_build(tmp_path):
 
     from pathfollow.experiments.case import Case, run_record
     from pathfollow.experiments.sweep import sweep_points
-    from pathfollow.experiments.sweep_run import SCALAR_METRICS, write_tables
+    from pathfollow.experiments.sweep_tables import SCALAR_METRICS, write_tables
 
     points = list(sweep_points(Case(scenario="dlc-120", controller="stanley"), {"plant.mass": [1270, 1470.5, 1670], "plant.tire": ["A", "B"]}))
     cases = [p.case for p in points]
