@@ -146,10 +146,9 @@ def _write_rows_csv(path: Path, rows: list[dict[str, Any]]) -> None:
     writer = _csv.writer(buf, lineterminator="\n")
 
     def cells(*values: Any) -> str:  # what the csv module writes for these fields, without the newline
-        start = buf.tell()
         writer.writerow(values)
-        text = buf.getvalue()[start:-1]
-        buf.seek(start)
+        text = buf.getvalue()[:-1]
+        buf.seek(0)
         buf.truncate()
         return text
 

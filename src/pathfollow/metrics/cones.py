@@ -29,7 +29,7 @@ def _interp_at(u, values):
     j = int(math.floor(u))
     if float(j) == u:
         return values[j]
-    slope = (values[j + 1] - values[j]) / (float(j + 1) - float(j))
+    slope = values[j + 1] - values[j]  # numpy divides by xp[j+1] - xp[j], here exactly 1.0: the same bits
     out = slope * (u - float(j)) + values[j]
     if out != out:  # numpy's second try from the right end, then the flat case
         out = slope * (u - float(j + 1)) + values[j + 1]
@@ -60,26 +60,13 @@ def _resample(x, y, yaw, max_step, intervals):
 
 
 @njit(cache=True)
-def _first_at_least(sorted_values, value):
-    """np.searchsorted(sorted_values, value, "left") for a finite sorted array (plain loops compile in a
-    fraction of the time numpy's functions take numba)."""
+def _search(sorted_values, value, right):
+    """np.searchsorted(sorted_values, value, "right" if right else "left") for a finite sorted array
+    (a plain loop compiles in a fraction of the time numpy's function takes numba)."""
     lo, hi = 0, sorted_values.size
     while lo < hi:
         mid = (lo + hi) // 2
-        if sorted_values[mid] < value:
-            lo = mid + 1
-        else:
-            hi = mid
-    return lo
-
-
-@njit(cache=True)
-def _first_above(sorted_values, value):
-    """np.searchsorted(sorted_values, value, "right") for a finite sorted array."""
-    lo, hi = 0, sorted_values.size
-    while lo < hi:
-        mid = (lo + hi) // 2
-        if sorted_values[mid] <= value:
+        if sorted_values[mid] < value or (right and sorted_values[mid] == value):
             lo = mid + 1
         else:
             hi = mid
@@ -99,7 +86,7 @@ def _intervals_near(x, sorted_cone_x, reach):
         if a != a or b != b:
             continue
         low, high = (a, b) if a < b else (b, a)
-        if _first_above(sorted_cone_x, high + reach) > _first_at_least(sorted_cone_x, low - reach):
+        if _search(sorted_cone_x, high + reach, True) > _search(sorted_cone_x, low - reach, False):
             picked[count] = i
             count += 1
     return picked[:count]
@@ -136,13 +123,13 @@ def _hits(px, py, pyaw, cx, cy, order, reach, length, width, front_from_cg):
     sorted_x = cx[order]
     margin = 1e-6 * (1.0 + reach)  # candidates by x, widened beyond any rounding; the exact test follows
     for p in range(px.size):
-        c = math.nan  # cos and sin of this pose's yaw, once a cone is near
-        s = math.nan
         if px[p] != px[p]:
             continue  # no cone is within reach of a NaN pose
-        first = _first_at_least(sorted_x, px[p] - reach - margin - 1e-12 * abs(px[p]))
-        for q in range(first, sorted_x.size):
-            if sorted_x[q] > px[p] + reach + margin + 1e-12 * abs(px[p]):
+        c = math.nan  # cos and sin of this pose's yaw, once a cone is near
+        s = math.nan
+        window = reach + margin + 1e-12 * abs(px[p])
+        for q in range(_search(sorted_x, px[p] - window, False), sorted_x.size):
+            if sorted_x[q] > px[p] + window:
                 break
             k = order[q]
             if hit[k] or not (px[p] >= cx[k] - reach and px[p] <= cx[k] + reach):

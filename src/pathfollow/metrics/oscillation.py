@@ -56,22 +56,29 @@ def _saturation_side(t, d, max_angle, max_rate, tol):
 
 
 @njit(cache=True)
+def _reversal_flags(side):
+    """1.0 at each saturated sample whose side is opposite to the previous saturated one."""
+    flags = np.zeros(side.size)
+    last = 0.0
+    for i in range(side.size):
+        if side[i] != 0:
+            if last != 0 and side[i] != last:
+                flags[i] = 1.0
+            last = side[i]
+    return flags
+
+
+@njit(cache=True)
 def _limit_cycle_of_side(side, n, min_share, min_reversals):
     """(flag, share) with windows of ``n`` samples."""
     n_total = side.size
+    flags = _reversal_flags(side)
     # integer prefix counts: saturated samples and reversals before sample i
     sat = np.zeros(n_total + 1, dtype=np.int64)
     rev = np.zeros(n_total + 1, dtype=np.int64)
-    last = 0.0
     for i in range(n_total):
-        s = side[i]
-        flip = 0
-        if s != 0:
-            if last != 0 and s != last:
-                flip = 1
-            last = s
-        sat[i + 1] = sat[i] + (1 if s != 0 else 0)
-        rev[i + 1] = rev[i] + flip
+        sat[i + 1] = sat[i] + (1 if side[i] != 0 else 0)
+        rev[i + 1] = rev[i] + (1 if flags[i] != 0 else 0)
     # a window starting at sample i covers i..i+n-1; the samples of qualifying windows are inside
     inside = 0
     covered_to = 0  # samples below this index are counted already
@@ -99,13 +106,7 @@ def saturation_side(t, steer, max_angle: float, max_rate: float, tol: float = LI
 def reversals(side: np.ndarray) -> np.ndarray:
     """1.0 at each saturated sample whose side is opposite to the previous saturated one."""
     side = np.asarray(side, dtype=float)
-    rev = np.zeros(side.shape)
-    idx = np.flatnonzero(side)
-    if idx.size > 1:
-        s = side[idx]
-        flips = s[1:] != s[:-1]
-        rev[idx[1:][flips]] = 1.0
-    return rev
+    return _reversal_flags(np.ascontiguousarray(side).ravel()).reshape(side.shape)
 
 
 def limit_cycle(t, steer, max_angle: float, max_rate: float, *, window_s: float = WINDOW_S, min_share: float = MIN_SHARE,
