@@ -20,20 +20,22 @@ from pathfollow.sim.integrators import make_advance_model
 from pathfollow.sim.simulator import PlantSetup, simulate
 
 
+def time_per_step(advance, x0, p, n_steps: int) -> float:
+    """Seconds per RK4 step of ``n_steps`` 1 ms steps from ``x0`` (steer 0.02 rad, 20 m/s target)."""
+    x = x0.copy()
+    t0 = time.perf_counter()
+    advance(0.0, x, 0.0, 0.02, 20.0, n_steps, 1e-3, p, 0.35, 0.44, 0.0)
+    return (time.perf_counter() - t0) / n_steps
+
+
 def per_step_cost(name: str, n_steps: int = 20000, repeats: int = 7) -> float:
     model = get_model(name)
     plant = PlantSetup(model=name)
     p = plant.pack()
     advance = make_advance_model(model)
     x = model.initial_state(0.0, 0.0, 0.0, 20.0, p)
-    advance(0.0, x.copy(), 0.0, 0.02, 20.0, 10, 1e-3, p, 0.35, 0.44, 0.0)  # compile
-    times = []
-    for _ in range(repeats):
-        xx = x.copy()
-        t0 = time.perf_counter()
-        advance(0.0, xx, 0.0, 0.02, 20.0, n_steps, 1e-3, p, 0.35, 0.44, 0.0)
-        times.append((time.perf_counter() - t0) / n_steps)
-    return statistics.median(times) * 1e6
+    time_per_step(advance, x, p, 10)  # compile
+    return statistics.median(time_per_step(advance, x, p, n_steps) for _ in range(repeats)) * 1e6
 
 
 def closed_loop_141s(controller: str = "pure-pursuit", plant: str = "dual-track", repeats: int = 5) -> tuple[float, int]:

@@ -34,6 +34,7 @@ from pathlib import Path
 
 import numpy as np
 
+from bench_plant import time_per_step  # benchmarks/ is this script's own folder
 from pathfollow.experiments.case import Case, resolve, run_case
 from pathfollow.models.registry import MODELS, get_model
 from pathfollow.sim.integrators import make_advance_model
@@ -60,13 +61,6 @@ def simulate_once(case: Case) -> float:
     t0 = time.perf_counter()
     simulate(r.path, r.controller, r.plant, case.sim, observer=r.observer, nominal_vehicle=case.nominal_vehicle, faults=list(r.faults))
     return time.perf_counter() - t0
-
-
-def step_once(advance, x0, p, n_steps: int) -> float:
-    x = x0.copy()
-    t0 = time.perf_counter()
-    advance(0.0, x, 0.0, 0.02, 20.0, n_steps, 1e-3, p, 0.35, 0.44, 0.0)
-    return (time.perf_counter() - t0) / n_steps
 
 
 def report(label: str, unit: str, scale: float, this: list[float], other: list[float]) -> None:
@@ -105,11 +99,11 @@ def main() -> None:
     advances = {name: make_advance_model(get_model(name)) for name in cases}
     x0 = get_model(args.model).initial_state(0.0, 0.0, 0.0, 20.0, p)
     for advance in advances.values():
-        step_once(advance, x0, p, 10)  # compile
+        time_per_step(advance, x0, p, 10)  # compile
     steps: dict[str, list[float]] = {name: [] for name in cases}
     for _ in range(args.pairs):
         for name, advance in advances.items():
-            steps[name].append(step_once(advance, x0, p, 5000))
+            steps[name].append(time_per_step(advance, x0, p, 5000))
     report("RK4 step", "us", 1e6, steps[args.model], steps[other_name])
 
 
