@@ -154,20 +154,16 @@ def ff_slope_at(tab, tay, ds: float, length: float, closed: bool, s: float, k_us
     return a + (f - i) * (tab[j] + k_us * tay[j] - a)
 
 
-def law_step(law, model, limits, ff, tab, tay, k_us, vx, steer, ay, yaw_rate, e_dot, e, curvature, beta, s_path, w_old):
-    """One sample of the law (module docstring), plain arithmetic on floats: the Python
-    controller calls it, and the simulator's compiled loop compiles it (the same code, so the
-    same bits). ``law``, ``model``, ``limits``, ``ff``: the tuples packed in ``reset``; ``tab``,
-    ``tay``: the feed-forward slope tables. Returns (command, w, sigma, s, integral term,
-    feed-forward, steer rate, saturation side)."""
+def law_step(law, model, limits, ff, tab, tay, k_us, v, steer, ay, yaw_rate, e_dot, e, curvature, beta, s_path, w_old):
+    """One sample of the law (module docstring), plain arithmetic on floats: :func:`sample_step`
+    calls it, for the Python controller and the compiled loop alike (the same code, so the same
+    bits). ``v``: the speed, at least the law's minimum; ``steer``: the measured steer within the
+    angle limit (sample_step floors and clamps both once). ``law``, ``model``, ``limits``, ``ff``:
+    the tuples packed in ``reset``; ``tab``, ``tay``: the feed-forward slope tables. Returns
+    (command, w, sigma, s, integral term, feed-forward, steer rate, saturation side)."""
     lam, c, k1, k2, horizon, min_speed, drift, ff_gain, preview = law
     mass, iz, lf, lr, cf, cr, g_nominal, g_wheelbase = model
     amax, rmax, dt = limits
-    v = abs(vx)
-    if v < min_speed:
-        v = min_speed
-    if not -amax <= steer <= amax:  # NaN lands here too
-        steer = amax if steer > amax else (-amax if steer < -amax else 0.0)
     s = e_dot + lam * e
     v2 = v * v
     e_ddot = ay - curvature * v2
@@ -262,7 +258,7 @@ def sample_step(p, tab, tay, st, t, vx, steer, ay, yaw_rate, e_dot, e, curvature
     model = (p[9], p[10], p[11], p[12], p[13], p[14], p[15], p[16])
     limits = (p[17], p[18], p[19])
     ff = (p[20], p[21], p[22] > 0.5)
-    cmd, w_new, sigma, s, integral, u_ff, u, sat = law_step(law, model, limits, ff, tab, tay, k_us, vx, steer, ay, yaw_rate, e_dot, e,
+    cmd, w_new, sigma, s, integral, u_ff, u, sat = law_step(law, model, limits, ff, tab, tay, k_us, v, held, ay, yaw_rate, e_dot, e,
                                                          curvature, beta, s_path, st[S_W])
     st[S_W] = w_new
     st[S_MEASUREMENT_FILTER + measurement_filter.LAST_RATE] = u
