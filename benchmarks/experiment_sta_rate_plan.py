@@ -174,6 +174,7 @@ def plan_errors(shares) -> None:
     import time
 
     from pathfollow.experiments.case import resolve
+    from pathfollow.metrics.tracking import share_at_rate_limit
 
     for scenario in ("curvy", "handling", "slalom", "iso3888-1", "dlc-120"):
         r = resolve(Case(scenario=scenario, controller="sta-rate"))
@@ -182,7 +183,7 @@ def plan_errors(shares) -> None:
             t0 = time.perf_counter()
             (_, x, steer, _, _), status = plan(dm.coefficients(vehicle), np.asarray(path.curvature, float), np.asarray(path.speed, float),
                                                float(path.ds), float(vehicle.max_steer_angle), float(vehicle.max_steer_rate), 0.01, share)
-            at_limit = np.mean(np.abs(np.diff(steer)) / 0.01 >= 0.99 * share * vehicle.max_steer_rate)
+            at_limit = share_at_rate_limit(0.01 * np.arange(len(steer)), steer, share * vehicle.max_steer_rate, tol=0.01)
             print(f"{scenario} S={share}: plan max |e| {np.max(np.abs(x[:, 3])):.4f} m, {at_limit:.3f} of the steps at S x rate,"
                   f" OSQP {status}, {time.perf_counter() - t0:.1f} s", flush=True)
 

@@ -41,6 +41,7 @@ import dataclasses
 import numpy as np
 
 from pathfollow.experiments.case import Case, run_case
+from pathfollow.metrics.tracking import steer_tv_per_s
 
 CUT_HZ = 1.0
 PLANTS = ("linear-single-track", "nonlinear-single-track", "dual-track")
@@ -58,21 +59,18 @@ VARIANTS = (
 )
 
 
-def tv_split(steer: np.ndarray, dt: float) -> tuple[float, float]:
-    """(TV per second, TV per second of the part above CUT_HZ) of a uniformly sampled steer trace."""
+def steer_above_cut(steer: np.ndarray, dt: float) -> np.ndarray:
+    """The part above CUT_HZ of a uniformly sampled steer trace (its Fourier transform cut there)."""
     n = len(steer)
-    duration = (n - 1) * dt
-    spectrum = np.fft.rfft(steer)
-    high = np.fft.irfft(spectrum * (np.fft.rfftfreq(n, dt) > CUT_HZ), n)
-    return float(np.abs(np.diff(steer)).sum() / duration), float(np.abs(np.diff(high)).sum() / duration)
+    return np.fft.irfft(np.fft.rfft(steer) * (np.fft.rfftfreq(n, dt) > CUT_HZ), n)
 
 
 def run(case: Case) -> str:
     out = run_case(case)
-    columns = out.result.columns
-    tv, tv_high = tv_split(np.asarray(columns["steer"], dtype=float), case.sim.control_dt)
-    m = out.metrics
-    return f"{m['status']:10s} TV {tv:.4f}  above {CUT_HZ:g} Hz {tv_high:.4f}  max|e| {m['max_abs_lateral_error_m']:.3f}"
+    columns, m = out.result.columns, out.metrics
+    steer = np.asarray(columns["steer"], dtype=float)
+    tv_high = steer_tv_per_s(columns["t"], steer_above_cut(steer, case.sim.control_dt))  # as the run's own steer_tv_per_s
+    return f"{m['status']:10s} TV {m['steer_tv_per_s']:.4f}  above {CUT_HZ:g} Hz {tv_high:.4f}  max|e| {m['max_abs_lateral_error_m']:.3f}"
 
 
 def main() -> None:

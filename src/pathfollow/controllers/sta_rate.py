@@ -161,7 +161,7 @@ def law_step(law, model, limits, ff, tab, tay, k_us, v, steer, ay, yaw_rate, e_d
     angle limit (sample_step floors and clamps both once). ``law``, ``model``, ``limits``, ``ff``:
     the tuples packed in ``reset``; ``tab``, ``tay``: the feed-forward slope tables. Returns
     (command, w, sigma, s, integral term, feed-forward, steer rate, saturation side)."""
-    lam, c, k1, k2, horizon, min_speed, drift, ff_gain, preview = law
+    lam, c, k1, k2, horizon, _min_speed, drift, ff_gain, preview = law  # the speed comes floored (sample_step)
     mass, iz, lf, lr, cf, cr, g_nominal, g_wheelbase = model
     amax, rmax, dt = limits
     s = e_dot + lam * e
