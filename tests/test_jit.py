@@ -1,5 +1,7 @@
 """Per-model compiled code is cacheable on disk, and only where its name identifies its code."""
 
+from pathlib import Path
+
 import numpy as np
 from numba import njit
 
@@ -43,6 +45,7 @@ def test_a_closure_is_compiled_per_process_and_still_right():
 
 
 def test_the_source_tag_covers_the_layers_the_kernel_is_built_from():
-    files = {f.split("pathfollow/", 1)[1] for f in jitcache._package_files()}
+    # relative to the package folder itself: the checkout may sit in a folder named pathfollow too
+    files = {Path(f).relative_to(jitcache._PACKAGE).as_posix() for f in jitcache._package_files()}
     assert {"models/tyres.py", "models/dual_track.py", "paths/reference_path.py", "controllers/base.py", "sim/kernel.py", "params/tyres.py"} <= files
     assert not any(f.startswith(("metrics/", "experiments/", "reports/")) for f in files)

@@ -43,6 +43,13 @@ class RunResult:
         return self.output.metrics.get("message") or ""
 
     @property
+    def verdict(self) -> str:
+        """``pass``, or ``fail (REASON)``: completed, no steer limit cycle, no cone hit (pathfollow.metrics.verdict)."""
+        from pathfollow.metrics.verdict import label
+
+        return label(self.output.metrics)
+
+    @property
     def metrics(self) -> dict[str, Any]:
         return dict(self.output.metrics)
 
@@ -70,7 +77,8 @@ class RunResult:
 
     def __repr__(self) -> str:
         m = self.output.metrics
-        return f"RunResult({self.case.controller!r} on {self.case.scenario or self.case.path_file!r}: {self.status}, iwpei={m.get('iwpei')})"
+        return (f"RunResult({self.case.controller!r} on {self.case.scenario or self.case.path_file!r}: {self.status}, {self.verdict}, "
+                f"iwpei_pct={m.get('iwpei_pct')})")
 
 
 @dataclasses.dataclass

@@ -35,9 +35,14 @@ class CliHelpers:
     print_table: Callable
 
 
+# what a person reads of a comparison: the verdict beside the status, IWPEI in % on fixed normalisers (iwpei_pct)
+PRINTED_COLUMNS = ["controller", "status", "verdict", "verdict_reason", "iwpei_pct", "max_abs_lateral_error_m", "rms_lateral_error_m",
+                   "steer_tv_per_s", "cone_hits", "step_time_median_us"]
+
+
 def cmd_compare(args: argparse.Namespace, h: CliHelpers) -> int:
     from pathfollow.experiments.case import validate_case, with_controller
-    from pathfollow.experiments.compare import TABLE_COLUMNS, compare
+    from pathfollow.experiments.compare import compare
     from pathfollow.experiments.gains_file import option_gains
     from pathfollow.reports.reproduce_report import write_comparison_with_figures
 
@@ -53,7 +58,7 @@ def cmd_compare(args: argparse.Namespace, h: CliHelpers) -> int:
     finally:
         prog.close()
     write_comparison_with_figures(Path(args.out), comp, base.scenario or Path(base.path_file).stem)
-    h.print_table(comp.rows, [c if c != "iwpei" else "iwpei_shared_pct" for c in TABLE_COLUMNS])  # IWPEI in % wherever a person reads it
+    h.print_table(comp.rows, PRINTED_COLUMNS)
     finished(f"wrote {Path(args.out) / 'table.csv'}, runs/ and figures/")
     return 0
 

@@ -49,7 +49,13 @@ def test_registry_entry_matches_class(name):
 
 
 def test_every_registered_controller_is_importable():
-    assert set(ALL) == set(controller_names()), "a registered controller fails to import"
+    failed = {}
+    for name in ALL:  # every registered name resolves to its class (a lazy target imports here)
+        try:
+            controller_class(name)
+        except Exception as exc:  # noqa: BLE001 - reported by name
+            failed[name] = f"{type(exc).__name__}: {exc}"
+    assert not failed, f"registered controllers that fail to import: {failed}"
     assert {"pure-pursuit", "stanley", "smc", "sta", "sta-literal", "lqr", "mpc", "mpc-ipopt", "ltv-mpc"} <= set(ALL)
 
 

@@ -102,7 +102,8 @@ def test_tables_keep_their_format_without_pandas_writing_them(tmp_path):
     assert lines[2:6] == [f"{label},{keys[0]},{first[0]},", f"{label},{keys[0]},{first[1]},", f"{label},{keys[0]},{first[2]},1e+20",
                           f"{label},{keys[0]},{first[3]},0.123456789012345"]
     frame = pd.read_parquet(tmp_path / "results.parquet")
-    assert list(frame.columns) == ["case_id", "plant.mass", "plant.tire", "metric", "value", "status", "controller", "case", "error", "wall_s"]
+    assert list(frame.columns) == ["case_id", "plant.mass", "plant.tire", "metric", "value", "status", "controller", "case", "error", "wall_s",
+                                   "verdict", "verdict_reason"]
     assert frame["value"].dtype == "float64" and frame["plant.mass"].dtype == "float64"
     assert frame["value"].isna().sum() == sum(1 for r in records.values() for m in SCALAR_METRICS if r[m] is None or math.isnan(r[m]))
     assert np.isinf(frame["value"]).sum() == sum(1 for r in records.values() for m in SCALAR_METRICS if r[m] == math.inf)  # kept in Parquet
@@ -135,8 +136,11 @@ def test_tables_equal_a_row_by_row_build(tmp_path):
         rec.update({m: odd[(i + j) % len(odd)] for j, m in enumerate(SCALAR_METRICS)})
         records[k] = rec
     rows, table = write_tables(tmp_path, cases, values, records=records, keys=keys)
-    kept = [(c, v, records[k]) for c, v, k in zip(cases, values, keys) if k in records]
-    expected_rows = [{"case": r["label"], "key": r["key"], "metric": m, "value": r[m]} for _, _, r in kept for m in ("status", *SCALAR_METRICS)]
+    from pathfollow.metrics.verdict import judge
+
+    kept = [(c, v, {**records[k], **dict(zip(("verdict", "verdict_reason"), judge(records[k])))}) for c, v, k in zip(cases, values, keys) if k in records]
+    expected_rows = [{"case": r["label"], "key": r["key"], "metric": m, "value": r[m]} for _, _, r in kept
+                     for m in ("status", *SCALAR_METRICS, "verdict", "verdict_reason")]
     assert rows == expected_rows or [repr(r) for r in rows] == [repr(r) for r in expected_rows]  # NaN != NaN
     buf = io.StringIO()
     writer = csv.writer(buf, lineterminator="\n")
@@ -155,8 +159,10 @@ def test_tables_equal_a_row_by_row_build(tmp_path):
     mixed = [json.dumps(v["listed"]) if v["listed"] is not None else None for _, v, _ in kept]
     frame = pd.DataFrame([{"case_id": r["key"], "plant.mass": float(v["plant.mass"]), "plant.tire": v["plant.tire"], "controller": c.controller,
                            "mixed": str(v["mixed"]), "listed": lst, "metric": m, "value": number(r[m]), "status": r["status"], "case": r["label"],
-                           "error": "", "wall_s": r["wall_s"]} for (c, v, r), lst in zip(kept, mixed) for m in SCALAR_METRICS])
+                           "error": "", "wall_s": r["wall_s"], "verdict": r["verdict"], "verdict_reason": r["verdict_reason"]}
+                          for (c, v, r), lst in zip(kept, mixed) for m in SCALAR_METRICS])
     got = pd.read_parquet(tmp_path / "results.parquet")
-    assert list(got.columns) == ["case_id", "plant.mass", "plant.tire", "controller", "mixed", "listed", "metric", "value", "status", "case", "error", "wall_s"]
+    assert list(got.columns) == ["case_id", "plant.mass", "plant.tire", "controller", "mixed", "listed", "metric", "value", "status", "case", "error", "wall_s",
+                                 "verdict", "verdict_reason"]
     pd.testing.assert_frame_equal(got, frame[list(got.columns)], check_dtype=False)
     assert got["value"].dtype == "float64" and got["wall_s"].dtype == "float64" and (got["controller"] == "stanley").all()

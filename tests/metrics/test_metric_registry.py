@@ -38,9 +38,11 @@ def test_views_name_registered_metrics_and_keep_the_table_contracts():
 
     for name, cols in reg.VIEWS.items():
         assert all(c in reg.METRICS for c in cols), name
-    assert TABLE_COLUMNS == ("controller", "status", "iwpei", "iate", "iape", "iasa", "max_abs_lateral_error_m", "rms_lateral_error_m",
-                             "steer_tv_per_s", "cone_hits", "step_time_median_us")
-    assert SCALAR_METRICS[:4] == ("iwpei", "iate", "iape", "iasa") and "sim_time_s" in SCALAR_METRICS
+    # the columns users script against stay as they were, in order; new ones come beside them
+    assert TABLE_COLUMNS[:11] == ("controller", "status", "iwpei", "iate", "iape", "iasa", "max_abs_lateral_error_m", "rms_lateral_error_m",
+                                  "steer_tv_per_s", "cone_hits", "step_time_median_us")
+    assert {"verdict", "verdict_reason", "iwpei_pct"} <= set(TABLE_COLUMNS)
+    assert SCALAR_METRICS[:4] == ("iwpei", "iate", "iape", "iasa") and "sim_time_s" in SCALAR_METRICS and "iwpei_pct" in SCALAR_METRICS
     with pytest.raises(ValidationError, match="unknown view"):
         reg.view("nope")
     with pytest.raises(ValidationError, match="unknown metric"):

@@ -100,9 +100,12 @@ def test_cli_run_with_fmu_plant_matches_native(fmu_file, tmp_path):
     metrics = {}
     for label, plant in (("native", "dual-track"), ("fmu", f"fmu:{fmu_file}")):
         out = tmp_path / label
-        argv = ["run", "--scenario", "straight", "--speed-kmh", "50", "--controller", "stanley", "--plant", plant, "--out", str(out)]
+        # an initial offset: a zero-error straight run has no IWPEI (None) to compare
+        argv = ["run", "--scenario", "straight", "--speed-kmh", "50", "--controller", "stanley", "--plant", plant,
+                "--initial-offset-m", "0.1", "--out", str(out)]
         assert main(argv) == 0
         metrics[label] = json.loads((out / "metrics.json").read_text())
     assert metrics["fmu"]["status"] == "completed"
     assert metrics["fmu"]["max_abs_lateral_error_m"] == metrics["native"]["max_abs_lateral_error_m"]
+    assert metrics["native"]["iwpei"] is not None and metrics["native"]["max_abs_lateral_error_m"] >= 0.1
     assert metrics["fmu"]["iwpei"] == pytest.approx(metrics["native"]["iwpei"], rel=1e-12)

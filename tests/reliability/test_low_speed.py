@@ -184,6 +184,7 @@ def test_controllers_finite_at_exact_standstill(controller):
                         lateral_error_front=0.35, heading_error_front=0.05, s_front=3.7)
         cmd = ctrl.compute(m)
         assert math.isfinite(cmd), (controller, k, cmd)
+        assert abs(cmd) <= C_CLASS.max_steer_angle * (1.0 + 1e-12), (controller, k, cmd)
 
 
 @pytest.mark.slow

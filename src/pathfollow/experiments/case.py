@@ -360,13 +360,16 @@ def run_case(case: Case | ResolvedCase, *, norm_error: float | None = None, norm
 
             positive(name, value)
     keep: tuple[str, ...] = (*TRACE_INPUTS, *(CONE_INPUTS if r.cones is not None else ()))
+    fixed_norm = fixed_norm_of(r.path, c)
     folded = None
     if trace_sink is not None and streaming.supported():
-        folded = streaming.StreamingMetrics(vehicle=c.vehicle, control_dt=c.sim.control_dt, cones=r.cones, norm_error=norm_error, norm_steer=norm_steer)
+        folded = streaming.StreamingMetrics(vehicle=c.vehicle, control_dt=c.sim.control_dt, cones=r.cones, norm_error=norm_error, norm_steer=norm_steer,
+                                            fixed_norm=fixed_norm)
         trace_sink, keep = _Tee(trace_sink, folded, keep), ()
     result = simulate(r.path, r.controller, r.plant, c.sim, observer=r.observer, nominal_vehicle=c.nominal_vehicle, faults=list(r.faults),
                       trace_sink=trace_sink, keep_columns=keep)
-    metrics = score(c, result, r.cones, norm_error=norm_error, norm_steer=norm_steer, trace_metrics=None if folded is None else folded.result())
+    metrics = score(c, result, r.cones, norm_error=norm_error, norm_steer=norm_steer, trace_metrics=None if folded is None else folded.result(),
+                    fixed_norm=fixed_norm)
     return RunOutput(c, result, metrics, r.cones)
 
 
@@ -381,11 +384,22 @@ class _Tee:
         self.metrics.update({k: columns[k] for k in self.inputs})
 
 
-def score(case: Case, result, cones, *, norm_error=None, norm_steer=None, trace_metrics=None) -> dict[str, Any]:
+def fixed_norm_of(path, case: Case) -> tuple[float, float]:
+    """The fixed IWPEI normalisers (E, D) of the case's reference: its path and speed, on its design car."""
+    from pathfollow.metrics.iwpei import fixed_normalisers
+
+    return fixed_normalisers(path.curvature, path.speed, case.nominal_vehicle)
+
+
+def score(case: Case, result, cones, *, norm_error=None, norm_steer=None, trace_metrics=None, fixed_norm=None) -> dict[str, Any]:
+    """``metrics.json`` of a run of ``case``; ``fixed_norm``: the reference's (E, D), built from the case's path where not given."""
     from pathfollow.metrics.summary import score_run
 
+    if fixed_norm is None:
+        fixed_norm = fixed_norm_of(build_path_and_cones(case)[0], case)
+
     return score_run(result, controller=case.controller, vehicle=case.vehicle, control_dt=case.sim.control_dt, cones=cones,
-                     norm_error=norm_error, norm_steer=norm_steer, trace_metrics=trace_metrics)
+                     norm_error=norm_error, norm_steer=norm_steer, trace_metrics=trace_metrics, fixed_norm=fixed_norm)
 
 
 def run_record(case: Case, config: dict[str, Any] | None = None) -> dict[str, Any]:

@@ -81,7 +81,7 @@ def compare(base: Case, controllers: Sequence[str], *, workers: int = 1, on_done
     ne, ns = rescore(outputs, norm_error, norm_steer) if outputs else (None, None)
     rows = [table_row(o) for o in outputs]
     for name, err in errors.items():
-        rows.append({"controller": name, "status": "error", "message": err})
+        rows.append({"controller": name, "status": "error", "verdict": "fail", "verdict_reason": "error", "message": err})
     return Comparison(outputs, rows, ne, ns, errors)
 
 

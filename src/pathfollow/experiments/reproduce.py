@@ -39,7 +39,7 @@ PAPER_REDUCTIONS = {
 OPEN_CHOICES = [
     "CarSim's handling course geometry is not public: a synthesized course meeting every figure the paper gives is used (scenario `handling`).",
     "The exact ISO 3888-1 course cannot be driven at 120 km/h with mu = 0.85: `dlc-120` keeps the ISO widths and offset and lengthens the transitions until the reference's peak lateral acceleration is 0.7*mu*g.",
-    "IWPEI normalisers (max(|e_trc|, |e_yawrate|) and |delta_f|max) are not given: within each comparison the largest values over all runs compared are used.",
+    "IWPEI normalisers (max(|e_trc|, |e_yawrate|) and |delta_f|max) are not given: beside the paper's numbers (iwpei_shared_pct, and the reductions) the largest values over all runs compared are used; the primary iwpei_pct, which ranks runs, uses fixed normalisers of each scenario's reference (its peak yaw rate and eq. 8 steer), the same whatever else is compared.",
     "max(|e_trc|, |e_yawrate|) mixes metres and rad/s; it is taken numerically in SI units.",
     "'Computation time' in Tables III-IV is not defined (total or per step, and on which hardware): we report the total controller compute time of each run and the per-step median and p99.",
     "The abstract's 'reductions' are percentage-point differences of IWPEI and Per, not relative reductions: both are reported.",
@@ -77,7 +77,9 @@ def scenario_table(comp: Comparison, paper: dict[str, tuple[float, float]]) -> l
         rows.append({
             "controller": name,
             "status": m.get("status", "error" if name in comp.errors else "missing"),
-            "iwpei_pct": _pct(m.get("iwpei")),  # kept as a contract: the same number as iwpei_shared_pct
+            "verdict": m.get("verdict", "fail"),
+            "verdict_reason": m.get("verdict_reason") if m else ("error" if name in comp.errors else "missing"),
+            "iwpei_pct": m.get("iwpei_pct"),  # the primary IWPEI: fixed normalisers of the scenario (metrics/registry.py)
             "iwpei_shared_pct": _pct(m.get("iwpei")),
             "iwpei_own_pct": m.get("iwpei_own_pct"),
             "iwpei_pct_paper": paper.get(name, (None, None))[0],
@@ -171,8 +173,8 @@ def reproduce(*, quick: bool = False, workers: int = 1, controllers=REPRODUCE_CO
         table5 += t5
         subjects = [n for n in ("sta", "sta-rate") if n in controllers]
         for subject in subjects:
-            reductions += [{"reading": reading, **r} for r in reductions_rows("handling", {r["controller"]: r["iwpei_pct"] for r in t3}, PAPER_REDUCTIONS["handling"], subject)]
-            reductions += [{"reading": reading, **r} for r in reductions_rows("dlc-120", {r["controller"]: r["iwpei_pct"] for r in t4}, PAPER_REDUCTIONS["dlc-120"], subject)]
+            reductions += [{"reading": reading, **r} for r in reductions_rows("handling", {r["controller"]: r["iwpei_shared_pct"] for r in t3}, PAPER_REDUCTIONS["handling"], subject)]
+            reductions += [{"reading": reading, **r} for r in reductions_rows("dlc-120", {r["controller"]: r["iwpei_shared_pct"] for r in t4}, PAPER_REDUCTIONS["dlc-120"], subject)]
             for scen in robust_scenarios:
                 reductions += [{"reading": reading, **r} for r in reductions_rows(f"per ({scen})", {r["controller"]: r["per_pct"] for r in t5 if r["scenario"] == scen}, PAPER_REDUCTIONS["per"], subject)]
         for scen in sims:

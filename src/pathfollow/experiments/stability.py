@@ -14,9 +14,11 @@ initial error and for the tyre's peak lying below mu (Tire A: 0.93*mu at Fz0).
 
 Each cell records its status, the settling time within ``band_m`` (5 cm: from
 then on |e| stays inside up to the end of the run, :mod:`pathfollow.metrics.settling`),
-peak |e|, final |e| and the steer total variation. A cell is **green** when the
-run completed and settled within ``green_within_s`` (5 s) -- the issue's
-"|e| < 5 cm within 5 s". The runs go through the sweep machinery, so every
+peak |e|, final |e| and the steer total variation. A cell is **green** when it
+passes (:mod:`pathfollow.metrics.verdict`, a recovery case): the run completed, its
+steer is in no sustained limit cycle (``oscillation``) and it settled within
+``green_within_s`` (5 s) -- the issue's "|e| < 5 cm within 5 s". A cell that settles
+while its steer limit-cycles at the rate limit is not green. The runs go through the sweep machinery, so every
 finished cell is committed at once to ``DIR/cases/<key>.json`` and a re-run
 computes only what is missing; once every cell is done they are packed into
 ``DIR/cases.jsonl.gz``, which a re-run reads the same way.
@@ -40,6 +42,7 @@ from pathfollow.errors import ValidationError, unknown_name
 from pathfollow.experiments.case import Case, validate_case, with_controller
 from pathfollow.experiments.readings import apply_reading, check_reading
 from pathfollow.metrics.settling import settling_metrics
+from pathfollow.metrics.verdict import judge
 from pathfollow.params.vehicle import C_CLASS, VehicleParams
 from pathfollow.sim.config import SimConfig
 
@@ -66,8 +69,8 @@ TARGET_SPEEDS_KMH = (30.0, 120.0)
 CELL_METRICS = ("settle_time_s", "peak_abs_lateral_error_m", "final_abs_lateral_error_m", "steer_tv_rad")
 TABLE_COLUMNS = (
     "reading", "plant", "controller", "grid", "road", "speed_kmh", "initial_offset_m", "initial_heading_deg",
-    "status", "settle_time_s", "settled", "green", "peak_abs_lateral_error_m", "final_abs_lateral_error_m",
-    "steer_tv_rad", "steer_tv_per_s", "sim_time_s", "key",
+    "status", "settle_time_s", "settled", "green", "verdict", "verdict_reason", "oscillation", "peak_abs_lateral_error_m",
+    "final_abs_lateral_error_m", "steer_tv_rad", "steer_tv_per_s", "sim_time_s", "key",
 )
 SUMMARY_COLUMNS = ("reading", "plant", "controller", "grid", "road", "n_cells", "n_completed", "n_green", "green_share", "n_target", "green_share_target")
 
@@ -202,10 +205,19 @@ class StabilityResult:
     wall_time_s: float
 
 
-def _cell_figures(band_m: float) -> Callable[[Any], dict[str, Any]]:
+def cell_verdict(record: dict[str, Any], grid: StabilityGrid) -> tuple[str, str | None]:
+    """A cell's verdict: a recovery case, which must also settle within ``grid.green_within_s``."""
+    settle = record.get("settle_time_s")
+    in_time = record.get("status") == "completed" and settle is not None and settle == settle and settle <= grid.green_within_s
+    return judge(record, settled=in_time)
+
+
+def _cell_figures(grid: StabilityGrid) -> Callable[[Any], dict[str, Any]]:
     def figures(output) -> dict[str, Any]:
         c = output.result.columns
-        return settling_metrics(c["t"], c["lateral_error"], c["steer"], band_m)
+        out = settling_metrics(c["t"], c["lateral_error"], c["steer"], grid.band_m)
+        out["verdict"], out["verdict_reason"] = cell_verdict({**output.metrics, **out}, grid)
+        return out
 
     return figures
 
@@ -213,11 +225,13 @@ def _cell_figures(band_m: float) -> Callable[[Any], dict[str, Any]]:
 def cell_row(cell: Cell, record: dict[str, Any], grid: StabilityGrid, reading: str, plant: str) -> dict[str, Any]:
     status = record.get("status")
     settle = record.get("settle_time_s")
-    settled = status == "completed" and settle is not None
+    settled = status == "completed" and settle is not None and settle == settle
+    verdict, reason = cell_verdict(record, grid)
     return {
         "reading": reading, "plant": plant, "controller": cell.controller, "grid": cell.grid, "road": cell.road, "speed_kmh": cell.speed_kmh,
         "initial_offset_m": cell.offset_m, "initial_heading_deg": cell.heading_deg, "status": status,
-        "settle_time_s": settle if settled else None, "settled": settled, "green": bool(settled and settle <= grid.green_within_s),
+        "settle_time_s": settle if settled else None, "settled": settled, "green": verdict == "pass", "verdict": verdict, "verdict_reason": reason,
+        "oscillation": bool(record.get("oscillation")),
         **{m: record.get(m) for m in ("peak_abs_lateral_error_m", "final_abs_lateral_error_m", "steer_tv_rad", "steer_tv_per_s", "sim_time_s")},
         "key": cell.case.key(),
     }
@@ -276,7 +290,7 @@ def run_stability(out_dir: Path, controllers: Sequence[str], grid: StabilityGrid
 
     # thousands of small cells: packed into cases.jsonl.gz once all are done, results.parquet only
     # (stability.csv is the table people read); keeps a full reproduce's folder small (issue 11 item 12)
-    rows = run_sweep(out_dir, [c.case for c in cells], workers=workers, on_done=done, metrics_of=_cell_figures(grid.band_m), extra_metrics=CELL_METRICS,
+    rows = run_sweep(out_dir, [c.case for c in cells], workers=workers, on_done=done, metrics_of=_cell_figures(grid), extra_metrics=CELL_METRICS,
                      pack=True, csv=False)
     records: dict[str, dict[str, Any]] = {}
     for r in rows:

@@ -35,7 +35,7 @@ PACK_NAME = "cases.jsonl.gz"  # a finished sweep's records in one file (pack=Tru
 def case_record(output: RunOutput, metrics_of: Callable[[RunOutput], dict[str, Any]] | None = None) -> dict[str, Any]:
     """What a sweep keeps of a run (computed in the worker: no trace travels)."""
     m = output.metrics
-    record = {"status": m["status"], **{name: m.get(name) for name in SCALAR_METRICS}}
+    record = {"status": m["status"], "verdict": m.get("verdict"), "verdict_reason": m.get("verdict_reason"), **{name: m.get(name) for name in SCALAR_METRICS}}
     if metrics_of is not None:  # figures beyond SCALAR_METRICS, computed from the run (e.g. settling)
         record.update(metrics_of(output))
     return record

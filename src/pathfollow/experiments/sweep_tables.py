@@ -1,8 +1,9 @@
 """A sweep's tidy tables, from its committed records.
 
 ``DIR/results.parquet``: one row per case and metric, columns ``case_id`` (the case's key),
-one per axis, ``metric``, ``value`` (float), ``status``, then ``controller``, ``case``
-(the label), ``error`` and ``wall_s``. ``DIR/results.csv``: ``case, key, metric, value``.
+one per axis, ``metric``, ``value`` (float), ``status``, then ``controller``, ``case`` (the label),
+``error``, ``wall_s``, ``verdict`` (``pass``/``fail``) and ``verdict_reason``.
+``DIR/results.csv``: ``case, key, metric, value`` (status, verdict and its reason as rows too).
 Written with pyarrow and the csv module, not pandas: a sweep's process need not load pandas
 (a third of a second) for them.
 """
@@ -16,9 +17,11 @@ from typing import Any, Sequence
 
 from pathfollow.experiments.case import Case
 from pathfollow.metrics.registry import view
+from pathfollow.metrics.verdict import judge
 
 SCALAR_METRICS = view("sweep")  # the metrics of the tables, declared in metrics/registry.py
-FIXED_COLUMNS = ("case_id", "metric", "value", "status", "controller", "case", "error", "wall_s")
+FIXED_COLUMNS = ("case_id", "metric", "value", "status", "controller", "case", "error", "wall_s", "verdict", "verdict_reason")
+VERDICT_ROWS = ("verdict", "verdict_reason")  # per-case text, also rows of results.csv (after the metrics: the rows before keep their places)
 
 
 def _float(value: Any) -> float:
@@ -53,11 +56,12 @@ def write_tables(out_dir: Path, cases: Sequence[Case], values: Sequence[dict[str
     axis_names = list(values[0]) if values else []
     names = ["case_id", *axis_names, "metric", "value", "status", *(c for c in FIXED_COLUMNS[4:] if c not in axis_names)]
     present = [k for k in range(len(cases)) if records.get(keys[k]) is not None]
-    recs = [records[keys[k]] for k in present]
+    recs = [_judged(records[keys[k]]) for k in present]
     n, m = len(recs), len(metrics)
     # one value per case; a fixed column wins over an axis of the same name (as a row dict {**axes, **fixed} did)
     per_case: dict[str, list[Any]] = {
-        "case_id": [r["key"] for r in recs], "status": [r["status"] for r in recs], "controller": [cases[k].controller for k in present],
+        "case_id": [r["key"] for r in recs], "status": [r["status"] for r in recs], "verdict": [r["verdict"] for r in recs],
+        "verdict_reason": [r["verdict_reason"] for r in recs], "controller": [cases[k].controller for k in present],
         "case": [r["label"] for r in recs], "error": [r.get("error", "") for r in recs], "wall_s": [float(r.get("wall_s", math.nan)) for r in recs]}
     for name in axis_names:
         if name not in per_case and name not in ("metric", "value"):
@@ -73,10 +77,19 @@ def write_tables(out_dir: Path, cases: Sequence[Case], values: Sequence[dict[str
     table = pa.Table.from_arrays(arrays, names=names)
     _write_parquet(Path(out_dir) / "results.parquet", table)
     rows = [{"case": rec["label"], "key": rec["key"], "metric": metric, "value": rec[metric]}
-            for rec in recs for metric in ("status",) + metrics if metric in rec]
+            for rec in recs for metric in ("status",) + metrics + VERDICT_ROWS if metric in rec]
     if csv:
         _write_rows_csv(Path(out_dir) / "results.csv", rows)
     return rows, table
+
+
+def _judged(record: dict[str, Any]) -> dict[str, Any]:
+    """The record with its verdict: as the worker judged it (a recovery cell judges settling too), or judged
+    now from its status and metrics (a record committed before verdicts existed, an error record)."""
+    if "verdict" in record:
+        return record
+    verdict, reason = judge(record)
+    return {**record, "verdict": verdict, "verdict_reason": reason}
 
 
 def _arrow_column(values: list[Any], *, float_column: bool = False, repeat: int = 1):

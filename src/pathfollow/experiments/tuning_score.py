@@ -24,13 +24,9 @@ from __future__ import annotations
 import dataclasses
 from typing import Any, Mapping
 
-import numpy as np
-
 from pathfollow.experiments.case import Case, build_path_and_cones
+from pathfollow.metrics import iwpei as iw
 from pathfollow.metrics.iwpei import DEFAULT_WEIGHTS
-
-NORM_ERROR_FLOOR = 0.05  # m and rad/s as plain numbers
-NORM_STEER_FLOOR = 0.01  # rad
 
 
 @dataclasses.dataclass(frozen=True)
@@ -48,14 +44,8 @@ class FixedNorm:
 
 def fixed_normalisers(case: Case) -> FixedNorm:
     """E, D and W of the case's scenario (its path, speed profile and design car): see the module docstring."""
-    from pathfollow.models import design_model as dm
-
     path, _ = build_path_and_cones(case)
-    kappa = np.asarray(path.curvature, dtype=float)
-    speed = np.asarray(path.speed, dtype=float)
-    coef = dm.coefficients(case.nominal_vehicle)
-    norm_error = max(float(np.max(np.abs(speed * kappa))), NORM_ERROR_FLOOR)
-    norm_steer = max(float(np.max(np.abs(dm.steady_state_steer(coef, speed, kappa)))), NORM_STEER_FLOOR)
+    norm_error, norm_steer = iw.fixed_normalisers(path.curvature, path.speed, case.nominal_vehicle)
     w1, w2, w3 = DEFAULT_WEIGHTS
     e_max = case.sim.max_lateral_error
     worst = w1 * (e_max + norm_error) / norm_error + w2 * (e_max + norm_error) / (2.0 * norm_error) + w3 * case.nominal_vehicle.max_steer_angle / norm_steer

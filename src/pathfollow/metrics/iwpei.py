@@ -15,8 +15,10 @@ trapezoidal rule on the trace samples.
 The paper leaves the normalisers open: E = max(|e_trc|, |e_yawrate|) "set
 according to the experimental results" and D = |delta_f|max. Both are
 explicit arguments here; :func:`comparison_normalisers` gives the largest
-values over all runs compared (a single run uses its own). Note E mixes m and
-rad/s: the index is dimensionless only if both are read as plain numbers.
+values over all runs compared (a single run uses its own);
+:func:`fixed_normalisers` gives E and D of the reference alone (docs/paper-notes.md 7.1), the
+primary ``iwpei_pct`` of every run. Note E mixes m and rad/s: the index is dimensionless only
+if both are read as plain numbers.
 """
 
 from __future__ import annotations
@@ -103,6 +105,26 @@ def comparison_normalisers(traces: Iterable[Mapping[str, np.ndarray]]) -> tuple[
         e, d = own_normalisers(*_trace_signals(cols))
         e_max, d_max = max(e_max, e), max(d_max, d)
     return e_max, d_max
+
+
+# Floors of the fixed normalisers (a straight road has no reference yaw rate or steer).
+NORM_ERROR_FLOOR = 0.05  # m and rad/s as plain numbers
+NORM_STEER_FLOOR = 0.01  # rad
+
+
+def fixed_normalisers(curvature, speed, nominal_vehicle) -> tuple[float, float]:
+    """E and D of a reference alone, never of a run (docs/paper-notes.md 7.1): the same for every
+    run on that reference, so an IWPEI on them compares across runs, sweeps and days (``iwpei_pct``).
+
+    E = max(max_s |V(s) kappa(s)|, 0.05), the peak reference yaw rate (rad/s, read as a plain number);
+    D = max(max_s |delta_ref(s)|, 0.01 rad), the peak eq. 8 steady-state steer of the design car."""
+    from pathfollow.models import design_model as dm
+
+    kappa, v = np.asarray(curvature, dtype=float), np.asarray(speed, dtype=float)
+    coef = dm.coefficients(nominal_vehicle)
+    norm_error = max(float(np.max(np.abs(v * kappa), initial=0.0)), NORM_ERROR_FLOOR)
+    norm_steer = max(float(np.max(np.abs(dm.steady_state_steer(coef, v, kappa)), initial=0.0)), NORM_STEER_FLOOR)
+    return norm_error, norm_steer
 
 
 def per(values: Sequence[float]) -> float:

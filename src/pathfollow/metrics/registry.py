@@ -8,8 +8,10 @@ entry here (its computation may call a helper in ``tracking.py`` or
 
 ``aggregate`` says how the run's samples reduce to the one number (``max``
 of the absolute value, time-weighted ``rms``, trapezoidal ``integral``...);
-``source`` whether the number is computed from the trace columns (``trace``)
-or recorded by the run itself (``run``: status, times, solver counters).
+``source`` whether the number is computed from the trace columns (``trace``),
+recorded by the run itself (``run``: status, times, solver counters) or judged
+from the other metrics once they are all known (``verdict``: the run's
+``verdict`` and its reason, :mod:`pathfollow.metrics.verdict`).
 """
 
 from __future__ import annotations
@@ -24,11 +26,12 @@ from pathfollow.errors import ValidationError, unknown_name
 from pathfollow.metrics import cones as cone_metrics
 from pathfollow.metrics import iwpei as iw
 from pathfollow.metrics import tracking as tr
+from pathfollow.metrics import verdict as verdict_rules
 from pathfollow.metrics.oscillation import limit_cycle
 from pathfollow.registry import Registry
 
 AGGREGATES = ("integral", "index", "normaliser", "max", "rms", "total-variation", "share", "flag", "count", "median", "p99", "sum", "duration", "ratio", "label")
-SOURCES = ("trace", "run")
+SOURCES = ("trace", "run", "verdict")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -42,6 +45,7 @@ class TraceSignals:
     norm_error: float | None = None
     norm_steer: float | None = None
     weights: tuple[float, float, float] = iw.DEFAULT_WEIGHTS
+    fixed_norm: tuple[float, float] | None = None  # (E, D) of the reference alone: iwpei_pct (None: not known, e.g. a bare trace)
 
     @functools.cached_property
     def t(self) -> np.ndarray:
@@ -67,7 +71,8 @@ class TraceSignals:
 
 @dataclasses.dataclass(frozen=True)
 class MetricSpec:
-    """One metric. ``compute(signals, so_far)`` for trace metrics, ``compute(result)`` for run metrics."""
+    """One metric. ``compute(signals, so_far)`` for trace metrics, ``compute(result)`` for run metrics,
+    ``compute(metrics)`` (every trace and run metric of the run) for the verdict."""
 
     name: str
     unit: str
@@ -109,6 +114,13 @@ def _iwpei_own_pct(s: TraceSignals, m: dict[str, Any]) -> float | None:
     return 100.0 * iw.iwpei(m["iate"], m["iape"], m["iasa"], duration, ne, nd, s.weights) if (ne > 0 and nd > 0 and duration > 0) else None
 
 
+def _iwpei_pct(s: TraceSignals, m: dict[str, Any]) -> float | None:
+    ne, nd, duration = m["iwpei_fixed_norm_error"], m["iwpei_fixed_norm_steer"], m["duration_s"]
+    if ne is None or nd is None or not duration > 0:
+        return None
+    return 100.0 * iw.iwpei(m["iate"], m["iape"], m["iasa"], duration, ne, nd, s.weights)
+
+
 def _cone_hits(s: TraceSignals, m: dict[str, Any]) -> int | None:
     if s.cones is None:
         return None
@@ -137,6 +149,12 @@ _spec("duration_s", "s", "manoeuvre duration T (first to last trace sample)", "d
 _spec("iate", "m*s+rad", "eq. 47: integral of |e_trc| + |e_yawrate|", "integral", lambda s, m: iw.iate(s.t, *s.errors[:2]))
 _spec("iape", "m*s^2+rad*s", "eq. 48: time-weighted integral of |e_trc| + |e_yawrate|", "integral", lambda s, m: iw.iape(s.t, *s.errors[:2]))
 _spec("iasa", "rad*s", "eq. 49: integral of |delta_f|", "integral", lambda s, m: iw.iasa(s.t, s.errors[2]))
+_spec("iwpei_fixed_norm_error", "SI", "fixed IWPEI normaliser E of the reference alone: its peak yaw rate V*kappa, floor 0.05 (docs/paper-notes.md 7.1)",
+      "normaliser", lambda s, m: None if s.fixed_norm is None else float(s.fixed_norm[0]), better=None)
+_spec("iwpei_fixed_norm_steer", "rad", "fixed IWPEI normaliser D of the reference alone: its peak eq. 8 steer on the design car, floor 0.01 rad",
+      "normaliser", lambda s, m: None if s.fixed_norm is None else float(s.fixed_norm[1]), better=None)
+_spec("iwpei_pct", "%", "the primary IWPEI: eq. 50 in percent on the fixed normalisers of the reference (iwpei_fixed_norm_*), the same for "
+      "every run on that path and speed, so comparable across runs, comparisons, sweeps and days", "index", _iwpei_pct)
 _spec("iwpei_norm_error", "SI", "IWPEI normaliser E = max(|e_trc|, |e_yawrate|) (the run's own unless shared)", "normaliser",
       lambda s, m: s.own_normalisers[0] if s.norm_error is None else float(s.norm_error), better=None)
 _spec("iwpei_norm_steer", "rad", "IWPEI normaliser D = max|delta_f| (the run's own unless shared)", "normaliser",
@@ -176,6 +194,11 @@ _spec("samples_over_control_period", "-", "samples whose compute time exceeded t
 # ---------------------------------------------------------------- run metrics reported after the trace metrics
 _spec("solver_failures", "-", "samples where the controller's solver failed and its fallback steered", "count",
       lambda r: int(r.controller_stats.get("solver_failures", 0)), source="run")
+# ---------------------------------------------------------------- the verdict, judged from the metrics above (metrics/verdict.py)
+_spec("verdict", "-", "pass, or fail: completed, no oscillation flagged, no cone hit (pathfollow.metrics.verdict)", "label",
+      lambda m: verdict_rules.judge(m)[0], source="verdict", better=None)
+_spec("verdict_reason", "-", "why the run failed (off-path, spun, oscillation, cones, ...; None when it passed)", "label",
+      lambda m: verdict_rules.judge(m)[1], source="verdict", better=None)
 
 # The trace columns the trace metrics read (a streamed run keeps only these in memory; cones add CONE_INPUTS).
 TRACE_INPUTS = ("t", "lateral_error", "yaw_rate", "yaw_rate_ref", "steer", "heading_error", "beta", "ay", "step_time_us")
@@ -188,18 +211,18 @@ NORMALISED = ("iwpei_norm_error", "iwpei_norm_steer", "iwpei")
 # Named column lists of the tables (metric names only; each table adds its own labels).
 VIEWS: dict[str, tuple[str, ...]] = {
     # `pathfollow run` summary line
-    "run": ("status", "sim_time_s", "wall_time_s", "max_abs_lateral_error_m", "rms_lateral_error_m", "iwpei_own_pct", "steer_tv_per_s",
+    "run": ("status", "verdict", "sim_time_s", "wall_time_s", "max_abs_lateral_error_m", "rms_lateral_error_m", "iwpei_pct", "steer_tv_per_s",
             "cone_hits", "step_time_median_us"),
     # compare/robustness table.csv: the printed columns, then the detail columns
     "compare": ("status", "iwpei", "iate", "iape", "iasa", "max_abs_lateral_error_m", "rms_lateral_error_m", "steer_tv_per_s",
-                "cone_hits", "step_time_median_us"),
-    "compare-detail": ("iwpei_shared_pct", "iwpei_norm_error", "iwpei_norm_steer", "iwpei_own_pct", "iwpei_own_norm_error", "iwpei_own_norm_steer", "rms_heading_error_rad", "max_abs_beta_rad", "max_abs_ay_mps2",
+                "cone_hits", "step_time_median_us", "verdict", "verdict_reason", "iwpei_pct"),
+    "compare-detail": ("iwpei_fixed_norm_error", "iwpei_fixed_norm_steer", "iwpei_shared_pct", "iwpei_norm_error", "iwpei_norm_steer", "iwpei_own_pct", "iwpei_own_norm_error", "iwpei_own_norm_steer", "rms_heading_error_rad", "max_abs_beta_rad", "max_abs_ay_mps2",
                        "step_time_p99_us", "step_time_max_us", "step_time_total_ms", "solver_failures", "share_at_rate_limit",
                        "sim_time_s", "wall_time_s", "share_at_angle_limit", "oscillation", "oscillation_share"),
     # sweep results.csv (tidy: one row per case and metric)
     "sweep": ("iwpei", "iate", "iape", "iasa", "max_abs_lateral_error_m", "rms_lateral_error_m", "rms_heading_error_rad",
               "max_abs_beta_rad", "max_abs_ay_mps2", "steer_tv_per_s", "cone_hits", "step_time_median_us", "step_time_p99_us",
-              "solver_failures", "sim_time_s", "share_at_angle_limit", "share_at_rate_limit", "oscillation"),
+              "solver_failures", "sim_time_s", "share_at_angle_limit", "share_at_rate_limit", "oscillation", "oscillation_share", "iwpei_pct"),
     # reproduce Tables III/IV: the metrics beside the paper's columns
     "paper-table": ("iate", "iape", "iasa", "max_abs_lateral_error_m", "rms_lateral_error_m", "steer_tv_per_s", "cone_hits",
                     "share_at_angle_limit", "share_at_rate_limit", "oscillation"),

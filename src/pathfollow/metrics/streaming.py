@@ -30,7 +30,8 @@ from pathfollow.metrics.registry import METRICS
 
 _MAX = {"max_abs_lateral_error_m": "e", "max_abs_heading_error_rad": "heading", "max_abs_yaw_rate_error_radps": "eyaw",
         "max_abs_beta_rad": "beta", "max_abs_ay_mps2": "ay", "max_abs_steer_rad": "steer"}
-KNOWN = frozenset({"duration_s", "iate", "iape", "iasa", "iwpei_norm_error", "iwpei_norm_steer", "iwpei", *_MAX,
+KNOWN = frozenset({"duration_s", "iate", "iape", "iasa", "iwpei_fixed_norm_error", "iwpei_fixed_norm_steer", "iwpei_pct",
+                   "iwpei_norm_error", "iwpei_norm_steer", "iwpei", *_MAX,
                    "iwpei_own_norm_error", "iwpei_own_norm_steer", "iwpei_own_pct", "iwpei_shared_pct",
                    "rms_lateral_error_m", "rms_heading_error_rad", "steer_tv_per_s", "share_at_angle_limit", "share_at_rate_limit",
                    "oscillation", "oscillation_share", "cone_hits", "step_time_median_us", "step_time_p99_us", "step_time_max_us",
@@ -50,8 +51,8 @@ class StreamingMetrics:
     then ``result()``: the registry's trace metrics, as ``compute_metrics`` gives them."""
 
     def __init__(self, *, vehicle, control_dt: float, cones=None, norm_error: float | None = None, norm_steer: float | None = None,
-                 weights: Sequence[float] = iw.DEFAULT_WEIGHTS) -> None:
-        self.vehicle, self.control_dt, self.cones = vehicle, control_dt, cones
+                 weights: Sequence[float] = iw.DEFAULT_WEIGHTS, fixed_norm: tuple[float, float] | None = None) -> None:
+        self.vehicle, self.control_dt, self.cones, self.fixed_norm = vehicle, control_dt, cones, fixed_norm
         self.norm_error, self.norm_steer, self.weights = norm_error, norm_steer, iw.check_weights(weights)
         self.prev: dict[str, np.ndarray] | None = None
         self.t0: float | None = None
@@ -133,6 +134,9 @@ class StreamingMetrics:
         del side, t
         values: dict[str, Any] = {
             "duration_s": duration, "iate": s["iate"], "iape": s["iape"], "iasa": s["iasa"],
+            "iwpei_fixed_norm_error": None if self.fixed_norm is None else float(self.fixed_norm[0]),
+            "iwpei_fixed_norm_steer": None if self.fixed_norm is None else float(self.fixed_norm[1]),
+            "iwpei_pct": None if self.fixed_norm is None or index(*self.fixed_norm) is None else 100.0 * index(*self.fixed_norm),
             "iwpei_norm_error": e_norm, "iwpei_norm_steer": d_norm,
             "iwpei": index(e_norm, d_norm),
             "iwpei_own_norm_error": own_e, "iwpei_own_norm_steer": own_d,

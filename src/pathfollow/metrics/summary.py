@@ -20,9 +20,11 @@ from pathfollow.metrics.cones import cone_xy  # noqa: F401 - re-exported
 from pathfollow.metrics.registry import METRICS, NORMALISED, TraceSignals
 
 
-def compute_metrics(columns: Mapping[str, np.ndarray], *, vehicle, cones=None, norm_error: float | None = None, norm_steer: float | None = None, weights: Sequence[float] = iw.DEFAULT_WEIGHTS, control_dt: float) -> dict[str, Any]:
-    """Every trace metric of the registry, in registry order."""
-    signals = TraceSignals(columns, vehicle, control_dt, cones, norm_error, norm_steer, iw.check_weights(weights))
+def compute_metrics(columns: Mapping[str, np.ndarray], *, vehicle, cones=None, norm_error: float | None = None, norm_steer: float | None = None,
+                    weights: Sequence[float] = iw.DEFAULT_WEIGHTS, control_dt: float, fixed_norm: tuple[float, float] | None = None) -> dict[str, Any]:
+    """Every trace metric of the registry, in registry order; ``fixed_norm``: (E, D) of the reference
+    (:func:`pathfollow.metrics.iwpei.fixed_normalisers`) for ``iwpei_pct`` (None: it is None)."""
+    signals = TraceSignals(columns, vehicle, control_dt, cones, norm_error, norm_steer, iw.check_weights(weights), fixed_norm)
     m: dict[str, Any] = {}
     for spec in METRICS.values():
         if spec.source == "trace":
@@ -31,18 +33,23 @@ def compute_metrics(columns: Mapping[str, np.ndarray], *, vehicle, cones=None, n
 
 
 def score_run(result, *, controller: str, vehicle, control_dt: float, cones=None, norm_error: float | None = None,
-              norm_steer: float | None = None, trace_metrics: dict[str, Any] | None = None) -> dict[str, Any]:
+              norm_steer: float | None = None, trace_metrics: dict[str, Any] | None = None, fixed_norm: tuple[float, float] | None = None) -> dict[str, Any]:
     """``metrics.json`` of one run: its record fields, every registered metric, controller counters, fault log.
 
     ``trace_metrics``: the trace metrics already folded from a streamed trace
-    (:class:`pathfollow.metrics.streaming.StreamingMetrics`) instead of computed from ``result.columns``."""
+    (:class:`pathfollow.metrics.streaming.StreamingMetrics`) instead of computed from ``result.columns``.
+    The verdict metrics come last, judged from all the others."""
     trace = trace_metrics if trace_metrics is not None else compute_metrics(
-        result.columns, vehicle=vehicle, cones=cones, norm_error=norm_error, norm_steer=norm_steer, control_dt=control_dt)
+        result.columns, vehicle=vehicle, cones=cones, norm_error=norm_error, norm_steer=norm_steer, control_dt=control_dt, fixed_norm=fixed_norm)
     metrics: dict[str, Any] = {"completed": result.completed, "status": result.status, "message": result.message, "controller": controller,
                                # which normalisers iwpei (a fraction) and iwpei_norm_* hold: "own" (this run's) or "shared" (a comparison's)
                                "iwpei_normalisation": "own" if norm_error is None and norm_steer is None else "shared"}
     for spec in METRICS.values():
-        metrics[spec.name] = _plain(spec.compute(result)) if spec.source == "run" else trace[spec.name]
+        if spec.source != "verdict":
+            metrics[spec.name] = _plain(spec.compute(result)) if spec.source == "run" else trace[spec.name]
+    for spec in METRICS.values():
+        if spec.source == "verdict":
+            metrics[spec.name] = _plain(spec.compute(metrics))
     metrics["controller_stats"] = {k: v for k, v in result.controller_stats.items() if k != "solver_failures"}
     if result.fault_log:
         metrics["fault_log"] = list(result.fault_log)

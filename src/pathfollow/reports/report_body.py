@@ -20,14 +20,21 @@ TABLE_FILES = {"table3": "table3.csv", "table4": "table4.csv", "table5": "table5
                "stability_summary": "stability_summary.csv"}
 HOW_FAILED = {"off-path": "left the path", "spun": "spun", "diverged": "diverged", "timeout": "ran out of time", "error": "raised an error",
               "missing": "did not run"}
+# why a completed run failed, in words (metrics/verdict.py's reasons)
+FAIL_WORDS = {"oscillation": "completed in a sustained steer oscillation", "cones": "completed but hit cones", "not settled": "did not settle"}
 SCENARIO_NAMES = {"handling": "handling course (Table III)", "dlc-120": "120 km/h double lane change (Table IV)"}
 
 IWPEI_NOTE = (
-    "IWPEI comes under two names. `iwpei_own_pct` (a single `pathfollow run`) divides by the run's own largest errors and steer, "
+    "IWPEI comes under three names. The primary one, `iwpei_pct` (every run, table, sweep and ranking), divides by fixed normalisers of "
+    "the scenario's reference alone (its peak yaw rate and its peak eq. 8 steer, `iwpei_fixed_norm_error`, `iwpei_fixed_norm_steer`; "
+    "docs/paper-notes.md 7.1): the same for every run on that path and speed, so it compares across runs, comparisons, sweeps and days. "
+    "`iwpei_own_pct` divides by the run's own largest errors and steer, "
     "so it is comparable with nothing but itself: a run that leaves the path is scored against its own large errors and can look good. "
-    "`iwpei_shared_pct` (`compare`, `robustness`, `reproduce`, the fault matrix; `iwpei_pct` in these tables is the same number) divides "
-    "by the largest errors and steer over every run of that comparison (`iwpei_norm_error`, `iwpei_norm_steer`, written beside it), so it "
-    "ranks the runs of one comparison and changes when a run is added or removed. Neither can be set against the paper's absolute values "
+    "`iwpei_shared_pct` (`compare`, `robustness`, `reproduce`, the fault matrix) divides "
+    "by the largest errors and steer over every run of that comparison (`iwpei_norm_error`, `iwpei_norm_steer`, written beside it), the "
+    "paper's way: it is set beside the paper's column and its reductions, and changes when a run is added or removed. Rankings rank the "
+    "runs that pass (completed, no steer limit cycle, no cone hit) on `iwpei_pct`; a failed run keeps its IWPEI in the raw tables only. "
+    "None can be set against the paper's absolute values "
     "(87.1 %, 46.6 %...): the paper never gives its normalisers E and D, its runs are CarSim's, and E adds metres to rad/s; only the "
     "ranking within one table can be compared with the paper's ranking. Both are in percent everywhere; the fraction `iwpei` stays in "
     "metrics.json and table.csv as a contract (docs/paper-notes.md 7).")
@@ -87,24 +94,37 @@ def _names(xs: Sequence[str]) -> str:
     return xs[0] if len(xs) == 1 else ", ".join(xs[:-1]) + " and " + xs[-1]
 
 
+def _row_verdict(r: dict[str, Any]) -> tuple[str, str | None]:
+    """A table row's verdict: as stored, or judged from its status, oscillation and cone hits (older data)."""
+    from pathfollow.metrics.verdict import judge
+
+    if r.get("verdict") in ("pass", "fail"):
+        return r["verdict"], r.get("verdict_reason") or (None if r["verdict"] == "pass" else str(r.get("status")))
+    return judge(r)
+
+
+def _primary_iwpei(r: dict[str, Any]) -> float | None:
+    """The IWPEI a ranking reads: the fixed-normaliser ``iwpei_pct`` (the shared one in data written before it existed)."""
+    v = r.get("iwpei_pct")
+    return v if v is not None and v == v else r.get("iwpei_shared_pct")
+
+
 def scenario_verdict(reading: str, scenario: str, rows: Sequence[dict[str, Any]]) -> str:
-    """One sentence: the best controller of one reading and scenario, and which failed and how."""
-    done = [r for r in rows if r.get("status") == "completed"]
-    steady = [r for r in done if not r.get("oscillation")]
-    pool = [r for r in (steady or done) if r.get("iwpei_shared_pct") is not None]
+    """One sentence: the best of the controllers that pass (metrics/verdict.py) on one reading and scenario, and who failed and why."""
     head = f"**{reading}, {SCENARIO_NAMES.get(scenario, scenario)}**: "
+    judged = [(r, *_row_verdict(r)) for r in rows]
+    pool = [r for r, v, _ in judged if v == "pass" and _primary_iwpei(r) is not None]
     failed: dict[str, list[str]] = {}
-    for r in rows:
-        if r.get("status") != "completed":
-            failed.setdefault(HOW_FAILED.get(str(r.get("status")), str(r.get("status"))), []).append(r["controller"])
-    shaky = [r["controller"] for r in done if r.get("oscillation")]
-    tail = "; ".join([f"{_names(v)} {k}" for k, v in failed.items()] + ([f"{_names(shaky)} completed in a sustained steer oscillation"] if shaky else []))
+    for r, v, reason in judged:
+        if v != "pass":
+            why = HOW_FAILED.get(str(reason), str(reason)) if r.get("status") != "completed" else FAIL_WORDS.get(str(reason), str(reason))
+            failed.setdefault(why, []).append(r["controller"] + (f" ({int(r['cone_hits'])})" if reason == "cones" and r.get("cone_hits") else ""))
+    tail = "; ".join(f"{_names(v)} {k}" for k, v in failed.items())
     if not pool:
-        return head + "no controller completed" + (f" ({tail})." if tail else ".")
-    best = min(pool, key=lambda r: r["iwpei_shared_pct"])
-    of = f"of the {len(pool)} that completed{' without oscillation' if steady and len(steady) < len(done) else ''}"
-    return (head + f"{best['controller']} is best {of} (IWPEI {fmt(best['iwpei_shared_pct'], 3)} %, max |e| {fmt(best.get('max_abs_lateral_error_m'), 2)} m)"
-            + (f"; {tail}." if tail else "; every controller completed."))
+        return head + "no controller passed" + (f" ({tail})." if tail else ".")
+    best = min(pool, key=_primary_iwpei)
+    return (head + f"{best['controller']} is best of the {len(pool)} that passed (IWPEI {fmt(_primary_iwpei(best), 3)} %, "
+            f"max |e| {fmt(best.get('max_abs_lateral_error_m'), 2)} m)" + (f"; failed: {tail}." if tail else "; every controller passed."))
 
 
 def robustness_verdict(reading: str, scenario: str, rows: Sequence[dict[str, Any]]) -> str:
@@ -141,7 +161,7 @@ def verdict(tables: ReproduceTables) -> list[str]:
     return lines
 
 
-SCENARIO_COLUMNS = ["reading", "controller", "status", "iwpei_shared_pct", "iwpei_pct_paper", "iwpei_own_pct", "compute_time_total_ms", "compute_time_paper_ms",
+SCENARIO_COLUMNS = ["reading", "controller", "status", "verdict", "verdict_reason", "iwpei_pct", "iwpei_shared_pct", "iwpei_pct_paper", "iwpei_own_pct", "compute_time_total_ms", "compute_time_paper_ms",
                     "compute_time_median_us", "max_abs_lateral_error_m", "rms_lateral_error_m", "steer_tv_per_s", "share_at_angle_limit",
                     "share_at_rate_limit", "oscillation"]
 
@@ -157,8 +177,9 @@ def build_report(tables: ReproduceTables, *, title: str, figures: Sequence[tuple
     rep.bullets(verdict(tables))
     rep.para(f"Mode: {'quick (handling course truncated to 30 s, robustness on dlc-120 with 2 masses x 2 tyres)' if tables.quick else 'full'}; "
              f"wall time {tables.wall_time_s:.1f} s; pathfollow {tables.version}, {tables.date}. Plant: dual-track model with Table II tyres "
-             "(our stand-in for CarSim); controllers use the nominal Table I parameters. IWPEI in percent on normalisers shared by each "
-             "comparison (`iwpei_shared_pct`; why none of them can be set against the paper's values: see the notes).")
+             "(our stand-in for CarSim); controllers use the nominal Table I parameters. IWPEI in percent: `iwpei_pct` on the fixed "
+             "normalisers of each scenario (what ranks the runs that pass), `iwpei_shared_pct` on normalisers shared by each comparison "
+             "(set beside the paper's column; why neither can be set against the paper's values: see the notes).")
     rep.para("Readings: `eq14` applies the +-20 deg and +-25 deg/s limits as printed; `no-rate-limit` keeps the angle limit only; "
              "`matched-tyres` is eq14 on plant tyres matched per axle to the design model's mu*Cf, mu*Cr (the Table I/II mismatch taken out).")
     rep.heading("Table III: normal driving (handling course)")
@@ -192,7 +213,8 @@ def build_report(tables: ReproduceTables, *, title: str, figures: Sequence[tuple
 def _stability(rep: Report, tables: ReproduceTables, figures: Sequence[tuple[Path, str]], rel_to: Path | None) -> None:
     s = tables.stability
     rep.heading(f"Stability maps ({s.get('plant')}, reading {s.get('reading')})")
-    rep.para(f"Green: the run completed and |e| <= {100 * s['band_m']:g} cm from some t <= {s['green_within_s']:g} s to the end ({s['duration_s']:g} s). "
+    rep.para(f"Green: the cell passes: the run completed, its steer is in no sustained limit cycle, and |e| <= {100 * s['band_m']:g} cm from some "
+             f"t <= {s['green_within_s']:g} s to the end ({s['duration_s']:g} s). "
              f"Target: |offset| <= 1 m or |heading| <= 5 deg at 30-120 km/h. Circle R = {s['radius_m']:g} m up to {s['circle_speed_limit_kmh']:.0f} km/h "
              f"({s['friction_margin']:g}*mu*g). Cells: stability/stability.csv.")
     rep.table(tables.stability_summary, ["controller", "grid", "road", "n_cells", "n_green", "green_share", "green_share_target"])

@@ -1,9 +1,10 @@
 """Heat maps of the stability maps: one PNG per controller and grid, straight and circle side by side.
 
-Each cell is coloured by its verdict -- green (completed, settled within the
-band within ``green_within_s``), amber (completed but settled later or not at
-all), red (did not complete: off-path, spun, diverged, error) -- and labelled
-with its settling time in s, "n.s." (not settled) or the status. Circle speeds
+Each cell is coloured by its verdict -- green (passed: completed, no sustained
+steer limit cycle, settled within the band within ``green_within_s``), amber
+(completed but failed: settled later or not at all, or in a limit cycle), red
+(did not complete: off-path, spun, diverged, error) -- and labelled with its
+settling time in s, "osc" (a steer limit cycle), "n.s." (not settled) or the status. Circle speeds
 beyond the friction limit are left blank.
 """
 
@@ -35,6 +36,8 @@ def _verdict(row: dict[str, Any]) -> int:
 def _label(row: dict[str, Any]) -> str:
     if row["status"] != "completed":
         return STATUS_SHORT.get(row["status"], str(row["status"]))
+    if row.get("verdict_reason") == "oscillation":
+        return "osc"
     return "n.s." if row["settle_time_s"] is None else f"{row['settle_time_s']:.1f}"
 
 
