@@ -12,7 +12,7 @@ import pandas as pd
 import pytest
 
 from pathfollow.cli import main
-from pathfollow.experiments.sweep_run import TIMING_METRICS
+from pathfollow.experiments.sweep_run import SCALAR_METRICS, TIMING_METRICS
 
 SRC = str(Path(__file__).resolve().parents[2] / "src")
 
@@ -103,7 +103,7 @@ def test_kill_9_then_rerun_computes_only_the_rest_and_gives_the_same_table(tmp_p
     assert main(["sweep", str(plan), "--out", str(tmp_path / "killed"), "--workers", "2"]) == 0
     assert _summary(capsys.readouterr().out) == (130 - kept, kept)
     whole, resumed = _comparable(tmp_path / "whole" / "results.parquet"), _comparable(tmp_path / "killed" / "results.parquet")
-    assert len(whole) == 130 * 16 and whole["case_id"].nunique() == 130
+    assert len(whole) == 130 * (len(SCALAR_METRICS) - len(TIMING_METRICS)) and whole["case_id"].nunique() == 130
     pd.testing.assert_frame_equal(whole, resumed)
     # polars reads the same table
     pl = pytest.importorskip("polars")

@@ -224,3 +224,46 @@ def test_reproduce_hook_writes_the_maps_into_its_report(tmp_path):
     write_reproduce(tmp_path, res)
     assert (tmp_path / "stability" / "stability.csv").is_file() and (tmp_path / "stability" / "figures" / "stability_lqr_offset.png").is_file()
     assert "Stability maps" in (tmp_path / "report.md").read_text()
+
+
+# ---------------------------------------------------------------- green means pass: a limit cycle is never green
+
+def _cell_output(steer_cycles: bool | str):
+    """A run's output, made by hand: |e| decays below the band by 2 s; the steer either limit-cycles at
+    the rate limit (a triangle between +-8 deg at 25 deg/s) the whole run, or chatters ("chatter": 5 Hz,
+    +-0.3 deg, far from either limit), or follows a gentle sine."""
+    import types
+
+    from pathfollow.metrics.summary import compute_metrics
+    from pathfollow.metrics.verdict import with_verdict
+    from pathfollow.params.vehicle import C_CLASS
+
+    t = np.arange(0.0, 10.0, 0.01)
+    rate, amplitude = C_CLASS.max_steer_rate, math.radians(8.0)
+    phase = (t / (4.0 * amplitude / rate)) % 1.0
+    steer = amplitude * np.where(phase < 0.5, 4.0 * phase - 1.0, 3.0 - 4.0 * phase) if steer_cycles is True else 0.02 * np.sin(t)
+    if steer_cycles == "chatter":
+        steer = math.radians(0.3) * np.sin(2 * np.pi * 5.0 * t)
+    zero = np.zeros_like(t)
+    cols = {"t": t, "lateral_error": 0.5 * np.exp(-2.0 * t), "yaw_rate": zero, "yaw_rate_ref": zero, "steer": steer, "heading_error": zero,
+            "beta": zero, "ay": zero, "step_time_us": zero + 1.0}
+    metrics = with_verdict({"status": "completed", **compute_metrics(cols, vehicle=C_CLASS, control_dt=0.01)})
+    return types.SimpleNamespace(result=types.SimpleNamespace(columns=cols), metrics=metrics)
+
+
+@pytest.mark.parametrize("cycles", [True, "chatter", False])
+def test_a_cell_that_settles_while_its_steer_limit_cycles_is_not_green(cycles):
+    grid = st.StabilityGrid(offsets_m=(0.5,), headings_deg=(0.0,), speeds_kmh=(50.0,))
+    cell = next(c for c in st.stability_cells(["lqr"], grid) if c.grid == "offset" and c.road == "straight")
+    output = _cell_output(cycles)
+    record = {"status": "completed", **{k: output.metrics[k] for k in ("oscillation", "cone_hits")}, **st._cell_figures(grid)(output)}
+    row = st.cell_row(cell, record, grid, "eq14", "dual-track")
+    assert row["settled"] and row["settle_time_s"] < grid.green_within_s  # it does settle within the band, in time
+    assert row["green"] is (not cycles)
+    want = {True: ("fail", "oscillation"), "chatter": ("fail", "chatter"), False: ("pass", None)}[cycles]
+    assert (row["verdict"], row["verdict_reason"]) == want
+    # the chatter is far from both limits: the limit-cycle flag cannot see it, the hold window's steer travel does
+    assert output.metrics["oscillation"] is (cycles is True)
+    if cycles == "chatter":
+        assert record["hold_steer_tv_per_s"] == pytest.approx(4 * 5.0 * math.radians(0.3), rel=0.02)  # 4 A f of a sine
+    assert (record["verdict"], record["verdict_reason"]) == (row["verdict"], row["verdict_reason"])  # the sweep record says the same

@@ -101,14 +101,18 @@ def test_small_matrix_rows_and_markdown(tmp_path, monkeypatch):
     assert all(ln.count("|") == 5 for ln in lines)
     assert "**CRASH**" in lines[2] and "Crashes:" in text
     r0 = rows[0]
-    assert f"{r0['status']} / {100 * r0['iwpei']:.1f} %" in lines[2]
+    assert r0["status"] == "completed" and r0["verdict"] == "pass"  # the cell shows the verdict, and the fixed-normaliser IWPEI of a pass
+    assert f"pass / {r0['iwpei_pct']:.1f} %" in lines[2]
     assert r0["iwpei_shared_pct"] == pytest.approx(100 * r0["iwpei"])
     assert not list(tmp_path.rglob("*.tmp"))
 
 
 def test_markdown_without_iwpei_and_bad_names():
-    rows = [{"controller": "x", "fault": "none", "status": "diverged", "iwpei": None, "max_abs_lateral_error_m": None, "crashed": False, "error": None}]
-    assert "| x | diverged / - |" in fault_matrix_markdown(rows, date="today")
+    rows = [{"controller": "x", "fault": "none", "status": "diverged", "iwpei": None, "max_abs_lateral_error_m": None, "crashed": False, "error": None},
+            {"controller": "y", "fault": "none", "status": "completed", "verdict": "pass", "iwpei_pct": None, "crashed": False, "error": None},
+            {"controller": "z", "fault": "none", "status": "completed", "oscillation": True, "crashed": False, "error": None}]
+    text = fault_matrix_markdown(rows, date="today")
+    assert "| x | fail (diverged) |" in text and "| y | pass / - |" in text and "| z | fail (oscillation) |" in text
     from pathfollow.errors import ValidationError
 
     with pytest.raises(ValidationError):

@@ -28,7 +28,7 @@ window.addEventListener('load',function(){setTimeout(function(){var figs=documen
 figs.forEach(function(f,i){var img=f.querySelector('img');var plot=f.querySelector('.js-plotly-plot');
  out.push({i:i,kind:plot?'plotly':(img?'img':'none'),ok:plot?(plot.querySelectorAll('.main-svg').length>0&&plot.querySelectorAll('.scatterlayer .trace, .barlayer .trace').length>0):
   (img?(img.complete&&img.naturalWidth>0):false),traces:plot?plot.querySelectorAll('.scatterlayer .trace').length:0,w:(plot||img||f).getBoundingClientRect().width})});
-var sorted=null;var t0=document.querySelector('table.sortable');if(t0&&t0.tBodies[0].rows.length>1){var col=parseInt(document.body.getAttribute('data-pf-sort-col')||'3');
+var sorted=null;var t0=document.querySelector('table.sortable');if(t0&&t0.tBodies[0].rows.length>1){var heads=Array.prototype.map.call(t0.querySelectorAll('th'),function(h){return h.textContent.trim().replace(/[^a-z_0-9]/g,'')});var col=heads.indexOf('iwpei_pct');if(col<0){col=3};
  t0.querySelectorAll('th')[col].click();sorted=Array.prototype.map.call(t0.tBodies[0].rows,function(r){return r.cells[col].textContent.trim()})}
 var tables=document.querySelectorAll('table.sortable').length;var wide=Array.prototype.filter.call(document.querySelectorAll('.scroll'),function(d){return d.scrollWidth>d.clientWidth}).length;
 var pre=document.createElement('pre');pre.id='pf-check';pre.textContent=JSON.stringify({figures:out,errors:E,tables:tables,sorted:sorted,requests:performance.getEntriesByType('resource').map(function(e){return e.name}).filter(function(n){return !/^(data|file|blob):/.test(n)}),scrolling:wide,plotly:typeof Plotly});

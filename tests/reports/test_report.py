@@ -27,8 +27,9 @@ def report_dir(tmp_path_factory):
 
 
 def _best_by_hand(table: pd.DataFrame) -> str:
-    ok = table[(table.status == "completed") & (table.oscillation != True)]  # noqa: E712
-    return ok.sort_values("iwpei_shared_pct").iloc[0].controller
+    """The best run that passes: completed, no limit cycle, no cone hit; ranked on the fixed-normaliser iwpei_pct."""
+    ok = table[(table.status == "completed") & (table.oscillation != True) & ~(table.get("cone_hits", pd.Series(0, index=table.index)).fillna(0) > 0)]  # noqa: E712
+    return ok.sort_values("iwpei_pct").iloc[0].controller
 
 
 def test_report_opens_with_a_verdict_drawn_from_the_tables(report_dir):
@@ -41,15 +42,15 @@ def test_report_opens_with_a_verdict_drawn_from_the_tables(report_dir):
     t3, t4 = pd.read_csv(report_dir / "table3.csv"), pd.read_csv(report_dir / "table4.csv")
     for line, table in zip(lines, (t3, t4)):
         best = _best_by_hand(table)
-        iw = table.set_index("controller").loc[best, "iwpei_shared_pct"]
+        iw = table.set_index("controller").loc[best, "iwpei_pct"]
         assert f": {best} is best" in line and f"IWPEI {iw:.3g} %" in line, line
         for _, r in table[(table.status != "completed") & (table.status != "missing")].iterrows():
             assert r.controller in line.split(";", 1)[1], (r.controller, line)
     assert "sta spun" in lines[1] or "and sta spun" in lines[1]  # the paper's STA under eq. 14 on the lane change
     t5 = pd.read_csv(report_dir / "table5.csv")
-    full = t5[t5.n_completed == t5.n_variants].sort_values("per_pct")
+    full = t5[t5.n_passed == t5.n_variants].sort_values("per_pct")  # passed on every plant
     assert f"{full.iloc[0].controller} varies least (Per {full.iloc[0].per_pct:.3g} %)" in lines[2]
-    assert "Neither can be set against the paper's absolute values" in md  # item 7's note
+    assert "None can be set against the paper's absolute values" in md  # item 7's note
 
 
 def test_html_is_self_contained_and_renders_in_headless_chromium(report_dir, tmp_path):
@@ -68,7 +69,7 @@ def test_html_is_self_contained_and_renders_in_headless_chromium(report_dir, tmp
     assert all(f["ok"] and f["w"] > 300 for f in figures), [f for f in figures if not f["ok"]]
     assert sum(f["kind"] == "plotly" for f in figures) == 10 and all(f["traces"] >= 3 for f in figures if f["kind"] == "plotly")
     assert found["tables"] == html.count("<table class='sortable'>") and found["scrolling"] >= 2  # the wide tables scroll
-    col = found["sorted"]  # the first table after a click on its iwpei_shared_pct header
+    col = found["sorted"]  # the first table after a click on its iwpei_pct header
     values, dashes = [float(v) for v in col if v != "-"], [i for i, v in enumerate(col) if v == "-"]
     assert values == sorted(values) and len(values) >= 2 and dashes and min(dashes) > max(i for i, v in enumerate(col) if v != "-")
     assert (ARTIFACTS / "report.png").stat().st_size > 50_000

@@ -392,11 +392,15 @@ def fixed_norm_of(path, case: Case) -> tuple[float, float]:
 
 
 def score(case: Case, result, cones, *, norm_error=None, norm_steer=None, trace_metrics=None, fixed_norm=None) -> dict[str, Any]:
-    """``metrics.json`` of a run of ``case``; ``fixed_norm``: the reference's (E, D), built from the case's path where not given."""
+    """``metrics.json`` of a run of ``case``; ``fixed_norm``: the reference's (E, D), from the case's path where not given
+    (a case that names no path, e.g. a run simulated on a path of its own, has no iwpei_pct)."""
     from pathfollow.metrics.summary import score_run
 
     if fixed_norm is None:
-        fixed_norm = fixed_norm_of(build_path_and_cones(case)[0], case)
+        try:
+            fixed_norm = fixed_norm_of(build_path_and_cones(case)[0], case)
+        except ValidationError:
+            fixed_norm = None
 
     return score_run(result, controller=case.controller, vehicle=case.vehicle, control_dt=case.sim.control_dt, cones=cones,
                      norm_error=norm_error, norm_steer=norm_steer, trace_metrics=trace_metrics, fixed_norm=fixed_norm)

@@ -55,7 +55,7 @@ def robustness(base: Case, controllers: Sequence[str], *, masses: Sequence[float
     errors = {c.label: f"{type(r).__name__}: {r}" for c, r in zip(cases, results) if not isinstance(r, RunOutput)}
     ne, ns = rescore(outputs) if outputs else (None, None)
     rows = [table_row(o, {"mass_kg": o.case.vehicle.mass, "tire": o.case.tire, "variant": o.case.label}) for o in outputs]
-    rows += [{"controller": c.controller, "status": "error", "message": errors[c.label], "mass_kg": c.vehicle.mass, "tire": c.tire, "variant": c.label}
+    rows += [{"controller": c.controller, "status": "error", "verdict": "fail", "verdict_reason": "error", "message": errors[c.label], "mass_kg": c.vehicle.mass, "tire": c.tire, "variant": c.label}
              for c in cases if c.label in errors]
     return Comparison(outputs, rows, ne, ns, errors), [_per_row(name, cases, outputs, errors, per_fluctuation, ne, ns) for name in controllers]
 
@@ -87,5 +87,6 @@ def _per_row(name: str, cases: Sequence[Case], outputs: Sequence[RunOutput], err
         "n_completed": sum(1 for c in mine if c.label in by_label and by_label[c.label].metrics.get("status") == "completed"),
         "n_oscillating": sum(1 for c in mine if c.label in by_label and by_label[c.label].metrics.get("status") == "completed"
                              and by_label[c.label].metrics.get("oscillation")),
+        "n_passed": sum(1 for c in mine if c.label in by_label and by_label[c.label].metrics.get("verdict") == "pass"),
         "note": (f"Per needs all {len(mine)} variants; " + note) if note else "",
     }

@@ -16,9 +16,11 @@ Each cell records its status, the settling time within ``band_m`` (5 cm: from
 then on |e| stays inside up to the end of the run, :mod:`pathfollow.metrics.settling`),
 peak |e|, final |e| and the steer total variation. A cell is **green** when it
 passes (:mod:`pathfollow.metrics.verdict`, a recovery case): the run completed, its
-steer is in no sustained limit cycle (``oscillation``) and it settled within
-``green_within_s`` (5 s) -- the issue's "|e| < 5 cm within 5 s". A cell that settles
-while its steer limit-cycles at the rate limit is not green. The runs go through the sweep machinery, so every
+steer is in no sustained limit cycle (``oscillation``), it settled within
+``green_within_s`` (5 s) -- the issue's "|e| < 5 cm within 5 s" -- and its steer holds
+still once settled (no ``chatter``: at most 1 deg/s of steer travel over the last
+``duration_s - green_within_s`` seconds). A cell that settles while its steer limit-cycles
+at the rate limit, or chatters at 5 Hz at 15 km/h, is not green. The runs go through the sweep machinery, so every
 finished cell is committed at once to ``DIR/cases/<key>.json`` and a re-run
 computes only what is missing; once every cell is done they are packed into
 ``DIR/cases.jsonl.gz``, which a re-run reads the same way.
@@ -66,11 +68,11 @@ TARGET_OFFSET_M = 1.0
 TARGET_HEADING_DEG = 5.0
 TARGET_SPEEDS_KMH = (30.0, 120.0)
 
-CELL_METRICS = ("settle_time_s", "peak_abs_lateral_error_m", "final_abs_lateral_error_m", "steer_tv_rad")
+CELL_METRICS = ("settle_time_s", "peak_abs_lateral_error_m", "final_abs_lateral_error_m", "steer_tv_rad", "hold_steer_tv_per_s", "steer_chatter")
 TABLE_COLUMNS = (
     "reading", "plant", "controller", "grid", "road", "speed_kmh", "initial_offset_m", "initial_heading_deg",
     "status", "settle_time_s", "settled", "green", "verdict", "verdict_reason", "oscillation", "peak_abs_lateral_error_m",
-    "final_abs_lateral_error_m", "steer_tv_rad", "steer_tv_per_s", "sim_time_s", "key",
+    "final_abs_lateral_error_m", "steer_tv_rad", "steer_tv_per_s", "hold_steer_tv_per_s", "steer_chatter", "sim_time_s", "key",
 )
 SUMMARY_COLUMNS = ("reading", "plant", "controller", "grid", "road", "n_cells", "n_completed", "n_green", "green_share", "n_target", "green_share_target")
 
@@ -215,7 +217,7 @@ def cell_verdict(record: dict[str, Any], grid: StabilityGrid) -> tuple[str, str 
 def _cell_figures(grid: StabilityGrid) -> Callable[[Any], dict[str, Any]]:
     def figures(output) -> dict[str, Any]:
         c = output.result.columns
-        out = settling_metrics(c["t"], c["lateral_error"], c["steer"], grid.band_m)
+        out = settling_metrics(c["t"], c["lateral_error"], c["steer"], grid.band_m, hold_s=grid.duration_s - grid.green_within_s)
         out["verdict"], out["verdict_reason"] = cell_verdict({**output.metrics, **out}, grid)
         return out
 
@@ -232,7 +234,8 @@ def cell_row(cell: Cell, record: dict[str, Any], grid: StabilityGrid, reading: s
         "initial_offset_m": cell.offset_m, "initial_heading_deg": cell.heading_deg, "status": status,
         "settle_time_s": settle if settled else None, "settled": settled, "green": verdict == "pass", "verdict": verdict, "verdict_reason": reason,
         "oscillation": bool(record.get("oscillation")),
-        **{m: record.get(m) for m in ("peak_abs_lateral_error_m", "final_abs_lateral_error_m", "steer_tv_rad", "steer_tv_per_s", "sim_time_s")},
+        **{m: record.get(m) for m in ("peak_abs_lateral_error_m", "final_abs_lateral_error_m", "steer_tv_rad", "steer_tv_per_s", "hold_steer_tv_per_s",
+                                       "steer_chatter", "sim_time_s")},
         "key": cell.case.key(),
     }
 

@@ -12,6 +12,14 @@ Definitions (on the sampled trace t_0 < t_1 < ... < t_N):
 - peak |e|: max_k |e_k|.
 - steer total variation: sum_k |delta_{k+1} - delta_k| (rad), the travel of the
   steering over the run (the per-second figure is in :mod:`.tracking`).
+- steer chatter of a recovery case: the steer's total variation per second over the hold
+  window (the last ``hold_s`` seconds, where the error must stay settled). A car that has
+  settled on a straight or a circle holds its steer: measured on the quick stability grid
+  (sta-rate, LQR, Stanley, 30-120 km/h) every settled cell travels at most 0.25 deg/s there
+  (sta-rate's super-twisting ripple, 0.003-0.06 deg peak to peak), while sta-rate's low-speed
+  limit cycle (0.4.0: 5-7 Hz, 0.5-0.9 deg peak to peak, |e| 0.04 mm) travels 4.3-7.4 deg/s at
+  10-20 km/h. ``CHATTER_TV_PER_S`` (1 deg/s) lies between, a factor of four from each; such a
+  cell settles within its band, so without this figure it would pass.
 """
 
 from __future__ import annotations
@@ -19,6 +27,8 @@ from __future__ import annotations
 import numpy as np
 
 from pathfollow.metrics.tracking import max_abs as peak_abs, total_variation  # the run metrics' own definitions
+
+CHATTER_TV_PER_S = 0.017453292519943295  # rad/s (1 deg/s): steer travel per second above which a settled car chatters
 
 
 def settling_time(t, error, band: float) -> float | None:
@@ -45,12 +55,29 @@ def settling_time(t, error, band: float) -> float | None:
     return float(t[k] + frac * (t[k + 1] - t[k]) - t[0])
 
 
-def settling_metrics(t, lateral_error, steer, band: float) -> dict[str, float | None]:
-    """The figures a stability-map cell records, keyed as in ``stability.csv``."""
+def hold_steer_tv_per_s(t, steer, hold_s: float) -> float | None:
+    """Total variation per second of the steer over the last ``hold_s`` seconds (None: the trace is shorter)."""
+    t = np.asarray(t, dtype=float)
+    steer = np.asarray(steer, dtype=float)
+    if t.size < 2 or not hold_s > 0.0 or t[-1] - t[0] < hold_s:
+        return None
+    late = t >= t[-1] - hold_s
+    span = float(t[late][-1] - t[late][0])
+    return total_variation(steer[late]) / span if span > 0.0 else None
+
+
+def settling_metrics(t, lateral_error, steer, band: float, hold_s: float | None = None) -> dict[str, float | bool | None]:
+    """The figures a stability-map cell records, keyed as in ``stability.csv``; ``hold_s``: the hold window
+    of a recovery case (then ``hold_steer_tv_per_s`` and the ``steer_chatter`` flag too)."""
     e = np.asarray(lateral_error, dtype=float)
-    return {
+    out: dict[str, float | bool | None] = {
         "settle_time_s": settling_time(t, e, band),
         "peak_abs_lateral_error_m": peak_abs(e),
         "final_abs_lateral_error_m": float(abs(e[-1])) if e.size else None,
         "steer_tv_rad": total_variation(steer),
     }
+    if hold_s is not None:
+        tv = hold_steer_tv_per_s(t, steer, hold_s)
+        out["hold_steer_tv_per_s"] = tv
+        out["steer_chatter"] = tv is not None and tv > CHATTER_TV_PER_S
+    return out

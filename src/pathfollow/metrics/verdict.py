@@ -9,7 +9,9 @@ in order (the first that applies is the reason):
    ``timeout``, ``plant-limit``, ``error``);
 2. ``oscillation`` is flagged (:mod:`pathfollow.metrics.oscillation`): ``oscillation``;
 3. the scenario has cones and the body touched at least one (``cone_hits`` > 0): ``cones``;
-4. a recovery case (``settled`` given) that did not settle in time: ``not settled``.
+4. a recovery case (``settled`` given) that did not settle in time: ``not settled``;
+5. a recovery case whose steer keeps chattering once settled (``steer_chatter``, from
+   :func:`pathfollow.metrics.settling.settling_metrics`): ``chatter``.
 
 Otherwise the run passes. The rules read a run's metrics as ``metrics.json`` holds them (or a
 sweep's record of them), so any table that kept ``status``, ``oscillation`` and ``cone_hits``
@@ -61,13 +63,18 @@ def _unsettled(m: Mapping[str, Any], settled: bool | None) -> bool:
     return settled is not None and not settled
 
 
+def _chattering(m: Mapping[str, Any], settled: bool | None) -> bool:
+    return settled is not None and bool(m.get("steer_chatter"))
+
+
 RULES: tuple[Rule, ...] = (
     Rule("status", "the run did not complete (the reason is its status: off-path, spun, diverged, timeout, plant-limit, error)", _not_completed),
     Rule("oscillation", "the steer is in a sustained limit cycle between its limits (metric oscillation)", _oscillating),
     Rule("cones", "the body touched at least one cone (metric cone_hits)", _hit_cones, lambda m: f"cones: {_cone_count(m):g}"),
     Rule("not settled", "a recovery case whose lateral error did not settle within its band in time", _unsettled),
+    Rule("chatter", "a recovery case whose steer travels more than 1 deg/s once the error has settled (metrics/settling.py)", _chattering),
 )
-REASONS = ("off-path", "spun", "diverged", "timeout", "plant-limit", "error", "oscillation", "cones", "not settled")
+REASONS = ("off-path", "spun", "diverged", "timeout", "plant-limit", "error", "oscillation", "cones", "not settled", "chatter")
 
 
 def judge(metrics: Mapping[str, Any], *, settled: bool | None = None) -> tuple[str, str | None]:

@@ -128,23 +128,24 @@ def scenario_verdict(reading: str, scenario: str, rows: Sequence[dict[str, Any]]
 
 
 def robustness_verdict(reading: str, scenario: str, rows: Sequence[dict[str, Any]]) -> str:
-    """One sentence on Table V: who held on every plant, who varies least among them, who failed everywhere."""
+    """One sentence on Table V: who passed on every plant, who varies least among them, who failed where."""
     head = f"**{reading}, robustness on {scenario} (Table V)**: "
-    held = [r for r in rows if r.get("n_variants") and r.get("n_completed") == r.get("n_variants") and r.get("per_pct") is not None]
-    full = [r for r in held if not r.get("n_oscillating")]  # a controller chattering on some plant does not "vary least"
-    shaky = [r["controller"] for r in held if r.get("n_oscillating")]
-    none = [r["controller"] for r in rows if not r.get("n_completed")]
-    part = [f"{r['controller']} ({r['n_completed']}/{r['n_variants']})" for r in rows if r.get("n_completed") and r.get("n_completed") != r.get("n_variants")]
+
+    def n_passed(r: dict[str, Any]) -> int:  # data written before verdicts: completed without oscillation (cones were not counted)
+        v = r.get("n_passed")
+        return int(v) if v is not None and v == v else int(r.get("n_completed") or 0) - int(r.get("n_oscillating") or 0)
+
+    full = [r for r in rows if r.get("n_variants") and n_passed(r) == r.get("n_variants") and r.get("per_pct") is not None]
+    part = [f"{r['controller']} ({n_passed(r)}/{r['n_variants']})" for r in rows if n_passed(r) and n_passed(r) != r.get("n_variants")]
+    none = [r["controller"] for r in rows if not n_passed(r)]
     out = head
     if full:
         best = min(full, key=lambda r: r["per_pct"])
-        out += f"{best['controller']} varies least (Per {fmt(best['per_pct'], 3)} %) of the {len(full)} that completed on every plant"
-        out += " without oscillation" if shaky else ""
+        out += f"{best['controller']} varies least (Per {fmt(best['per_pct'], 3)} %) of the {len(full)} that passed on every plant"
     else:
-        out += "no controller completed on every plant" + (" without oscillation" if shaky else "")
-    extra = [f"{_names(xs)} {what}" for xs, what in ((shaky, "completed in a sustained steer oscillation on some plants"),
-                                                      (part, "completed on some plants"),
-                                                      (none, "completed on none (their Per is not shown as a bar)")) if xs]
+        out += "no controller passed on every plant"
+    extra = [f"{_names(xs)} {what}" for xs, what in ((part, "passed on some plants (a failed plant: not completed, a steer limit cycle or a cone hit)"),
+                                                      (none, "passed on none")) if xs]
     return out + (f"; {'; '.join(extra)}." if extra else ".")
 
 
@@ -187,7 +188,7 @@ def build_report(tables: ReproduceTables, *, title: str, figures: Sequence[tuple
     rep.heading("Table IV: fierce driving (double lane change at 120 km/h)")
     rep.table(tables.table4, SCENARIO_COLUMNS + ["cone_hits"])
     rep.heading("Table V: fluctuation of IWPEI (Per) over the robustness plants")
-    rep.table(tables.table5, ["reading", "scenario", "controller", "n_completed", "n_variants", "n_oscillating", "per_pct", "per_pct_paper", "iwpei_shared_min_pct", "iwpei_shared_max_pct"])
+    rep.table(tables.table5, ["reading", "scenario", "controller", "n_completed", "n_passed", "n_variants", "n_oscillating", "per_pct", "per_pct_paper", "iwpei_shared_min_pct", "iwpei_shared_max_pct"])
     rep.heading("The abstract's reductions (STA against each benchmark)")
     rep.para("The paper's figures are percentage-point differences (e.g. 87.1 - 46.6 = 40.5); ours are given as points and as relative reductions.")
     rep.table(tables.reductions, ["reading", "comparison", "subject", "sta_vs", "paper_points", "ours_points", "ours_relative_pct"])

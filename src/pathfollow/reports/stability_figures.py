@@ -4,7 +4,8 @@ Each cell is coloured by its verdict -- green (passed: completed, no sustained
 steer limit cycle, settled within the band within ``green_within_s``), amber
 (completed but failed: settled later or not at all, or in a limit cycle), red
 (did not complete: off-path, spun, diverged, error) -- and labelled with its
-settling time in s, "osc" (a steer limit cycle), "n.s." (not settled) or the status. Circle speeds
+settling time in s, "osc" (a steer limit cycle), "chat" (settled, but the steer chatters),
+"n.s." (not settled) or the status. Circle speeds
 beyond the friction limit are left blank.
 """
 
@@ -36,8 +37,8 @@ def _verdict(row: dict[str, Any]) -> int:
 def _label(row: dict[str, Any]) -> str:
     if row["status"] != "completed":
         return STATUS_SHORT.get(row["status"], str(row["status"]))
-    if row.get("verdict_reason") == "oscillation":
-        return "osc"
+    if row.get("verdict_reason") in ("oscillation", "chatter"):
+        return "osc" if row["verdict_reason"] == "oscillation" else "chat"
     return "n.s." if row["settle_time_s"] is None else f"{row['settle_time_s']:.1f}"
 
 

@@ -1,7 +1,8 @@
 """Figures of a sweep's results.parquet: a metric against each axis per controller, a heat map over two.
 
-Only completed runs enter the figures (the metrics of a run that left the road or spun
-describe a shorter run and would flatter it); how many runs failed at each point is printed
+Only runs that pass enter the figures (metrics/verdict.py: the metrics of a run that left the
+road or spun describe a shorter run and would flatter it, and a run in a steer limit cycle or
+through a cone is not one to plot as good); how many runs failed at each point is printed
 beside it. Against one axis, each controller's line is the mean of the metric over every
 other axis at that value, with the band from its minimum to its maximum (the spread the
 other axes cause). The heat map shows the mean over any further axes, one panel per
@@ -22,9 +23,8 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from pathfollow.errors import ValidationError  # noqa: E402
+from pathfollow.experiments.sweep_tables import FIXED_COLUMNS as FIXED  # noqa: E402 - the columns that are not axes
 from pathfollow.reports.figures import _color, _save  # noqa: E402
-
-FIXED = ("case_id", "metric", "value", "status", "controller", "case", "error", "wall_s")
 
 
 def load_results(sweep_dir: Path):
@@ -59,9 +59,10 @@ def _sorted_unique(series) -> list[Any]:
         return values
 
 
-def _completed_only(table):
+def _passing_only(table):
     table = table.copy()
-    table["failed"] = table["status"] != "completed"
+    # a table written before verdicts existed: completed runs, as then
+    table["failed"] = table["verdict"] != "pass" if "verdict" in table.columns else table["status"] != "completed"
     table.loc[table["failed"], "value"] = np.nan
     return table
 
@@ -84,7 +85,7 @@ def _against(table, metric: str, axis: str, path: Path) -> Path:
     ax.set_xlabel(axis)
     ax.set_ylabel(metric)
     others = [c for c in table.columns if c not in FIXED and c != axis]
-    ax.set_title(f"{metric} vs {axis}, completed runs" + (" (mean; band: min-max over the other axes)" if others else ""), fontsize=9)
+    ax.set_title(f"{metric} vs {axis}, passing runs" + (" (mean; band: min-max over the other axes)" if others else ""), fontsize=9)
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
     return _save(fig, path)
@@ -111,7 +112,7 @@ def _heat(table, metric: str, x: str, y: str, path: Path) -> Path:
         ax.set_yticks(range(len(ys)), [f"{v:g}" if isinstance(v, float) else str(v) for v in ys], fontsize=8)
         ax.set_xlabel(x)
         ax.set_ylabel(y)
-        ax.set_title(f"{controller}: {metric} (mean of completed runs)", fontsize=9)
+        ax.set_title(f"{controller}: {metric} (mean of passing runs)", fontsize=9)
         fig.colorbar(im, ax=ax)
     return _save(fig, path)
 
@@ -130,7 +131,7 @@ def plot_sweep(sweep_dir: Path, metric: str, *, x: str | None = None, y: str | N
             raise ValidationError(option, name, f"not an axis of this sweep; axes: {', '.join(axes)}")
     if y is not None and (x is None or x == y):
         raise ValidationError("--y", y, "a heat map needs --x and a different --y")
-    part = _completed_only(table[table["metric"] == metric])
+    part = _passing_only(table[table["metric"] == metric])
     out_dir = Path(out_dir) if out_dir is not None else Path(sweep_dir) / "figures"
     if y is not None:
         return [_heat(part, metric, x, y, out_dir / f"sweep_{_slug(metric)}_{_slug(x)}_x_{_slug(y)}.png")]
