@@ -8,7 +8,7 @@ import pytest
 from pathfollow.errors import ValidationError
 from pathfollow.scenarios.registry import describe_scenarios, get_scenario, scenario_names
 
-ALL = ["handling", "iso3888-1", "iso3888-2", "dlc-120", "circle", "slalom", "straight", "curvy"]
+ALL = ["handling", "iso3888-1", "iso3888-2", "dlc-120", "circle", "slalom", "straight", "curvy", "corner"]
 
 
 def test_registry_names_and_description():

@@ -1,4 +1,4 @@
-"""Simple scenarios: ``circle``, ``slalom``, ``straight`` and the MPC training path ``curvy``.
+"""Simple scenarios: ``circle``, ``slalom``, ``straight``, ``corner`` and the MPC training path ``curvy``.
 
 - circle: constant curvature 1/R at constant speed; one lap is a closed path,
   several laps an open path that winds over itself (projection searches a
@@ -7,6 +7,11 @@
   alternately on the right and left; the line is a C2 spline through points
   ``amplitude_m`` beside each cone, with straight lead-in and run-out.
 - straight: a straight line.
+- corner: a 90-degree (``angle_deg``) left corner of radius ``radius_m`` entered and left
+  through clothoids of ``transition_m`` each (curvature linear in s, so the steer ramps),
+  with a straight lead-in and run-out, at constant speed: the low-speed cells of
+  ``pathfollow certify``. The clothoids turn the car by transition/R together, so the
+  arc is angle*R - transition long (it must not be negative).
 - curvy: a training path that is neither the handling course nor a lane
   change: curvature is a fixed sum of five sinusoids (wavelengths 150-700 m,
   phases drawn from a seeded generator, so random-looking but reproducible),
@@ -60,6 +65,21 @@ def build_straight(length_m: float, speed_kmh: float) -> Scenario:
     return Scenario("straight", VERSION, f"straight {length_m:g} m at {speed_kmh:g} km/h", path, speed_kmh, {"length_m": length_m, "speed_kmh": speed_kmh}, False)
 
 
+def build_corner(radius_m: float, speed_kmh: float, transition_m: float, angle_deg: float, lead_in_m: float, run_out_m: float) -> Scenario:
+    kappa = 1.0 / radius_m
+    arc = math.radians(angle_deg) * radius_m - transition_m
+    if arc < 0.0:
+        raise ValidationError("corner.transition_m", transition_m, f"must be <= angle*radius ({math.radians(angle_deg) * radius_m:.3g} m): the two clothoids alone turn by transition/R")
+    lengths = np.array([0.0, lead_in_m, transition_m, arc, transition_m, run_out_m])
+    s = np.cumsum(lengths)
+    k = np.array([0.0, 0.0, kappa, kappa, 0.0, 0.0])
+    keep = np.r_[True, np.diff(s) > 0.0]  # a zero-length arc: the clothoids meet at the apex
+    path = ReferencePath.from_curvature(s[keep], k[keep], speed_kmh / 3.6, name="corner")
+    params = {"radius_m": radius_m, "speed_kmh": speed_kmh, "transition_m": transition_m, "angle_deg": angle_deg, "lead_in_m": lead_in_m,
+              "run_out_m": run_out_m, "lat_accel_mps2": (speed_kmh / 3.6) ** 2 * kappa}
+    return Scenario("corner", VERSION, f"{angle_deg:g} deg corner R = {radius_m:g} m with {transition_m:g} m clothoids at {speed_kmh:g} km/h", path, speed_kmh, params, False)
+
+
 CURVY_WAVELENGTHS = (700.0, 430.0, 290.0, 210.0, 150.0)  # m
 CURVY_KNOT_SPACING = 5.0  # m
 
@@ -104,6 +124,14 @@ BUILDERS = {
         ScenarioParam("length_m", 200.0, "m", "length", 1.0, 100000.0),
         ScenarioParam("speed_kmh", 80.0, "km/h", "constant speed", 1.0, 250.0),
     ), build_straight),
+    "corner": ScenarioBuilder("corner", VERSION, "a left corner (default 90 deg) entered and left through clothoids, at constant speed", (
+        ScenarioParam("radius_m", 10.0, "m", "radius of the constant-curvature arc", 2.0, 10000.0),
+        ScenarioParam("speed_kmh", 20.0, "km/h", "constant speed", 1.0, 250.0),
+        ScenarioParam("transition_m", 10.0, "m", "length of each clothoid (curvature 0 -> 1/R and back; > 0: a step in curvature is a step in steer)", 1.0, 1000.0),
+        ScenarioParam("angle_deg", 90.0, "deg", "total turn of the path", 1.0, 180.0),
+        ScenarioParam("lead_in_m", 30.0, "m", "straight before the corner", 1.0, 1000.0),
+        ScenarioParam("run_out_m", 50.0, "m", "straight after the corner", 1.0, 1000.0),
+    ), build_corner),
     "curvy": ScenarioBuilder("curvy", VERSION, "MPC training path: sum-of-sinusoids curvature, 60-90 km/h", (
         ScenarioParam("length_m", 3000.0, "m", "length", 500.0, 50000.0),
         ScenarioParam("max_curvature", 0.01, "1/m", "peak |curvature|", 0.0005, 0.05),

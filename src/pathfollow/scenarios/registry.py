@@ -23,6 +23,7 @@ SCENARIOS: Registry[ScenarioBuilder] = Registry("scenario", {
     "slalom": "pathfollow.scenarios.library:BUILDERS",
     "straight": "pathfollow.scenarios.library:BUILDERS",
     "curvy": "pathfollow.scenarios.library:BUILDERS",
+    "corner": "pathfollow.scenarios.library:BUILDERS",
 })
 
 
