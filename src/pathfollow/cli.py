@@ -17,7 +17,7 @@ from typing import Any, Sequence
 from pathfollow import __version__, cli_docs, cli_plots
 from pathfollow.cli_args import print_table as _print_table
 from pathfollow.cli_args import SPEC_EXCLUSIVE as _SPEC_EXCLUSIVE, assignments as _assignments, refuse_with_spec, finite_option as _finite, lanelet_ids as _lanelet_ids, parse_assignment as _parse_assignment
-from pathfollow.errors import OutputError, ValidationError
+from pathfollow.errors import ControllerError, OutputError, ValidationError
 from pathfollow.params import limits
 
 
@@ -280,6 +280,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"pathfollow: error: {exc}", file=sys.stderr)
         return 2
     except OutputError as exc:  # disk full, I/O error while writing results: one line
+        print(f"pathfollow: error: {exc}", file=sys.stderr)
+        return 1
+    except ControllerError as exc:  # a controller left compute by SystemExit: the run's error, one line
         print(f"pathfollow: error: {exc}", file=sys.stderr)
         return 1
     except MemoryError:  # no traceback: printing one can itself run out of memory

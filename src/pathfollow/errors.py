@@ -53,3 +53,17 @@ class OutputError(Exception):
 
     def __init__(self, message: str) -> None:
         super().__init__(message)
+
+
+class ControllerError(RuntimeError):
+    """A controller left ``compute`` by SystemExit (or another BaseException but KeyboardInterrupt):
+    the run's error, naming the controller, never a silent exit. ``run``: one line, exit 1; a batch:
+    that case's error row. Only the message is stored, so it pickles as any one-argument exception."""
+
+    def __init__(self, message: str) -> None:
+        super().__init__(message)
+
+    @classmethod
+    def raised(cls, controller: str, exc: BaseException) -> "ControllerError":
+        return cls(f"controller {controller!r} raised {type(exc).__name__}({', '.join(map(repr, exc.args))}) in compute; "
+                   "a controller must return a steer command (or raise an Exception)")

@@ -22,7 +22,9 @@ from typing import Any, NamedTuple, Sequence
 
 import numpy as np
 
+from pathfollow import interrupts
 from pathfollow.controllers.base import ControlContext, Controller, Measurement
+from pathfollow.errors import ControllerError
 from pathfollow.models.external import is_external
 from pathfollow.models.registry import get_model
 from pathfollow.params.vehicle import C_CLASS, VehicleParams
@@ -220,7 +222,8 @@ def simulate(
                 end, last, progress, wall = run_compiled(run, ends, (STOP_ZONE, STOP_SPEED, STALL_DISTANCE), controller, observer, use_true_beta, buffer)
                 status, message = _end_status(end, last, ends, progress)
             else:
-                status, message, wall = _loop(run, ends, controller, observer, tuple(faults), use_true_beta, buffer)
+                with interrupts.guard():  # Ctrl-C that a solver swallows (CasADi's IPOPT) still stops the run
+                    status, message, wall = _loop(run, ends, controller, observer, tuple(faults), use_true_beta, buffer)
             if run.external is not None and status == "diverged" and run.external.failure is not None:
                 status, message = run.external.failure
     finally:
@@ -276,6 +279,7 @@ def _loop(run: _Run, ends: _Ends, controller: Controller, observer, faults: tupl
     flush, chunk = buffer.flush, buffer.chunk
     new_tuple, n_measurement, perf, isfinite = tuple.__new__, K.N_MEASUREMENT, time.perf_counter_ns, math.isfinite
     compute, diagnostics, has_diag = controller.compute, controller.diagnostics, len(controller.diagnostic_names) > 0
+    pending = interrupts.PENDING
     progress = 0.0
     # no progress: STALL_DISTANCE along the path must be gained within stall_time, again and again
     stall_mark, stall_deadline = STALL_DISTANCE, float(obs[i_t]) + stall_time
@@ -294,8 +298,15 @@ def _loop(run: _Run, ends: _Ends, controller: Controller, observer, faults: tupl
             fields[i_beta] = beta_est
             m = new_tuple(Measurement, fields)
         t0 = perf()
-        cmd = compute(m)
+        try:
+            cmd = compute(m)
+        except (Exception, KeyboardInterrupt):
+            raise
+        except BaseException as exc:  # a plugin's SystemExit: the run's named error, never a silent exit 0
+            raise ControllerError.raised(getattr(controller, "name", type(controller).__name__), exc) from exc
         step_us = (perf() - t0) * 1e-3
+        if pending:  # SIGINT arrived and a C extension swallowed the KeyboardInterrupt
+            interrupts.check()
         if faults:
             for f in faults:
                 cmd = f.command(o[i_t], cmd, o[i_steer])

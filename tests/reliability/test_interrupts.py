@@ -1,0 +1,95 @@
+"""Issue 29 items 1 and 6: Ctrl-C stops any run (CasADi's IPOPT swallows it otherwise), and a
+controller's SystemExit (any BaseException but KeyboardInterrupt) is the run's named error."""
+
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+
+def _wait_for_staging(out, proc, limit=120.0):
+    """Until the run has started simulating (its staging directory exists)."""
+    t_end = time.monotonic() + limit
+    while time.monotonic() < t_end:
+        if out.exists() and any(p.name.startswith(".run-") for p in out.iterdir()):
+            return
+        if proc.poll() is not None:
+            raise AssertionError(f"the run ended before it was interrupted: {proc.communicate()}")
+        time.sleep(0.05)
+    raise AssertionError("the run never started")
+
+
+def test_sigint_stops_an_ipopt_run_within_two_seconds(tmp_path):
+    pytest.importorskip("casadi")
+    out = tmp_path / "ipopt"
+    proc = subprocess.Popen([sys.executable, "-m", "pathfollow.cli", "run", "--scenario", "dlc-120", "--controller", "mpc-ipopt",
+                             "--out", str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        _wait_for_staging(out, proc)
+        time.sleep(1.5)  # well inside the solves (the run takes about 9 s)
+        t0 = time.monotonic()
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=30)
+        took = time.monotonic() - t0
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert proc.returncode != 0, err
+    assert took < 2.0, f"{took:.2f} s from SIGINT to exit"
+    assert "interrupted" in err
+    metrics = out / "metrics.json"
+    assert not metrics.exists() or json.loads(metrics.read_text()).get("status") != "completed"
+
+
+_EXITING = '''
+import dataclasses
+import pathfollow as pf
+
+
+@dataclasses.dataclass(frozen=True)
+class ExitingParams(pf.Params):
+    kind = "exits-in-compute"
+    k: float = pf.param(1.0, "-", "unused")
+
+
+@pf.register_controller
+class Exiting(pf.Controller):
+    name = "exits-in-compute"
+    description = "raises SystemExit(0) in compute (issue 29 item 6)"
+    params_type = ExitingParams
+
+    def compute(self, m):
+        raise SystemExit(0)
+'''
+
+CASE = ["--scenario", "straight", "--controller", "exits-in-compute", "--speed-kmh", "60"]
+
+
+@pytest.mark.parametrize("command", [
+    ["run", *CASE],
+    ["sweep", *CASE, "--param", "controller.k=1,2", "--workers", "1"],
+    ["compare", "--scenario", "straight", "--controllers", "stanley,exits-in-compute", "--workers", "1"],
+])
+def test_system_exit_in_compute_is_the_runs_named_error(tmp_path, command):
+    plugin = tmp_path / "exiting.py"
+    plugin.write_text(_EXITING)
+    out = tmp_path / "out"
+    proc = subprocess.run([sys.executable, "-m", "pathfollow.cli", "--plugin", str(plugin), *command, "--out", str(out)],
+                          capture_output=True, text=True, timeout=120)
+    if command[0] == "run":  # exit 1, one line naming the controller, no result
+        assert proc.returncode == 1, proc.stderr
+        assert "exits-in-compute" in proc.stderr and "SystemExit" in proc.stderr and "Traceback" not in proc.stderr
+        assert not (out / "metrics.json").exists()
+        return
+    assert proc.returncode == 0, proc.stderr  # a batch: the case is an error row, the others are results
+    import pandas as pd
+
+    table = out / ("results.parquet" if command[0] == "sweep" else "table.csv")
+    frame = pd.read_parquet(table) if table.suffix == ".parquet" else pd.read_csv(table)
+    text = frame.to_csv()
+    assert "error" in text and "SystemExit" in text and "exits-in-compute" in text, text[:2000]
