@@ -26,6 +26,7 @@ from typing import Any, Callable, Sequence
 
 from pathfollow.experiments.case import Case, RunOutput, config_key, run_record
 from pathfollow.experiments.executor import INFRASTRUCTURE_ERRORS, iter_cases
+from pathfollow.experiments.sweep_records import record_problem, warn_rejected
 from pathfollow.experiments.sweep_tables import SCALAR_METRICS, write_tables
 
 TIMING_METRICS = ("step_time_median_us", "step_time_p99_us")  # wall-clock figures: differ between runs
@@ -115,12 +116,12 @@ def _commit(path: Path, record: dict[str, Any]) -> None:
         raise
 
 
-def _read(path: Path) -> dict[str, Any] | None:
+def _read(path: Path) -> Any:
+    """What ``path`` holds as JSON (None: absent, or cut short by a crash: not done); verified by the caller."""
     try:
-        record = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError):  # absent, or cut short by a crash: not done
+        return json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
         return None
-    return record if isinstance(record, dict) and "status" in record else None
 
 
 def _read_pack(out_dir: Path) -> dict[str, dict[str, Any]]:
@@ -132,7 +133,7 @@ def _read_pack(out_dir: Path) -> dict[str, dict[str, Any]]:
             records = [json.loads(line) for line in fh if line.strip()]
     except (OSError, ValueError, EOFError):
         return {}
-    return {r["key"]: r for r in records if isinstance(r, dict) and "key" in r and "status" in r}
+    return {r["key"]: r for r in records if isinstance(r, dict) and isinstance(r.get("key"), str)}  # verified by the caller
 
 
 def pack_records(out_dir: Path, records: dict[str, dict[str, Any]]) -> None:
@@ -185,10 +186,19 @@ def execute_sweep(out_dir: Path, cases: Sequence[Case], *, values: Sequence[dict
     done_dir = out_dir / "cases"
     records: dict[str, dict[str, Any]] = {}
     packed = _read_pack(out_dir)
+    metrics = tuple(SCALAR_METRICS)
+    rejected: list[tuple[str, str]] = []  # records that parse but are not their case's result: run again
     for key in unique:
-        record = packed.get(key) or _read(done_dir / f"{key}.json")
-        if record is not None:
-            records[key] = record
+        for where in (out_dir / PACK_NAME, done_dir / f"{key}.json"):
+            record = packed.get(key) if where.name == PACK_NAME else _read(where)
+            if record is None:
+                continue
+            problem = record_problem(record, key, metrics, extra_metrics)
+            if problem is None:
+                records[key] = record
+                break
+            rejected.append((str(where), problem))
+    warn_rejected(rejected)
     todo_keys = [k for k in unique if k not in records]
     todo = [unique[k] for k in todo_keys]
     if not validated:
@@ -228,7 +238,7 @@ def execute_sweep(out_dir: Path, cases: Sequence[Case], *, values: Sequence[dict
     for key in unique:  # errors of earlier runs that were not run again now (cannot happen unless interrupted)
         if key not in records and key in errored:
             record = _read(done_dir / f"{key}.error.json")
-            if record is not None:
+            if isinstance(record, dict) and "status" in record:
                 records[key] = record
     if preload.ident is not None:
         preload.join()
