@@ -220,6 +220,7 @@ def build_parser() -> argparse.ArgumentParser:
     cli_plots.add_commands(sub)  # plot, animate
     cli_docs.add_commands(sub)  # docs --check / --write
     __import__("pathfollow.cli_tune", fromlist=["add_commands"]).add_commands(sub, _print_table)
+    __import__("pathfollow.cli_certify", fromlist=["add_command"]).add_command(sub)  # certify
     return parser
 
 

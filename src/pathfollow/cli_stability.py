@@ -74,14 +74,18 @@ def add_command(sub, print_table: Callable, progress: Callable, workers: Callabl
         from pathfollow.experiments.gains_file import option_gains
 
         gains = option_gains(args.gains, names)
-        n = len({c.case.key() for c in stability_cells(names, grid, plant=args.plant, reading=args.reading, vehicle=vehicle, gains=gains)})
-        prog = progress(n, "cells")
-        try:
-            res = run_stability(Path(args.out), names, grid, plant=args.plant, reading=args.reading, vehicle=vehicle, workers=jobs, on_done=prog, gains=gains)
-            prog.stage(f"writing the heat maps to {Path(args.out) / 'figures'}")
-        finally:
-            prog.close()
-        figures = write_stability_figures(Path(args.out), res)
+        from pathfollow.experiments.folder_claim import claim_folder
+
+        keys = {c.case.key() for c in stability_cells(names, grid, plant=args.plant, reading=args.reading, vehicle=vehicle, gains=gains)}
+        with claim_folder(Path(args.out), "stability", keys):  # one plan per folder, one writer at a time
+            prog = progress(len(keys), "cells")
+            try:
+                res = run_stability(Path(args.out), names, grid, plant=args.plant, reading=args.reading, vehicle=vehicle, workers=jobs, on_done=prog,
+                                    gains=gains)
+                prog.stage(f"writing the heat maps to {Path(args.out) / 'figures'}")
+            finally:
+                prog.close()
+            figures = write_stability_figures(Path(args.out), res)
         print_table(res.summary, SUMMARY_PRINT)
         if res.dropped_circle_speeds_kmh:
             print(f"circle R = {grid.radius_m:g} m: speeds above {res.circle_speed_limit_kmh:.1f} km/h ({', '.join(f'{v:g}' for v in res.dropped_circle_speeds_kmh)}) "

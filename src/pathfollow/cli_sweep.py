@@ -91,17 +91,20 @@ def _backend(args: argparse.Namespace, workers: Callable) -> dict[str, Any]:
 
 def cmd_sweep(args: argparse.Namespace, case_from_args: Callable, workers: Callable, case_defaults: dict[str, Any]) -> int:
     from pathfollow import __version__
+    from pathfollow.experiments.folder_claim import claim_folder
     from pathfollow.experiments.sweep import execute_sweep
     from pathfollow.io import write_json
 
     points, plan = _points(args, case_from_args, case_defaults)  # every case is valid before the first one runs
     backend = _backend(args, workers)
     out = Path(args.out)
-    write_json(out / "sweep.json", {**plan, "n_cases": len(points), "version": __version__})
     prog = SweepProgress(len(points))
     resume = f"pathfollow {shlex.join(sys.argv[1:])}" if sys.argv[1:2] == ["sweep"] else f"the same sweep command with --out {out}"
     try:
-        report = execute_sweep(out, [p.case for p in points], values=[p.values for p in points], on_done=prog, on_start=prog.start, validated=True, **backend)
+        with claim_folder(out, "sweep", (p.case.key() for p in points)):  # one plan per folder, one writer at a time
+            write_json(out / "sweep.json", {**plan, "n_cases": len(points), "version": __version__})
+            report = execute_sweep(out, [p.case for p in points], values=[p.values for p in points], on_done=prog, on_start=prog.start, validated=True,
+                                   **backend)
     except KeyboardInterrupt:
         prog.stop()
         print(f"pathfollow: interrupted: {prog.done} case(s) finished in this run, kept with the earlier ones in {out / 'cases'}; resume with: {resume}", file=sys.stderr)

@@ -1,4 +1,4 @@
-"""Generated docs that cannot go stale: ``docs/reproduce-results.md`` and ``docs/fault-matrix.md``.
+"""Generated docs that cannot go stale: ``docs/reproduce-results.md``, ``docs/fault-matrix.md`` and ``docs/certify.md``.
 
 Each generated document is rendered from small committed result tables under
 ``docs/data/<document stem>/`` (CSV plus a ``meta.json``: the command, date, version
@@ -8,7 +8,8 @@ fails where the committed copy differs (a hand edit, or a renderer, note or verd
 that changed in the code); ``pathfollow docs --write`` rewrites them. New numbers
 come in with ``pathfollow docs --write --from-reproduce results/reproduce`` (after a
 full ``pathfollow reproduce``) and with ``pathfollow faults matrix --out
-docs/fault-matrix.md`` (which writes the data and the document). Running the
+docs/fault-matrix.md`` (which writes the data and the document), and with ``pathfollow docs
+--write --from-certify DIR`` after a ``pathfollow certify`` run. Running the
 experiments themselves is left to those commands: a test cannot afford them; the
 slow tests re-run a few cells and compare them with the committed numbers.
 """
@@ -102,9 +103,16 @@ def _footer(data: Path) -> str:
     return f"\n<!-- generated from docs/{rel} by `pathfollow docs --write`; `pathfollow docs --check` fails when this copy differs -->\n"
 
 
+def render_certify_doc(data: Path) -> str:
+    from pathfollow.reports.scorecard import render_certify_doc as render
+
+    return render(data)
+
+
 GENERATED: dict[str, Callable[[Path], str]] = {
     "reproduce-results.md": render_reproduce_doc,
     "fault-matrix.md": render_fault_matrix_doc,
+    "certify.md": render_certify_doc,
 }
 
 
