@@ -137,7 +137,9 @@ def cmd_faults(args: argparse.Namespace, h: CliHelpers) -> int:
         h.print_table(rows, ["fault", "parameter", "default", "unit", "meaning"])
         print("\nSI: the unit of the signal the fault acts on (rad, rad/s, m, m/s). Sentinels: sensor-noise std < 0 (default -1) means "
               "each signal's typical noise level times scale; mu-step length_m 1e9 means to the end of the path. "
-              "Give a fault as NAME or NAME:PARAM=VALUE,... (e.g. --fault sensor-noise:std=0.01,signal=yaw_rate)")
+              "Give a fault as NAME or NAME:PARAM=VALUE,... (e.g. --fault sensor-noise:std=0.01,signal=yaw_rate). "
+              "Each fault kind at most once per run: two of one kind do not compose (two delays would add, two mass steps act as one), "
+              "so a repeat is refused (exit 2); a sensor fault takes several signals as signal=a+b.")
         return 0
     from pathfollow.experiments.fault_matrix import fault_matrix, matrix_meta
     from pathfollow.reports.docs import write_fault_matrix_doc

@@ -509,3 +509,29 @@ def test_mu_step_and_mass_step_compose(plant, order):
             f.plant(t, s, p, act)
     assert p[module.P_MU] == pytest.approx(0.3), "mass-step re-packed the nominal friction over the mu patch"
     assert p[module.P_MASS] == pytest.approx(plant.vehicle.mass + 400)
+
+
+# ---- issue 29 item 4: the same fault kind twice is refused, never silently merged, summed or overwritten
+@pytest.mark.parametrize("pair", [("mass-step:delta_kg=300", "mass-step:delta_kg=300"), ("mu-step:friction=0.5", "mu-step:friction=0.3"),
+                                  ("delay:latency=0.02", "delay:latency=0.03"), ("sensor-noise", "sensor-noise:signal=yaw_rate")])
+def test_a_repeated_fault_kind_is_refused_naming_it(pair, capsys):
+    from pathfollow.cli import main
+
+    name = pair[0].split(":")[0]
+    rc = main(["run", "--scenario", "straight", "--controller", "stanley", "--speed-kmh", "60", "--fault", pair[0], "--fault", pair[1],
+               "--out", "/tmp/pathfollow-never-written"])
+    err = capsys.readouterr().err
+    assert rc == 2 and err.count("\n") == 1 and name in err and "twice" in err, err
+    import pathfollow as pf
+
+    with pytest.raises(ValidationError, match=f"{name}.*twice"):
+        pf.run(scenario="straight", controller="stanley", faults=list(pair))
+    with pytest.raises(ValidationError, match="twice"):  # the simulator's own API too
+        simulate(straight(50.0), make_controller("stanley"), LIN, SimConfig(), faults=[parse_fault(pair[0]), parse_fault(pair[1])])
+
+
+def test_distinct_fault_kinds_still_combine():
+    import pathfollow as pf
+
+    r = pf.run(scenario="straight", controller="stanley", faults=["delay:latency=0.02", "mass-step:delta_kg=100"])
+    assert r.status == "completed"

@@ -115,9 +115,10 @@ class PathFollowEnv(gym.Env):
     def _make_faults(c) -> tuple:
         if not c.faults:
             return ()
+        from pathfollow.sim.fault_base import distinct_faults
         from pathfollow.sim.faults import parse_fault
 
-        faults = tuple(parse_fault(spec) for spec in c.faults)
+        faults = distinct_faults([parse_fault(spec) for spec in c.faults])
         for fault in faults:
             fault.check_plant(c.vehicle)
         return faults

@@ -297,9 +297,10 @@ def resolve(case: Case) -> ResolvedCase:
             observer = None
     faults: tuple[Any, ...] = ()
     if case.faults:
+        from pathfollow.sim.fault_base import distinct_faults
         from pathfollow.sim.faults import parse_fault
 
-        faults = tuple(parse_fault(spec) for spec in case.faults)
+        faults = distinct_faults([parse_fault(spec) for spec in case.faults])  # a kind once: two do not compose
         for fault in faults:
             fault.check_plant(case.vehicle)
         if getattr(model, "external", False):

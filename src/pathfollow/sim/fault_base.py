@@ -43,3 +43,20 @@ class Fault:
 
     def plant(self, t: float, s: float, p: np.ndarray, actuator: list[float]) -> None:
         """Mutate plant parameters ``p`` or actuator limits [max_angle, max_rate, tau] in place."""
+
+
+def distinct_faults(faults: Sequence["Fault"]) -> tuple["Fault", ...]:
+    """``faults``, refused if a kind comes twice (issue 29 item 4).
+
+    Two faults of one kind do not compose into anything defined: two ``delay`` latencies
+    added, two ``mass-step`` acted as one, the last ``mu-step`` won. A kind is given once;
+    a sensor fault takes several signals joined by ``+`` instead."""
+    from pathfollow.errors import ValidationError
+
+    seen: set[str] = set()
+    for f in faults:
+        if f.name in seen:
+            raise ValidationError("--fault", f.name, f"given twice: two {f.name} faults do not compose into one; give each fault kind once "
+                                                     "(a sensor fault takes several signals as signal=a+b)")
+        seen.add(f.name)
+    return tuple(faults)

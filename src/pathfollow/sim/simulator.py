@@ -30,7 +30,7 @@ from pathfollow.models.registry import get_model
 from pathfollow.params.vehicle import C_CLASS, VehicleParams
 from pathfollow.sim import kernel as K
 from pathfollow.sim.config import SimConfig
-from pathfollow.sim.fault_base import Fault
+from pathfollow.sim.fault_base import Fault, distinct_faults
 from pathfollow.sim.plant import PlantSetup  # noqa: F401 - part of this module's API
 from pathfollow.sim.trace_buffer import TRACE_CHUNK, TRACE_COLUMNS, TraceBuffer as _TraceBuffer  # noqa: F401 - part of this module's API
 
@@ -263,7 +263,7 @@ def _check_arguments(path, controller, plant, config, observer, nominal_vehicle,
         raise ValidationError("keep_columns", keep_columns, "must be a list of column names")
     if not isinstance(plant.vehicle, VehicleParams) or not isinstance(plant.model, str):
         raise ValidationError("plant", plant, "needs a model name and a VehicleParams")
-    return tuple(faults)
+    return distinct_faults(faults)
 
 
 def _loop(run: _Run, ends: _Ends, controller: Controller, observer, faults: tuple, use_true_beta: bool, buffer: _TraceBuffer):
