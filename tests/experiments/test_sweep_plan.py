@@ -140,3 +140,23 @@ def test_zip_and_random_modes():
     assert all(type(p.case.sim.seed) is int for p in ranged)
     with pytest.raises(ValidationError, match="random"):
         _plan({"plant.friction": {"low": 0.5, "high": 1.0}}).points()
+
+
+@pytest.mark.parametrize("axes", [
+    '"plant.mass" = [1270, 1470]\nplant.mass = [1670]',  # a quoted name and a TOML dotted key: one axis twice
+    'plant.mass = [1670]\n"plant.mass" = [1270, 1470]',
+    '"fault.delay.latency" = [0.01]\nfault.delay.latency = [0.02]',
+    '"plant.mass" = [1270]\n[axes.plant]\nmass = [1670]',  # and as a sub-table
+])
+def test_an_axis_given_twice_under_two_spellings_is_exit_2(tmp_path, capsys, axes):
+    """Issue 29 item 5: the two spellings made one nested and one flat entry, and the flat one was
+    silently replaced (one case ran)."""
+    from pathfollow.cli import main
+
+    plan = tmp_path / "plan.toml"
+    plan.write_text(f'[base]\nscenario = "straight"\ncontroller = "stanley"\nfaults = ["delay"]\n[axes]\n{axes}\n')
+    with pytest.raises(ValidationError, match="given twice"):
+        load_plan(plan)
+    assert main(["sweep", str(plan), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "twice" in err and not (tmp_path / "out").exists(), err

@@ -59,12 +59,12 @@ def _flatten(table: dict[str, Any], prefix: str, source: str) -> dict[str, Any]:
     out: dict[str, Any] = {}
     for key, value in table.items():
         name = f"{prefix}{key}"
-        if isinstance(value, dict) and not _is_range(value):
-            out.update(_flatten(value, f"{name}.", source))
-        else:
-            if name in out:
-                raise ValidationError(f"{source}: axes.{name}", value, "axis given twice")
-            out[name] = value
+        # a nested table's names meet the flat ones here: both spellings of one axis are an error, not the last one kept
+        nested = _flatten(value, f"{name}.", source) if isinstance(value, dict) and not _is_range(value) else {name: value}
+        for leaf, leaf_value in nested.items():
+            if leaf in out:
+                raise ValidationError(f"{source}: axes.{leaf}", leaf_value, "axis given twice (as \"a.b\" and as a dotted key or table a.b?)")
+            out[leaf] = leaf_value
     return out
 
 
