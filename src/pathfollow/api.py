@@ -244,7 +244,8 @@ def sweep(axes: Mapping[str, Sequence[Any]], scenario: str | None = None, contro
           out: str | Path | None = None, **case: Any):
     """A case over axes by dotted name (``{"plant.mass": [1270, 1470], "controller.k1": [2, 4.5]}``).
 
-    Returns a DataFrame, one row per case (its axis values, status and the sweep's metrics);
+    Returns a DataFrame, one row per case (its axis values, status, the sweep's metrics, ``verdict`` and
+    ``verdict_reason``): ``results.csv``'s long rows pivoted on ``metric``;
     ``out`` keeps every finished case there (resumable, as ``pathfollow sweep``), else a temporary folder.
     """
     import tempfile
@@ -266,6 +267,9 @@ def sweep(axes: Mapping[str, Sequence[Any]], scenario: str | None = None, contro
         rows = run_sweep(Path(out) if out is not None else Path(tmp), cases, workers=_workers(workers))
     tidy = pd.DataFrame(rows)
     wide = tidy.pivot_table(index=["case", "key"], columns="metric", values="value", aggfunc="first", sort=False).reset_index()
+    for name in dict.fromkeys(tidy["metric"]):  # a metric None for every case (verdict_reason when all pass) stays a column
+        if name not in wide.columns:
+            wide[name] = None
     wide.columns.name = None
     order = {c.key(): i for i, c in enumerate(cases)}
     wide = wide.sort_values("key", key=lambda k: k.map(order)).reset_index(drop=True)

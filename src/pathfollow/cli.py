@@ -185,9 +185,12 @@ def cmd_run(args: argparse.Namespace) -> int:
     output = run_to_dir(resolved, Path(args.out))  # the trace streams to disk: memory stays flat
     from pathfollow.metrics.registry import view
 
+    from pathfollow.metrics.verdict import label
+
     m = output.metrics
     columns = ["controller", *view("run")]
-    _print_table([{**{k: m.get(k) for k in columns}, "controller": case.controller}], columns)
+    # the verdict as a person reads it: pass, or fail (cones: 3), fail (oscillation), fail (off-path)
+    _print_table([{**{k: m.get(k) for k in columns}, "controller": case.controller, "verdict": label(m)}], columns)
     if m.get("message"):
         print(m["message"])
     from pathfollow.cli_progress import finished

@@ -31,19 +31,19 @@ def docs_copy(tmp_path):
 
 def test_a_hand_edit_or_changed_data_is_caught_and_write_repairs_it(docs_copy, capsys):
     doc = docs_copy / "fault-matrix.md"
-    doc.write_text(doc.read_text().replace("completed / ", "completed /  ", 1))  # a hand edit
+    doc.write_text(doc.read_text().replace("pass / ", "pass /  ", 1))  # a hand edit
     assert main(["docs", "--docs", str(docs_copy)]) == 1
     err = capsys.readouterr().err
     assert "stale:" in err and "fault-matrix.md" in err and "reproduce-results.md" not in err
     rows = pd.read_csv(docs_copy / "data" / "fault-matrix" / "rows.csv")
     assert main(["docs", "--write", "--docs", str(docs_copy)]) == 0 and main(["docs", "--check", "--docs", str(docs_copy)]) == 0
     # new numbers in the data: the committed document is now stale, and the cell shows the new number in percent
-    rows.loc[(rows.controller == "sta-rate") & (rows.fault == "none"), "iwpei"] = 0.123456
+    rows.loc[(rows.controller == "sta-rate") & (rows.fault == "none"), "iwpei_pct"] = 12.3456
     rows.to_csv(docs_copy / "data" / "fault-matrix" / "rows.csv", index=False)
     assert main(["docs", "--docs", str(docs_copy)]) == 1
     assert main(["docs", "--write", "--docs", str(docs_copy)]) == 0
     line = next(ln for ln in doc.read_text().splitlines() if ln.startswith("| sta-rate |"))
-    assert line.split(" | ")[1] == "completed / 12.3 %"
+    assert line.split(" | ")[1] == "pass / 12.3 %"
 
 
 def test_reproduce_document_opens_with_the_verdict_of_its_tables(docs_copy):
@@ -55,8 +55,9 @@ def test_reproduce_document_opens_with_the_verdict_of_its_tables(docs_copy):
     first = text.split("## Verdict", 1)[1].split("\n## ", 1)[0]
     assert [ln[2:] for ln in first.splitlines() if ln.startswith("- ")] == verdict(tables)
     t3 = pd.read_csv(docs_copy / "data" / "reproduce-results" / "table3.csv")
-    eq14 = t3[(t3.reading == "eq14") & (t3.status == "completed") & (t3.oscillation != True)]  # noqa: E712
-    assert f"{eq14.sort_values('iwpei_shared_pct').iloc[0].controller} is best" in verdict(tables)[0]
+    passed = t3[(t3.reading == "eq14") & (t3.status == "completed") & (t3.oscillation != True)]  # noqa: E712 - handling has no cones
+    assert (passed.verdict == "pass").all() and (t3[(t3.reading == "eq14") & (t3.verdict == "pass")].index == passed.index).all()
+    assert f"{passed.sort_values('iwpei_pct').iloc[0].controller} is best" in verdict(tables)[0]
 
 
 def test_docs_input_errors_exit_2(tmp_path):
@@ -80,9 +81,11 @@ def test_committed_numbers_are_what_the_code_computes_now():
         m = renormalise(run_case(case).metrics, meta["iwpei_norm_error"], meta["iwpei_norm_steer"])
         want = rows.loc[(case.controller, case.faults[0] if case.faults else "none")]
         assert m["status"] == want.status and m["iwpei_shared_pct"] == pytest.approx(want.iwpei_shared_pct, rel=1e-7), case.label
+        assert m["verdict"] == want.verdict and m["iwpei_pct"] == pytest.approx(want.iwpei_pct, rel=1e-7), case.label
     t4 = pd.read_csv(data / "reproduce-results" / "table4.csv")
     want = t4[(t4.reading == "eq14") & (t4.controller == "sta-rate")].iloc[0]
     o = run_case(_reading_case("eq14", scenario="dlc-120", controller="sta-rate"))
     m = renormalise(o.metrics, want.iwpei_norm_error, want.iwpei_norm_steer)
     assert m["status"] == want.status and m["iwpei_shared_pct"] == pytest.approx(want.iwpei_shared_pct, rel=1e-7)
+    assert m["verdict"] == want.verdict and m["iwpei_pct"] == pytest.approx(want.iwpei_pct, rel=1e-7)
     assert m["max_abs_lateral_error_m"] == pytest.approx(want.max_abs_lateral_error_m, rel=1e-7)

@@ -22,7 +22,8 @@ from typing import Any, Callable, Sequence
 from pathfollow.errors import ValidationError
 from pathfollow.reports.table_files import read_meta as _meta, read_rows as _read_rows, write_rows as _write_rows
 
-FAULT_MATRIX_COLUMNS = ("controller", "fault", "status", "iwpei", "iwpei_shared_pct", "max_abs_lateral_error_m", "crashed", "error", "message", "sim_time_s")
+FAULT_MATRIX_COLUMNS = ("controller", "fault", "status", "verdict", "verdict_reason", "iwpei_pct", "iwpei", "iwpei_shared_pct", "max_abs_lateral_error_m",
+                        "oscillation", "cone_hits", "crashed", "error", "message", "sim_time_s")
 
 
 def data_dir_for(doc: Path) -> Path:

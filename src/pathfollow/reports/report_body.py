@@ -214,8 +214,9 @@ def build_report(tables: ReproduceTables, *, title: str, figures: Sequence[tuple
 def _stability(rep: Report, tables: ReproduceTables, figures: Sequence[tuple[Path, str]], rel_to: Path | None) -> None:
     s = tables.stability
     rep.heading(f"Stability maps ({s.get('plant')}, reading {s.get('reading')})")
-    rep.para(f"Green: the cell passes: the run completed, its steer is in no sustained limit cycle, and |e| <= {100 * s['band_m']:g} cm from some "
-             f"t <= {s['green_within_s']:g} s to the end ({s['duration_s']:g} s). "
+    rep.para(f"Green: the cell passes: the run completed, its steer is in no sustained limit cycle, |e| <= {100 * s['band_m']:g} cm from some "
+             f"t <= {s['green_within_s']:g} s to the end ({s['duration_s']:g} s), and its steer holds still once settled (no chatter: at most "
+             "1 deg/s of steer travel over the hold window). "
              f"Target: |offset| <= 1 m or |heading| <= 5 deg at 30-120 km/h. Circle R = {s['radius_m']:g} m up to {s['circle_speed_limit_kmh']:.0f} km/h "
              f"({s['friction_margin']:g}*mu*g). Cells: stability/stability.csv.")
     rep.table(tables.stability_summary, ["controller", "grid", "road", "n_cells", "n_green", "green_share", "green_share_target"])
