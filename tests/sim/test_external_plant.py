@@ -100,8 +100,11 @@ def test_rk4_order_on_the_python_path(kinematic):
     errors = []
     for dt in (0.01, 0.005):
         cfg = SimConfig(plant_dt=dt, control_dt=0.01, duration=2.0, max_lateral_error=1e6, max_sideslip=1.0)
-        # a rate limit this large applies the angle within the first plant step: the exact path is a circle
-        plant = PlantSetup(model=name, vehicle=VehicleParams(max_steer_rate=1e3))
+        # a rate limit this large applies the angle within the first plant step: the exact path is a circle.
+        # 1000 rad/s is outside the physical range (issue 29: 1000 deg/s at most), set past the check on purpose
+        vehicle = VehicleParams()
+        object.__setattr__(vehicle, "max_steer_rate", 1e3)
+        plant = PlantSetup(model=name, vehicle=vehicle)
         r = simulate(_straight(20.0), ConstantSteer(ConstantSteerParams(steer=steer)), plant, cfg)
         radius = WHEELBASE / math.tan(steer)
         yaw = 20.0 * r["t"][-1] / radius

@@ -56,6 +56,23 @@ def in_range(low: float, high: float, *, low_open: bool = False, high_open: bool
     return check
 
 
+def plausible(low: float, high: float, unit: str, reason: str, mixup: Callable[[float], str] | None = None, *,
+              low_open: bool = False, high_open: bool = False) -> Check:
+    """:func:`in_range` for a physical field: outside it, the error says first which unit mix-up the
+    value looks like (``mixup(value)``, e.g. "25 rad/s is 1432 deg/s: give rad/s"), then the range."""
+
+    def check(name: str, value: Any) -> float:
+        if not _is_real(value):
+            raise ValidationError(name, value, "must be a finite number")
+        if not ((value > low if low_open else value >= low) and (value < high if high_open else value <= high)):
+            hint = mixup(float(value)) if mixup is not None else ""
+            span = f"{'(' if low_open else '['}{low:.4g}, {high:.4g}{')' if high_open else ']'} {unit}"
+            raise ValidationError(name, value, f"{hint + '; ' if hint else ''}must be in {span} ({reason})")
+        return float(value)
+
+    return check
+
+
 def integer_at_least(low: int) -> Check:
     """An integer (not a bool) >= ``low``; returns it unchanged (an int)."""
 

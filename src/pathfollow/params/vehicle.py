@@ -11,7 +11,8 @@ import dataclasses
 import math
 
 from pathfollow.errors import ValidationError, unknown_name
-from pathfollow.params.base import Params, in_range, non_negative, param, positive
+from pathfollow.params import limits as L
+from pathfollow.params.base import Params, in_range, non_negative, param, plausible, positive
 
 _DEG = math.pi / 180.0
 
@@ -21,7 +22,7 @@ class VehicleParams(Params):
     kind = "vehicle"
 
     # --- Table I (design model) ---
-    mass: float = param(1270.0, "kg", "total vehicle mass", positive)
+    mass: float = param(1270.0, "kg", "total vehicle mass", plausible(*L.MASS_RANGE, "kg", L.MASS_REASON, L.mass_mixup))
     yaw_inertia: float = param(1536.7, "kg m^2", "yaw moment of inertia about the CG", positive)
     cg_to_front_axle: float = param(1.015, "m", "distance CG to front axle (lf)", positive)
     cg_to_rear_axle: float = param(1.895, "m", "distance CG to rear axle (lr)", positive)
@@ -45,9 +46,12 @@ class VehicleParams(Params):
     length: float = param(4.26, "m", "overall body length", positive)
     front_overhang: float = param(0.90, "m", "front bumper ahead of the front axle", non_negative)
     # --- steering (eq. 14) ---
-    max_steer_angle: float = param(20.0 * _DEG, "rad", "road-wheel steer angle limit (eq. 14)", positive)
-    max_steer_rate: float = param(25.0 * _DEG, "rad/s", "road-wheel steer rate limit (eq. 14)", positive)
-    steering_time_constant: float = param(0.0, "s", "first-order steering actuator lag (0 = none, as eq. 14 alone; 0.03 s is typical of an electric power-steering position loop)", non_negative)
+    max_steer_angle: float = param(20.0 * _DEG, "rad", "road-wheel steer angle limit (eq. 14)",
+                                   plausible(0.0, L.MAX_STEER_ANGLE, "rad", "below 90 deg", L.angle_mixup, low_open=True, high_open=True))
+    max_steer_rate: float = param(25.0 * _DEG, "rad/s", "road-wheel steer rate limit (eq. 14)",
+                                  plausible(0.0, L.MAX_STEER_RATE, "rad/s", "1000 deg/s at most: the no-rate-limit reading", L.rate_mixup, low_open=True))
+    steering_time_constant: float = param(0.0, "s", "first-order steering actuator lag (0 = none, as eq. 14 alone; 0.03 s is typical of an electric power-steering position loop)",
+                                          plausible(0.0, L.LAG_MAX, "s", L.LAG_REASON, L.seconds_mixup))
 
     def validate(self) -> None:
         if self.max_steer_angle >= math.pi / 2:

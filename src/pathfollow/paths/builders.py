@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from pathfollow.errors import ValidationError
-from pathfollow.params.limits import MAX_SPEED_KMH, speed_kmh_text
+from pathfollow.params.limits import MAX_SPEED_KMH, MIN_PATH_LENGTH, speed_kmh_text
 
 MAX_TURN_PER_WAYPOINT = math.radians(120.0)  # a sharper corner is a cusp or reversal
 MAX_PATH_LENGTH = 200_000.0  # m: 200 km of samples at 0.1 m is 2e6 points
@@ -282,6 +282,9 @@ def _read_columns(path: Path) -> dict[str, np.ndarray]:
     if not rows:
         raise ValidationError("path", str(path), "file is empty")
     header = [h.strip().lower() for h in rows[0]]
+    repeated = sorted({h for h in header if h and header.count(h) > 1})
+    if repeated:  # which of two x columns is meant? refused, not the first one taken
+        raise ValidationError(f"{path.name}: columns", header, f"{', '.join(map(repr, repeated))} given twice; name each column once")
     for col in ("x", "y"):
         if col not in header:
             raise ValidationError(f"{path.name}: column {col!r}", header, "missing; need columns x, y and optionally v_mps (m/s) or v_kmh (km/h)")
@@ -333,6 +336,9 @@ def load_waypoints_csv(cls, filename, speed_kmh=None, *, closed=None, ds: float)
     else:
         raise ValidationError("speed", None, f"{path.name} has no speed column (v_mps or v_kmh): give --speed-kmh")
     x, y = data["x"], data["y"]
+    length = float(np.sum(np.hypot(np.diff(x), np.diff(y))))
+    if x.size >= 2 and not length >= MIN_PATH_LENGTH:  # points a micrometre apart "completed" after one sample
+        raise ValidationError(f"{path.name}: path length", f"{length:.3g} m", f"must be at least {MIN_PATH_LENGTH:g} m (x and y are in metres)")
     if all(c in data for c in FRAME_COLUMNS) and x.size > 2:
         s = data["s"]
         step = np.diff(s)

@@ -19,7 +19,8 @@ import numpy as np
 
 from pathfollow.controllers.base import Measurement
 from pathfollow.errors import ValidationError, unknown_name
-from pathfollow.params.base import Params, finite, in_range, non_negative, param, positive
+from pathfollow.params import limits as L
+from pathfollow.params.base import Params, finite, in_range, non_negative, param, plausible, positive
 from pathfollow.registry import Registry
 from pathfollow.sim.fault_base import Fault
 
@@ -115,7 +116,7 @@ class SensorBias(Fault):
 @dataclasses.dataclass(frozen=True)
 class DelayParams(Params):
     kind = "delay"
-    latency: float = param(0.05, "s", "measurement latency (rounded to whole control periods)", non_negative)
+    latency: float = param(0.05, "s", "measurement latency (rounded to whole control periods)", plausible(0.0, L.LAG_MAX, "s", L.LAG_REASON, L.seconds_mixup))
 
 
 class Delay(Fault):
@@ -158,7 +159,7 @@ class Dropout(Fault):
 @dataclasses.dataclass(frozen=True)
 class ActuatorLagParams(Params):
     kind = "actuator-lag"
-    time_constant: float = param(0.1, "s", "first-order steering lag", positive)
+    time_constant: float = param(0.1, "s", "first-order steering lag", plausible(0.0, L.LAG_MAX, "s", L.LAG_REASON, L.seconds_mixup, low_open=True))
     start: float = param(0.0, "s", "time the lag appears", non_negative)
 
 
@@ -270,9 +271,9 @@ class MassStep(_Repack):
 
     def check_plant(self, vehicle) -> None:
         """Checked with the case, before any run starts."""
-        mass = vehicle.mass + self.params.delta_kg
-        if mass <= 0:
-            raise ValidationError("mass-step.delta_kg", self.params.delta_kg, f"leaves a mass of {mass} kg; must stay > 0")
+        mass = vehicle.mass + self.params.delta_kg  # the mass after the step is a car's too (issue 29)
+        if not L.MASS_RANGE[0] <= mass <= L.MASS_RANGE[1]:
+            raise ValidationError("mass-step.delta_kg", self.params.delta_kg, f"leaves a mass of {mass:g} kg; must stay in [{L.MASS_RANGE[0]:g}, {L.MASS_RANGE[1]:g}] kg")
 
     def _changed_params(self, plant):
         self.check_plant(plant.vehicle)
