@@ -111,3 +111,23 @@ def test_sorted_stats_are_numpys_median_p99_and_max_bit_for_bit():
         if k % 7 == 0:
             values = np.round(values)  # ties
         assert sorted_stats(values) == (float(np.median(values)), float(np.percentile(values, 99)), float(np.max(values)))
+
+
+def test_the_first_control_sample_is_warm_up_not_compute_time():
+    """Issue 29 item 8: the first call compiles (sta-rate's cold first step was 11.6 s of an otherwise
+    ~us run): step-time statistics are over samples 2..N, in memory and in the streaming fold alike."""
+    from pathfollow.metrics.streaming import StreamingMetrics
+
+    cols = _trace()
+    cols["step_time_us"] = np.where(np.arange(1001) == 0, 11.6e6, 50.0)
+    m = compute_metrics(cols, vehicle=C_CLASS, control_dt=0.01)
+    assert m["step_time_total_ms"] == pytest.approx(1000 * 50.0 / 1000.0)  # 1000 samples of 50 us, not 11.65 s
+    assert m["step_time_max_us"] == 50.0 and m["samples_over_control_period"] == 0 and m["step_time_median_us"] == 50.0
+    fold = StreamingMetrics(vehicle=C_CLASS, control_dt=0.01)
+    for start in range(0, 1001, 300):  # chunk boundaries: the first sample of a later chunk is no warm-up
+        fold.update({k: v[start:start + 300] for k, v in cols.items()})
+    streamed = fold.result()
+    for name in ("step_time_total_ms", "step_time_max_us", "step_time_median_us", "step_time_p99_us", "samples_over_control_period"):
+        assert streamed[name] == pytest.approx(m[name], rel=1e-12), name
+    one = compute_metrics({k: v[:1] for k, v in cols.items()}, vehicle=C_CLASS, control_dt=0.01)
+    assert one["step_time_total_ms"] == 0.0 and one["step_time_median_us"] is None  # a one-sample run has only its warm-up

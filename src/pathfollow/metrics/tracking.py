@@ -6,7 +6,8 @@ sum |delta_{k+1} - delta_k| / T. A sample is "at the angle limit" when
 |delta| >= (1 - tol)*delta_max, an interval "at the rate limit" when
 |delta_{k+1} - delta_k|/dt >= (1 - tol)*rate_max; shares are fractions of
 samples and of intervals respectively. Step-time statistics are over the
-controller's measured step times (``step_time_us``), non-finite ones skipped.
+controller's measured step times (``step_time_us``) after the first sample (its warm-up:
+compilation, cold caches), non-finite ones skipped.
 """
 
 from __future__ import annotations
@@ -83,9 +84,13 @@ def sorted_stats(values: np.ndarray) -> tuple[float, float, float]:
     return median, p99, float(a[-1])
 
 
+WARMUP_SAMPLES = 1  # the first control sample compiles and warms caches (sta-rate cold: 11.6 s); not compute time
+
+
 def step_time_stats(step_time_us, control_dt: float) -> dict[str, float | int | None]:
-    """Median, p99, max (us), total (ms), count, and samples slower than the control period."""
-    st = np.asarray(step_time_us, dtype=float)
+    """Median, p99, max (us), total (ms), count, and samples slower than the control period, over
+    the samples after the first :data:`WARMUP_SAMPLES` (warm-up is not compute time)."""
+    st = np.asarray(step_time_us, dtype=float)[WARMUP_SAMPLES:]
     st = st[np.isfinite(st)]
     if st.size == 0:
         return {"step_time_median_us": None, "step_time_p99_us": None, "step_time_max_us": None, "step_time_total_ms": 0.0, "step_count": 0, "samples_over_control_period": 0}

@@ -194,7 +194,7 @@ def build_report(tables: ReproduceTables, *, title: str, figures: Sequence[tuple
     rep.table(tables.reductions, ["reading", "comparison", "subject", "sta_vs", "paper_points", "ours_points", "ours_relative_pct"])
     rep.heading("Computation time")
     rep.para("Each run's total controller compute time in ms beside the paper's column (also ms; the paper does not say whether per run or per step), "
-             "then the per-step median, p99 and max on this machine in us.")
+             "then the per-step median, p99 and max on this machine in us; every figure leaves out the first control sample (its warm-up: compilation, cold caches).")
     rep.table(tables.timing, ["reading", "scenario", "controller", "total_ms", "paper_ms", "median_us", "p99_us", "max_us", "ratio_to_sta"])
     for heading, items in figures:
         rep.heading(heading)
