@@ -247,7 +247,10 @@ def _check_out(args: argparse.Namespace) -> None:
     from pathfollow.outputs import check_output_dir, check_output_file
 
     if getattr(args, "out", None) is not None:  # None: an optional --out not given (its default is decided later)
-        (check_output_file if getattr(args, "out_kind", "dir") == "file" else check_output_dir)("--out", args.out)
+        if getattr(args, "out_kind", "dir") == "file":  # an earlier output of the command's kind is replaced
+            check_output_file("--out", args.out, getattr(args, "out_suffixes", None))
+        else:
+            check_output_dir("--out", args.out)
 
 
 _OUT_OF_MEMORY = b"pathfollow: internal error: out of memory (MemoryError); give the run more memory or a shorter path\n"

@@ -19,7 +19,7 @@ def add_commands(sub, parse_assignment) -> None:
     q.add_argument("--speed-kmh", type=float, help="constant speed of the carried path (km/h)")
     q.add_argument("--control-dt", type=float, default=0.01, help="controller sample period (s): the FMU's default step size")
     q.add_argument("--reading", default="eq14", help="reading of the paper's set-up for the nominal car (eq14, no-rate-limit, matched-tyres)")
-    q.set_defaults(func=lambda args: cmd_fmu_export(args, parse_assignment))
+    q.set_defaults(func=lambda args: cmd_fmu_export(args, parse_assignment), out_kind="file", out_suffixes=(".fmu",))
 
 
 def cmd_fmu_export(args: argparse.Namespace, parse_assignment) -> int:

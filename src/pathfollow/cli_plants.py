@@ -57,4 +57,4 @@ def add_commands(sub) -> None:
     p.add_argument("--mu", type=float, help="road friction coefficient (default 0.85)")
     p.add_argument("--tire", default="A", help="tyre preset A (default) or B")
     p.add_argument("--internal-step", type=float, default=0.001, help="the FMU's RK4 step (s); the run's --plant-dt reproduces the native plant")
-    p.set_defaults(func=cmd_plant_fmu)
+    p.set_defaults(func=cmd_plant_fmu, out_kind="file", out_suffixes=(".fmu",))

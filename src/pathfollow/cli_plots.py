@@ -5,6 +5,9 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+# matplotlib's formats by suffix (not imported to check an option)
+IMAGE_SUFFIXES = (".png", ".svg", ".pdf", ".svgz", ".jpg", ".jpeg", ".tif", ".tiff", ".webp", ".eps", ".ps", ".pgf", ".raw", ".rgba")
+
 
 def cmd_plot(args: argparse.Namespace) -> int:
     from pathfollow.reports.run_plot import load_run, save_run_plot
@@ -32,7 +35,7 @@ def add_commands(sub) -> None:
     p = sub.add_parser("plot", help="figure of one run: trajectory, errors, steer, yaw rate, sideslip, speed")
     p.add_argument("run_dir", metavar="RUN_DIR", help="a run directory (trace.csv or trace.parquet, and metrics.json)")
     p.add_argument("--out", help="image file (default RUN_DIR/plot.png; the suffix picks the format: png, svg, pdf)")
-    p.set_defaults(func=cmd_plot)
+    p.set_defaults(func=cmd_plot, out_kind="file", out_suffixes=IMAGE_SUFFIXES)  # a file: an earlier plot is replaced
 
     p = sub.add_parser("animate", help="the car to scale on its path with live steer and lateral-error traces (GIF or MP4)")
     p.add_argument("run_dir", metavar="RUN_DIR", help="a run directory (trace.csv or trace.parquet, and metrics.json)")
@@ -40,4 +43,4 @@ def add_commands(sub) -> None:
     p.add_argument("--fps", type=float, default=20.0, help="frames per second of the video (default 20)")
     p.add_argument("--speedup", type=float, default=1.0, help="simulated seconds per video second (default 1: real time)")
     p.add_argument("--max-frames", type=int, default=600, help="most frames written; the speed-up grows to fit (default 600)")
-    p.set_defaults(func=cmd_animate)
+    p.set_defaults(func=cmd_animate, out_kind="file", out_suffixes=(".gif", ".mp4"))

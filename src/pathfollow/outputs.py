@@ -77,6 +77,21 @@ def _check_creatable(option: str, text: str, directory: Path) -> None:
     os.unlink(probe)
 
 
+# system trees where no results belong (a run as root wrote /etc/trace.csv): refused, and everything under them
+SYSTEM_DIRS = ("/bin", "/boot", "/dev", "/etc", "/lib", "/lib32", "/lib64", "/libx32", "/proc", "/sbin", "/sys", "/usr", "/System", "/private/etc")
+SYSTEM_TOP = ("/var", "/run")  # refused themselves; /var/tmp and the like below them are ordinary places
+
+
+def _refuse_system(option: str, text: str, directory: Path) -> None:
+    """``directory`` (where files would be written) is neither the filesystem root nor a system folder."""
+    real = Path(os.path.realpath(os.path.abspath(directory)))  # /tmp/../etc and /lib -> /usr/lib alike
+    if real == Path(real.anchor):
+        raise ValidationError(option, text, "would write into the filesystem root; give a folder of your own")
+    for d in SYSTEM_DIRS + SYSTEM_TOP:
+        if real == Path(d) or (d in SYSTEM_DIRS and Path(d) in real.parents):
+            raise ValidationError(option, text, f"is in the system folder {d}; give a folder of your own")
+
+
 def check_output_dir(option: str, path) -> Path:
     """``path`` as a directory the command can write its files into (created later, by the writer)."""
     out = _check_text(option, path)
@@ -85,24 +100,32 @@ def check_output_dir(option: str, path) -> Path:
         if not out.is_dir():
             raise ValidationError(option, text, f"is {_kind(out)}; give a directory (existing or to be created)")
         _check_creatable(option, text, out)
+        _refuse_system(option, text, out)
         return out
     base = _nearest_existing(out)
     if not base.is_dir():
         raise ValidationError(option, text, f"lies under {base}, which is {_kind(base)}, not a directory")
     _check_creatable(option, text, base)
+    _refuse_system(option, text, out)
     return out
 
 
-def check_output_file(option: str, path) -> Path:
-    """``path`` as a file the command can (re)write atomically."""
+def check_output_file(option: str, path, suffixes: tuple[str, ...] | None = None) -> Path:
+    """``path`` as a file the command can (re)write atomically. An existing file is replaced only if
+    it is of the command's kind (its suffix in ``suffixes``, when given): an earlier output, not
+    someone's trace.csv."""
     out = _check_text(option, path)
     text = os.fspath(path)
     if out.exists() and not out.is_file():
         raise ValidationError(option, text, f"is {_kind(out)}; give a file name")
+    if suffixes and out.is_file() and out.suffix.lower() not in suffixes:
+        raise ValidationError(option, text, f"is a regular file of another kind ({out.suffix or 'no suffix'}); give a {', '.join(suffixes[:3])} file "
+                                            "(an earlier output of this command is replaced)")
     base = _nearest_existing(out.parent if out.parent != Path("") else Path("."))
     if not base.is_dir():
         raise ValidationError(option, text, f"lies under {base}, which is {_kind(base)}, not a directory")
     _check_creatable(option, text, base)
+    _refuse_system(option, text, out.parent if out.parent != Path("") else Path("."))
     return out
 
 
