@@ -83,7 +83,7 @@ def _run(argv: list[str], cwd: Path, capsys) -> tuple[int, str]:
         from pathfollow.cli import main
         from pathfollow.controllers.registry import CONTROLLERS
 
-        before = set(CONTROLLERS.names())
+        before, modules = set(CONTROLLERS.names()), set(sys.modules)
         old = os.getcwd()
         os.chdir(cwd)
         try:
@@ -92,6 +92,8 @@ def _run(argv: list[str], cwd: Path, capsys) -> tuple[int, str]:
             os.chdir(old)
             for name in set(CONTROLLERS.names()) - before:  # a --plugin's registrations end with its command
                 CONTROLLERS.unregister(name)
+            for name in {m for m in set(sys.modules) - modules if m.startswith("pathfollow_plugin_")}:
+                del sys.modules[name]  # ... and so does its module: the next command's --plugin imports (and registers) it again
         return code, capsys.readouterr().err
     env = {**os.environ, "PYTHONPATH": str(ROOT / "src")}
     proc = subprocess.run([sys.executable, *argv[1:]], cwd=cwd, env=env, capture_output=True, text=True, timeout=600)

@@ -63,26 +63,22 @@ import dataclasses
 import math
 
 import numpy as np
-import functools
 
 
 from pathfollow.cache import cached_floats
 from pathfollow.errors import ValidationError
 from pathfollow.paths.reference_path import ReferencePath
 from pathfollow.scenarios.base import Cones, Scenario, ScenarioBuilder, ScenarioParam
+from pathfollow.scenarios.iso3888_mincurv import MINCURV_GRID, min_curvature_offsets  # noqa: F401 - the v1.1 line's LP, re-exported
 
-VERSION = "1.1"  # iso3888-1/-2; 1.1: reference="min-curvature" line (new default) besides "centre"
+VERSION = "1.2"  # iso3888-1/-2; 1.1: reference="min-curvature" line besides "centre"; 1.2: "max-clearance" (the car's footprint inside, new default)
 ISO1_SECTIONS = (15.0, 30.0, 25.0, 25.0, 15.0, 15.0)  # m, ISO 3888-1:2018 sections 1-6
 ISO1_OFFSET = 3.5  # m, right cone line of lane 1 to right cone line of lane 3
 ISO2_SECTIONS = (12.0, 13.5, 11.0, 12.5, 12.0)  # m, ISO 3888-2:2011 sections 1-5
 ISO2_OFFSET = 1.0  # m, left cone line of lane 1 to right cone line of lane 3
 ISO2_MIN_EXIT_WIDTH = 3.0  # m
-REFERENCES = ("min-curvature", "centre")  # reference lines of iso3888-1/-2; the first is the default
-MINCURV_GRID = 0.25  # m, largest x step of the min-curvature LP grid (and of the waypoints)
-MINCURV_PEAK_SLACK = 0.02  # the smoothing LP may exceed the minimum peak curvature by this share
-MINCURV_PASSES = 2  # sequential-LP passes updating the slope weights (1 + y'^2)^-1.5
-MINCURV_GUARD = 1e-3  # m, on top of margin_m against grid and spline interpolation error
-MINCURV_MAX_SLOPE = 0.35  # |dy/dx| bound of the min-curvature line (19.3 deg); sets how far beyond a lane the corridor holds
+REFERENCES = ("max-clearance", "min-curvature", "centre")  # reference lines of iso3888-1/-2; the first is the default
+GRAVITY = 9.80665  # m/s^2
 
 
 @dataclasses.dataclass(frozen=True)
@@ -190,89 +186,14 @@ def lane_cones(lanes: list[Lane], max_spacing: float, section_bounds: dict[int, 
     return Cones.from_lists(xs, ys, sides, gates, sections)
 
 
-def _mincurv_grid(lanes: list[Lane], h: float, ext: float) -> np.ndarray:
-    """x grid from 0 to the end of the last lane, steps <= h, a node on every lane end and at +- ext from it."""
-    x_end = lanes[-1].x_end
-    pts = sorted({min(max(xb, 0.0), x_end) for lane in lanes for xb in (lane.x_start - ext, lane.x_start, lane.x_end, lane.x_end + ext)} | {0.0})
-    breaks = [0.0]
-    for xb in pts:
-        if xb > breaks[-1] + 1e-9:
-            breaks.append(xb)
-    parts = [np.array([0.0])]
-    for a, c in zip(breaks[:-1], breaks[1:]):
-        parts.append(np.linspace(a, c, int(math.ceil((c - a) / h - 1e-9)) + 1)[1:])
-    return np.concatenate(parts)
-
-
-@functools.lru_cache(maxsize=32)
-def min_curvature_offsets(lanes: tuple[Lane, ...], vehicle_width: float, margin: float) -> tuple[np.ndarray, np.ndarray]:
-    """Grid x and lateral offset y(x) of the min-peak-curvature line (see the module doc).
-
-    Variables z = [y (n), y' (n), y'' (n), t]; y, y' are the exact integrals of
-    the piecewise-linear y''. Raises ValidationError when no line fits.
-    """
-    # a body end inside a lane can belong to a line point up to b/2*|sin(heading)| outside
-    # it: with |y'| <= MINCURV_MAX_SLOPE that is at most ext, so the corridor is kept ext
-    # beyond both lane ends (the straights hold it where that reaches into the lead-in or run-out)
-    from scipy.optimize import linprog  # scipy loads on first use: a plain run never needs it
-    from scipy import sparse
-    ext = 0.5 * vehicle_width * MINCURV_MAX_SLOPE / math.hypot(1.0, MINCURV_MAX_SLOPE)
-    x = _mincurv_grid(list(lanes), MINCURV_GRID, ext)
-    n = x.size
-    h = np.diff(x)
-    lo, hi = np.full(n, -np.inf), np.full(n, np.inf)
-    for lane in lanes:
-        inside = (x >= lane.x_start - ext - 1e-9) & (x <= lane.x_end + ext + 1e-9)
-        lo[inside] = np.maximum(lo[inside], lane.right + 0.5 * vehicle_width + margin + MINCURV_GUARD)
-        hi[inside] = np.minimum(hi[inside], lane.left - 0.5 * vehicle_width - margin - MINCURV_GUARD)
-    if np.any(lo > hi):
-        raise ValidationError("margin_m", margin, f"leaves no room: a lane is narrower than vehicle_width + 2*margin_m + {2 * MINCURV_GUARD:g} m")
-    iy, ip, im, it = 0, n, 2 * n, 3 * n
-    nv = 3 * n + 1
-    k = np.arange(n - 1)
-    ones = np.ones(n - 1)
-    # y'_{k+1} - y'_k - h/2 (y''_k + y''_{k+1}) = 0;  y_{k+1} - y_k - h y'_k - h^2/3 y''_k - h^2/6 y''_{k+1} = 0
-    rows = np.concatenate([k] * 4 + [n - 1 + k] * 5)
-    cols = np.concatenate([ip + k + 1, ip + k, im + k, im + k + 1, iy + k + 1, iy + k, ip + k, im + k, im + k + 1])
-    vals = np.concatenate([ones, -ones, -h / 2, -h / 2, ones, -ones, -h, -h * h / 3, -h * h / 6])
-    a_eq = sparse.coo_matrix((vals, (rows, cols)), shape=(2 * (n - 1), nv)).tocsr()
-    fixed = sparse.coo_matrix((np.ones(5), (np.arange(5), [iy, ip, im, ip + n - 1, im + n - 1])), shape=(5, nv)).tocsr()
-    a_eq = sparse.vstack([a_eq, fixed]).tocsr()
-    b_eq = np.zeros(a_eq.shape[0])
-    free = (None, None)
-    slope = [(-MINCURV_MAX_SLOPE, MINCURV_MAX_SLOPE)] * n
-    y_bounds = [(None if not np.isfinite(a) else a, None if not np.isfinite(c) else c) for a, c in zip(lo, hi)]
-    diff = sparse.diags([-1.0 / h, 1.0 / h], [0, 1], shape=(n - 1, n))
-    w = np.ones(n)
-    for _ in range(MINCURV_PASSES):
-        # LP 1: minimise t with |w y''| <= t
-        wd = sparse.diags(w)
-        a_ub = sparse.vstack([sparse.hstack([sparse.csr_matrix((n, 2 * n)), wd, -np.ones((n, 1))]),
-                              sparse.hstack([sparse.csr_matrix((n, 2 * n)), -wd, -np.ones((n, 1))])]).tocsr()
-        c = np.zeros(nv)
-        c[it] = 1.0
-        res = linprog(c, A_ub=a_ub, b_ub=np.zeros(2 * n), A_eq=a_eq, b_eq=b_eq, bounds=y_bounds + slope + [free] * n + [(0.0, None)], method="highs")
-        if res.status != 0:
-            raise ValidationError("margin_m", margin, f"no reference line fits the lanes ({res.message})")
-        cap = (1.0 + MINCURV_PEAK_SLACK) * res.x[it] / w
-        # LP 2: within the capped peak, minimise the peak rate r >= |dy''/dx|
-        a_ub2 = sparse.vstack([sparse.hstack([sparse.csr_matrix((n - 1, 2 * n)), diff, -np.ones((n - 1, 1))]),
-                               sparse.hstack([sparse.csr_matrix((n - 1, 2 * n)), -diff, -np.ones((n - 1, 1))])]).tocsr()
-        res2 = linprog(c, A_ub=a_ub2, b_ub=np.zeros(2 * (n - 1)), A_eq=a_eq, b_eq=b_eq,
-                       bounds=y_bounds + slope + [(-cp, cp) for cp in cap] + [(0.0, None)], method="highs")
-        if res2.status != 0:
-            raise ValidationError("margin_m", margin, f"no reference line fits the lanes ({res2.message})")
-        y, yp = res2.x[iy:iy + n], res2.x[ip:ip + n]
-        w = (1.0 + yp * yp) ** -1.5
-    y = np.clip(y, lo, hi)  # remove solver round-off at active bounds
-    x.setflags(write=False)
-    y.setflags(write=False)
-    return x, y
-
-
 def min_curvature_path(lanes: list[Lane], vehicle_width: float, margin: float, lead_in: float, run_out: float, speed: float, name: str) -> ReferencePath:
     """Straight lead-in, the min-curvature line over the lanes, straight run-out (waypoint spline)."""
     x, y = min_curvature_offsets(tuple(lanes), float(vehicle_width), float(margin))
+    return _line_path(x, y, lead_in, run_out, speed, name)
+
+
+def _line_path(x: np.ndarray, y: np.ndarray, lead_in: float, run_out: float, speed: float, name: str) -> ReferencePath:
+    """The waypoint spline through a line's grid offsets, with the straight lead-in and run-out."""
     n_in = int(math.ceil(lead_in / MINCURV_GRID - 1e-9))
     n_out = int(math.ceil(run_out / MINCURV_GRID - 1e-9))
     x_in = np.linspace(-lead_in, 0.0, n_in + 1)[:-1]
@@ -282,10 +203,29 @@ def min_curvature_path(lanes: list[Lane], vehicle_width: float, margin: float, l
     return ReferencePath.from_waypoints(xs, ys, speed, name=name)
 
 
-def _build(name, description, lanes, section_lengths, speed_kmh, vehicle_width, lead_in, run_out, spacing, extra, reference=None, margin=None, version=VERSION):
-    """``reference=None``: the lane-centre line with no reference keys in params (dlc-120, unchanged)."""
+def _build(name, description, lanes, section_lengths, speed_kmh, vehicle_width, lead_in, run_out, spacing, extra, reference=None, margin=None, version=VERSION,
+           footprint=None):
+    """``reference=None``: the lane-centre line with no reference keys in params (dlc-120, unchanged);
+    ``footprint``: (length, front_from_cg, curvature_slack) of the max-clearance line."""
     v = speed_kmh / 3.6
-    if reference in (None, "centre"):
+    clearance = None
+    if reference == "max-clearance":
+        from pathfollow.params.vehicle import C_CLASS
+        from pathfollow.scenarios import iso3888_clearance as mc
+
+        length, front, slack, slack_max, share = footprint
+        c_beta = mc.sideslip_gain(C_CLASS, v)
+        budget = share * C_CLASS.friction * GRAVITY / (v * v)  # the curvature half the grip allows at this speed
+        x, y, kept = mc.max_clearance_offsets(tuple(lanes), float(vehicle_width), float(length), float(front), float(c_beta), float(slack), float(budget), float(slack_max))
+        path = _line_path(x, y, lead_in, run_out, v, name)
+        mids = [0.5 * (ln.x_start + ln.x_end) for ln in lanes]
+        peaks = [float(np.abs(path.curvature[(path.x >= a) & (path.x <= c)]).max()) for a, c in zip(mids[:-1], mids[1:])]
+        peak_lat = v * v * float(np.abs(path.curvature).max())
+        clearance = {"lp_clearance_m": kept, "lane_clearance_m": mc.lane_clearances(path, lanes, width=vehicle_width, length=length, front=front, c_beta=c_beta),
+                     "sideslip_gain_rad_m": c_beta}
+        description += (" on the max-clearance line (the car's footprint at its heading inside every lane; clearance to the cone lines "
+                        + ", ".join(f"lane {'-'.join(map(str, ln.sections))} {100 * c:.1f} cm" for ln, c in zip(lanes, clearance["lane_clearance_m"])) + ")")
+    elif reference in (None, "centre"):
         s_k, k_k, peaks = reference_knots(lanes, lead_in, run_out)
         path = ReferencePath.from_curvature(s_k, k_k, v, x0=-lead_in, y0=0.0, heading0=0.0, name=name)
         peak_lat = v * v * max(peaks)
@@ -313,15 +253,35 @@ def _build(name, description, lanes, section_lengths, speed_kmh, vehicle_width, 
         params["margin_m"] = margin
         if reference != "centre":
             params["transition_peak_curvature_between"] = "lane mid-points"
+        if footprint is not None:
+            params.update(dict(zip(("vehicle_length_m", "front_from_cg_m", "curvature_slack", "curvature_slack_max", "lat_accel_share"), footprint)))
+        if clearance is not None:
+            params.update(clearance)
     return Scenario(name=name, version=version, description=description, path=path, default_speed_kmh=speed_kmh, params=params, closed=False, cones=cones)
 
 
-def build_iso3888_1(speed_kmh: float, vehicle_width: float, lead_in_m: float, run_out_m: float, reference: str = REFERENCES[0], margin_m: float = 0.05) -> Scenario:
-    return _build("iso3888-1", "ISO 3888-1:2018 severe double lane change", iso3888_1_lanes(vehicle_width), ISO1_SECTIONS, speed_kmh, vehicle_width, lead_in_m, run_out_m, 5.0, {"offset_m": ISO1_OFFSET, "offset_between": "right cone lines of lanes 1 and 3"}, reference, margin_m)
+def build_iso3888_1(speed_kmh: float, vehicle_width: float, lead_in_m: float, run_out_m: float, reference: str = REFERENCES[0], margin_m: float = 0.05,
+                    vehicle_length_m: float = 4.26, front_from_cg_m: float = 1.915, curvature_slack: float = 0.05, curvature_slack_max: float = 0.5, lat_accel_share: float = 0.5) -> Scenario:
+    return _build("iso3888-1", "ISO 3888-1:2018 severe double lane change", iso3888_1_lanes(vehicle_width), ISO1_SECTIONS, speed_kmh, vehicle_width, lead_in_m, run_out_m, 5.0,
+                  {"offset_m": ISO1_OFFSET, "offset_between": "right cone lines of lanes 1 and 3"}, reference, margin_m,
+                  footprint=_footprint(reference, vehicle_length_m, front_from_cg_m, curvature_slack, curvature_slack_max, lat_accel_share))
 
 
-def build_iso3888_2(speed_kmh: float, vehicle_width: float, lead_in_m: float, run_out_m: float, reference: str = REFERENCES[0], margin_m: float = 0.05) -> Scenario:
-    return _build("iso3888-2", "ISO 3888-2:2011 obstacle avoidance lane change", iso3888_2_lanes(vehicle_width), ISO2_SECTIONS, speed_kmh, vehicle_width, lead_in_m, run_out_m, 3.0, {"offset_m": ISO2_OFFSET, "offset_between": "left cone line of lane 1 and right cone line of lane 3"}, reference, margin_m)
+def build_iso3888_2(speed_kmh: float, vehicle_width: float, lead_in_m: float, run_out_m: float, reference: str = REFERENCES[0], margin_m: float = 0.05,
+                    vehicle_length_m: float = 4.26, front_from_cg_m: float = 1.915, curvature_slack: float = 0.05, curvature_slack_max: float = 0.5, lat_accel_share: float = 0.5) -> Scenario:
+    return _build("iso3888-2", "ISO 3888-2:2011 obstacle avoidance lane change", iso3888_2_lanes(vehicle_width), ISO2_SECTIONS, speed_kmh, vehicle_width, lead_in_m, run_out_m, 3.0,
+                  {"offset_m": ISO2_OFFSET, "offset_between": "left cone line of lane 1 and right cone line of lane 3"}, reference, margin_m,
+                  footprint=_footprint(reference, vehicle_length_m, front_from_cg_m, curvature_slack, curvature_slack_max, lat_accel_share))
+
+
+def _footprint(reference: str, length: float, front: float, slack: float, slack_max: float, share: float) -> tuple[float, ...] | None:
+    if reference != "max-clearance":
+        return None
+    if not 0.0 < front < length:
+        raise ValidationError("front_from_cg_m", front, f"must lie between 0 and vehicle_length_m ({length:g} m): the CG is inside the body")
+    if slack_max < slack:
+        raise ValidationError("curvature_slack_max", slack_max, f"must be at least curvature_slack ({slack:g})")
+    return length, front, slack, slack_max, share
 
 
 @dataclasses.dataclass(frozen=True)
@@ -338,8 +298,15 @@ class ChoiceParam(ScenarioParam):
 
 def _reference_params() -> tuple[ScenarioParam, ...]:
     return (
-        ChoiceParam("reference", REFERENCES[0], "-", "reference line: 'min-curvature' (uses the lane widths, least peak curvature) or 'centre' (lane centres, v1.0 line)", choices=REFERENCES),
+        ChoiceParam("reference", REFERENCES[0], "-", "reference line: 'max-clearance' (the car's footprint at its heading inside every lane with the most room "
+                    "the curvature budget allows), 'min-curvature' (a b-wide segment square to the line, least peak curvature, v1.1) or 'centre' "
+                    "(lane centres, v1.0)", choices=REFERENCES),
         ScenarioParam("margin_m", 0.05, "m", "min-curvature line: clearance kept between the car body (line +- b/2) and every cone line", 0.0, 0.5),
+        ScenarioParam("vehicle_length_m", 4.26, "m", "max-clearance line: body length of the footprint (c-class car)", 1.0, 20.0),
+        ScenarioParam("front_from_cg_m", 1.915, "m", "max-clearance line: front bumper ahead of the CG (c-class: lf + front overhang)", 0.1, 15.0),
+        ScenarioParam("curvature_slack", 0.05, "-", "max-clearance line: share by which its peak curvature may always exceed the least one (room bought with lateral acceleration)", 0.0, 1.0),
+        ScenarioParam("curvature_slack_max", 0.5, "-", "max-clearance line: share by which its peak curvature may at most exceed the least one to buy room", 0.0, 2.0),
+        ScenarioParam("lat_accel_share", 0.5, "-", "max-clearance line: room is bought with lateral acceleration up to this share of mu*g (nominal car), where that is more than curvature_slack gives", 0.0, 1.0),
     )
 
 
