@@ -148,54 +148,58 @@ def write_trace(path: Path, columns: dict[str, np.ndarray], *, chunk_rows: int =
 
 
 # ---------------------------------------------------------------- compressed traces
-# trace.parquet: each column stored as integers in units of 10**exponent, where
-# exponent = floor(log10(peak |value|)) - TRACE_DIGITS: 5 significant digits at the column's
-# peak, an absolute error of at most 5e-5 of the peak (lateral error peaking at 0.2 m: 10 um;
-# steer peaking at 20 deg: 0.001 deg) -- plenty for plots and re-scoring, and what keeps a full
-# reproduce's 1.2 million samples in about 17 MB. A column without non-finite values is stored
-# as first differences of those integers (exact: integer arithmetic), which the Parquet delta
-# encoding and zstd then pack tightly; a column with NaN/inf keeps its integers and marks them
-# null. A handling-course trace is about 30x smaller than trace.csv (a lossless float64
-# Parquet is only 2x: the low mantissa bits of integrated signals are noise).
-# read_trace_parquet restores float64.
-TRACE_DIGITS = 4
-TRACE_FORMAT = "pathfollow-fixed-point-1"
+# trace.parquet (format "pathfollow-float-2"): plain floating-point columns any Parquet reader
+# takes as they are (pandas, polars, DuckDB, Arrow): ``t`` in float64, every other column in
+# float32 with its low mantissa bits cleared (values rounded to a multiple of the binary quantum
+# 2**(floor(log2(peak |value|)) - TRACE_BITS), an absolute error of at most 2**-15 = 3.1e-5 of
+# the column's peak: lateral error peaking at 0.2 m, 6 um; steer at 20 deg, 0.0006 deg), which
+# BYTE_STREAM_SPLIT and zstd then pack tightly; NaN and inf stay as they are. Each column's unit
+# is in its field metadata (``unit``) and in the file's ``pathfollow.units`` (JSON). A full
+# reproduce's traces: 28.9 MB (the 0.4.0 fixed-point format's delta-coded integers, 16.2 MB, read
+# as nonsense in every other reader; lossless float64: 111 MB). The fixed-point files of 0.4.0
+# ("pathfollow-fixed-point-1") are still read.
+TRACE_BITS = 14
+TRACE_FORMAT = "pathfollow-float-2"
+TRACE_FORMAT_FIXED_POINT = "pathfollow-fixed-point-1"
+TRACE_FLOAT64 = ("t",)  # columns kept in float64 (time: float32 would blur 10 ms samples past a day)
 
 
-def _column_exponent(values: np.ndarray) -> int:
-    finite = values[np.isfinite(values)]
-    peak = float(np.max(np.abs(finite))) if finite.size else 0.0
-    return 0 if peak == 0.0 else math.floor(math.log10(peak)) - TRACE_DIGITS
+def _groomed_float32(values: np.ndarray) -> np.ndarray:
+    """``values`` rounded to the column's binary quantum (see above), as float32."""
+    finite = np.isfinite(values)
+    peak = float(np.max(np.abs(values[finite]))) if finite.any() else 0.0
+    if peak == 0.0:
+        return values.astype(np.float32)
+    quantum = 2.0 ** (math.floor(math.log2(peak)) - TRACE_BITS)
+    out = values.copy()
+    out[finite] = np.rint(values[finite] / quantum) * quantum
+    return out.astype(np.float32)
 
 
-def trace_parquet_bytes(columns: dict[str, Any]) -> bytes:
-    """A trace (column name -> 1-D array) as compressed Parquet bytes (format above; non-finite -> null)."""
+def trace_parquet_bytes(columns: dict[str, Any], units: dict[str, str] | None = None) -> bytes:
+    """A trace (column name -> 1-D array) as compressed Parquet bytes (format above); ``units``: column -> unit."""
     import io as _io
 
     import pyarrow as pa
     import pyarrow.parquet as pq
 
-    arrays, layout = {}, {}
+    units = units or {}
+    fields, arrays = [], []
     for name, col in columns.items():
         values = np.asarray(col, dtype=np.float64)
-        exp = _column_exponent(values)
-        finite = np.isfinite(values)
-        clean = np.where(finite, values, 0.0)
-        ints = np.rint(clean / 10.0**exp if exp >= 0 else clean * 10.0 ** (-exp)).astype(np.int64)
-        if finite.all():
-            arrays[name], layout[name] = pa.array(np.diff(ints, prepend=np.int64(0))), [exp, 1]
-        else:
-            arrays[name], layout[name] = pa.array(ints, mask=~finite), [exp, 0]
-    table = pa.table(arrays).replace_schema_metadata({"pathfollow.format": TRACE_FORMAT, "pathfollow.columns": json.dumps(layout)})
+        data = values if name in TRACE_FLOAT64 else _groomed_float32(values)
+        arrays.append(pa.array(data))
+        fields.append(pa.field(name, arrays[-1].type, metadata={"unit": units.get(name, "-")}))
+    meta = {"pathfollow.format": TRACE_FORMAT, "pathfollow.units": json.dumps({f.name: units.get(f.name, "-") for f in fields})}
+    table = pa.Table.from_arrays(arrays, schema=pa.schema(fields, metadata=meta))
     buf = _io.BytesIO()
-    pq.write_table(table, buf, compression="zstd", compression_level=9, use_dictionary=False,
-                   column_encoding={name: "DELTA_BINARY_PACKED" for name in arrays})
+    pq.write_table(table, buf, compression="zstd", compression_level=9, use_dictionary=False, use_byte_stream_split=True)
     return buf.getvalue()
 
 
-def write_trace_parquet(path: Path, columns: dict[str, Any]) -> None:
+def write_trace_parquet(path: Path, columns: dict[str, Any], units: dict[str, str] | None = None) -> None:
     """Write ``trace.parquet`` atomically (see :func:`trace_parquet_bytes`)."""
-    write_bytes(path, trace_parquet_bytes(columns))
+    write_bytes(path, trace_parquet_bytes(columns, units))
 
 
 def read_trace_parquet(path: Path) -> dict[str, np.ndarray]:
@@ -204,13 +208,13 @@ def read_trace_parquet(path: Path) -> dict[str, np.ndarray]:
 
     table = pq.read_table(path)
     meta = table.schema.metadata or {}
-    if meta.get(b"pathfollow.format") != TRACE_FORMAT.encode():  # a plain float Parquet
+    if meta.get(b"pathfollow.format") != TRACE_FORMAT_FIXED_POINT.encode():  # plain floats: this format, or any other tool's
         return {name: table.column(name).to_numpy(zero_copy_only=False).astype(np.float64) for name in table.column_names}
     if b"pathfollow.columns" not in meta:
         from pathfollow.errors import ValidationError
 
         raise ValidationError("trace.parquet", str(path), "has no column layout (written by another version?)")
-    layout = json.loads(meta[b"pathfollow.columns"])
+    layout = json.loads(meta[b"pathfollow.columns"])  # 0.4.0: integers in units of 10**exp, first differences where finite
     out = {}
     for name in table.column_names:
         exp, differenced = (int(v) for v in layout[name])
@@ -221,6 +225,15 @@ def read_trace_parquet(path: Path) -> dict[str, np.ndarray]:
             ints = column.to_numpy(zero_copy_only=False).astype(np.float64)  # NaN where null
         out[name] = ints * 10.0**exp if exp >= 0 else ints / 10.0 ** (-exp)
     return out
+
+
+def trace_units(path: Path) -> dict[str, str]:
+    """Column -> unit of a ``trace.parquet`` (empty for a file without them)."""
+    import pyarrow.parquet as pq
+
+    meta = pq.read_schema(path).metadata or {}
+    raw = meta.get(b"pathfollow.units")
+    return json.loads(raw) if raw else {}
 
 
 def read_trace(run_dir: Path) -> dict[str, np.ndarray]:

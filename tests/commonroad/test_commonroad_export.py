@@ -65,3 +65,19 @@ def test_export_bad_input(tmp_path, capsys):
     assert main(["export", str(tmp_path / "empty"), "--commonroad", str(tmp_path / "a.xml")]) == 2
     assert "metrics.json" in capsys.readouterr().err
     assert not (tmp_path / "a.xml").exists()
+
+
+def test_a_run_with_trace_parquet_exports_the_same_positions(tmp_path):
+    """reproduce keeps traces as trace.parquet: export reads it (0.4.0's delta-coded integers made it exit 2)."""
+    from pathfollow.experiments.case import Case, run_case
+    from pathfollow.experiments.run_files import write_run
+    from pathfollow.sim.config import SimConfig
+
+    output = run_case(Case(scenario="iso3888-1", controller="stanley", sim=SimConfig(duration=3.0)))
+    write_run(tmp_path / "run", output, trace_format="parquet")
+    assert main(["export", str(tmp_path / "run"), "--commonroad", str(tmp_path / "run.xml")]) == 0
+    scenario = CommonRoadFileReader(str(tmp_path / "run.xml")).open()[0]
+    (car,) = scenario.dynamic_obstacles
+    pos = np.array([st.position for st in [car.initial_state, *car.prediction.trajectory.state_list]])
+    x = output.result.columns["x"]
+    assert len(pos) == len(x) and np.max(np.abs(pos[:, 0] - x)) <= 2.0**-15 * np.max(np.abs(x)) + 1e-9  # within trace.parquet's rounding

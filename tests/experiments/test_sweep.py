@@ -159,10 +159,19 @@ def test_tables_equal_a_row_by_row_build(tmp_path):
     mixed = [json.dumps(v["listed"]) if v["listed"] is not None else None for _, v, _ in kept]
     frame = pd.DataFrame([{"case_id": r["key"], "plant.mass": float(v["plant.mass"]), "plant.tire": v["plant.tire"], "controller": c.controller,
                            "mixed": str(v["mixed"]), "listed": lst, "metric": m, "value": number(r[m]), "status": r["status"], "case": r["label"],
-                           "error": "", "wall_s": r["wall_s"], "verdict": r["verdict"], "verdict_reason": r["verdict_reason"]}
+                           "error": None, "wall_s": r["wall_s"], "verdict": r["verdict"], "verdict_reason": r["verdict_reason"]}
                           for (c, v, r), lst in zip(kept, mixed) for m in SCALAR_METRICS])
     got = pd.read_parquet(tmp_path / "results.parquet")
     assert list(got.columns) == ["case_id", "plant.mass", "plant.tire", "controller", "mixed", "listed", "metric", "value", "status", "case", "error", "wall_s",
                                  "verdict", "verdict_reason"]
-    pd.testing.assert_frame_equal(got, frame[list(got.columns)], check_dtype=False)
+    same = [c for c in got.columns if c != "error"]  # error: null in both (None here, NaN as pandas reads a null string)
+    pd.testing.assert_frame_equal(got[same], frame[same], check_dtype=False)
     assert got["value"].dtype == "float64" and got["wall_s"].dtype == "float64" and (got["controller"] == "stanley").all()
+    assert got["error"].isna().all()  # null when there is none, not ""
+    import pyarrow.parquet as pq
+
+    from pathfollow.metrics.registry import metric
+
+    units = json.loads(pq.read_schema(tmp_path / "results.parquet").metadata[b"pathfollow.units"])
+    assert set(units) == set(SCALAR_METRICS) and units["max_abs_lateral_error_m"] == metric("max_abs_lateral_error_m").unit == "m"
+    assert units["iwpei_pct"] == "%"

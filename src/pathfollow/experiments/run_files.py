@@ -22,7 +22,9 @@ def write_run(out_dir: Path, output: RunOutput, *, trace_format: str = "csv") ->
     with RunStaging(Path(out_dir)) as staging:
         names = [f"trace.{trace_format}"]
         if trace_format == "parquet":
-            pio.write_trace_parquet(staging.file("trace.parquet"), output.result.columns)
+            from pathfollow.sim.trace_buffer import TRACE_UNITS
+
+            pio.write_trace_parquet(staging.file("trace.parquet"), output.result.columns, TRACE_UNITS)
         else:
             pio.write_trace(staging.file("trace.csv"), output.result.columns)
         pio.write_json(staging.file("metrics.json"), {**output.metrics, **run_record(output.case)})

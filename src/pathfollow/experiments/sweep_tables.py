@@ -2,7 +2,8 @@
 
 ``DIR/results.parquet``: one row per case and metric, columns ``case_id`` (the case's key),
 one per axis, ``metric``, ``value`` (float), ``status``, then ``controller``, ``case`` (the label),
-``error``, ``wall_s``, ``verdict`` (``pass``/``fail``) and ``verdict_reason``.
+``error`` (null when there is none), ``wall_s``, ``verdict`` (``pass``/``fail``) and ``verdict_reason``; the file's
+metadata ``pathfollow.units`` maps each metric to its unit.
 ``DIR/results.csv``: ``case, key, metric, value`` (status, verdict and its reason as rows too).
 Written with pyarrow and the csv module, not pandas: a sweep's process need not load pandas
 (a third of a second) for them.
@@ -16,11 +17,14 @@ from pathlib import Path
 from typing import Any, Sequence
 
 from pathfollow.experiments.case import Case
-from pathfollow.metrics.registry import view
+from pathfollow.metrics.registry import METRICS, view
 from pathfollow.metrics.verdict import judge
 
 SCALAR_METRICS = view("sweep")  # the metrics of the tables, declared in metrics/registry.py
 FIXED_COLUMNS = ("case_id", "metric", "value", "status", "controller", "case", "error", "wall_s", "verdict", "verdict_reason")
+# units of the figures beside the registry's metrics (stability cells, certify cells)
+EXTRA_UNITS = {"settle_time_s": "s", "peak_abs_lateral_error_m": "m", "final_abs_lateral_error_m": "m", "steer_tv_rad": "rad",
+               "hold_steer_tv_per_s": "rad/s", "steer_chatter": "-"}
 VERDICT_ROWS = ("verdict", "verdict_reason")  # per-case text, also rows of results.csv (after the metrics: the rows before keep their places)
 
 
@@ -62,7 +66,7 @@ def write_tables(out_dir: Path, cases: Sequence[Case], values: Sequence[dict[str
     per_case: dict[str, list[Any]] = {
         "case_id": [r["key"] for r in recs], "status": [r["status"] for r in recs], "verdict": [r["verdict"] for r in recs],
         "verdict_reason": [r["verdict_reason"] for r in recs], "controller": [cases[k].controller for k in present],
-        "case": [r["label"] for r in recs], "error": [r.get("error", "") for r in recs], "wall_s": [float(r.get("wall_s", math.nan)) for r in recs]}
+        "case": [r["label"] for r in recs], "error": [r.get("error") or None for r in recs], "wall_s": [float(r.get("wall_s", math.nan)) for r in recs]}
     for name in axis_names:
         if name not in per_case and name not in ("metric", "value"):
             per_case[name] = _column([values[k].get(name) for k in present])
@@ -74,7 +78,9 @@ def write_tables(out_dir: Path, cases: Sequence[Case], values: Sequence[dict[str
             arrays.append(_arrow_column([_float(r.get(metric)) for r in recs for metric in metrics], float_column=True))
         else:
             arrays.append(_arrow_column(per_case[name], float_column=name == "wall_s", repeat=m))
-    table = pa.Table.from_arrays(arrays, names=names)
+    # each metric's unit (the registry's; "-" for a figure it does not declare, e.g. a stability cell's settle_time_s is "s")
+    units = {name: (METRICS[name].unit if name in METRICS else EXTRA_UNITS.get(name, "-")) for name in metrics}
+    table = pa.Table.from_arrays(arrays, names=names).replace_schema_metadata({"pathfollow.units": json.dumps(units)})
     _write_parquet(Path(out_dir) / "results.parquet", table)
     rows = [{"case": rec["label"], "key": rec["key"], "metric": metric, "value": rec[metric]}
             for rec in recs for metric in ("status",) + metrics + VERDICT_ROWS if metric in rec]

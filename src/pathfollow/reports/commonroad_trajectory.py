@@ -40,18 +40,14 @@ def load_run(run_dir: Path) -> tuple[dict[str, np.ndarray], dict]:
     if not metrics_file.is_file():
         raise ValidationError("RUN_DIR", str(run_dir), "has no metrics.json: not a finished run (pathfollow run --out DIR)")
     metrics = json.loads(metrics_file.read_text())
-    import pandas as pd
+    from pathfollow.io import read_trace
 
-    if (run_dir / "trace.csv").is_file():
-        frame = pd.read_csv(run_dir / "trace.csv")
-    elif (run_dir / "trace.parquet").is_file():
-        frame = pd.read_parquet(run_dir / "trace.parquet")
-    else:
-        raise ValidationError("RUN_DIR", str(run_dir), "has no trace.csv or trace.parquet")
-    missing = [c for c in ("t", "x", "y", "yaw", "vx", "vy", "yaw_rate", "beta", "steer") if c not in frame.columns]
-    if missing or len(frame) < 2:
-        raise ValidationError(f"{run_dir}/trace", missing or len(frame), "needs columns t, x, y, yaw, vx, vy, yaw_rate, beta, steer and two samples")
-    return {c: frame[c].to_numpy(dtype=float) for c in frame.columns}, metrics
+    columns = read_trace(run_dir)  # trace.parquet (either format) or trace.csv
+    missing = [c for c in ("t", "x", "y", "yaw", "vx", "vy", "yaw_rate", "beta", "steer") if c not in columns]
+    n = len(columns["t"]) if "t" in columns else 0
+    if missing or n < 2:
+        raise ValidationError(f"{run_dir}/trace", missing or n, "needs columns t, x, y, yaw, vx, vy, yaw_rate, beta, steer and two samples")
+    return columns, metrics
 
 
 def _time_steps(t: np.ndarray, dt: float) -> np.ndarray:

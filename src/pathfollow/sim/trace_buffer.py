@@ -19,6 +19,13 @@ TRACE_COLUMNS = (
     "ax", "speed_ref", "step_time_us",
 )
 
+# each trace column's unit (SI and radians; step_time_us in microseconds); a controller's diagnostic columns: "-"
+TRACE_UNITS = {
+    "t": "s", "s": "m", "x": "m", "y": "m", "yaw": "rad", "vx": "m/s", "vy": "m/s", "yaw_rate": "rad/s", "beta": "rad", "beta_est": "rad",
+    "steer_cmd": "rad", "steer": "rad", "lateral_error": "m", "heading_error": "rad", "lateral_error_rate": "m/s", "curvature": "1/m",
+    "yaw_rate_ref": "rad/s", "ay": "m/s^2", "ax": "m/s^2", "speed_ref": "m/s", "step_time_us": "us",
+}
+
 # trace columns read from the kernel's observation vector, by slot name
 _OBS_COLUMNS = {name: K.OBS_FIELDS.index(name) for name in TRACE_COLUMNS if name in K.OBS_FIELDS}
 _EXTRA_COLUMNS = {"beta_est": 0, "steer_cmd": 1, "step_time_us": 2}
