@@ -35,7 +35,11 @@ Anti-windup (conditioning): when u saturates, the integral increment that
 would deepen the saturation is dropped, and |w| is bounded by g_eff times
 the rate budget (the integral can never ask for more than the actuator has).
 
-Options (docs/paper-notes.md 5.9): ``lag_compensation`` (on; inert, bit for bit, without a
+Options (docs/paper-notes.md 5.9): ``latency_compensation`` (on; inert, bit for bit, without a delay),
+the reading rolled forward over the commands in flight by the delay, given (``latency``) or estimated
+from the measured steer against the commands sent (:mod:`pathfollow.controllers.sta_rate_latency`,
+:mod:`pathfollow.controllers.sta_rate_delay`, :mod:`pathfollow.controllers.sta_rate_gain_ratio`);
+``lag_compensation`` (on; inert, bit for bit, without a
 lag), the steering lag's share per period measured and the step scaled by its inverse
 (:mod:`pathfollow.controllers.sta_rate_lag`: with a lag the command is no longer within R*T of
 the applied steer, the wheels' expected move is); off by default, ``understeer_estimation``, eq. 8's K
@@ -54,7 +58,6 @@ docs/paper-notes.md 5.9.
 
 from __future__ import annotations
 
-import dataclasses
 import math
 
 import numpy as np
@@ -64,52 +67,17 @@ from pathfollow.controllers import sta_rate_filter as measurement_filter
 from pathfollow.controllers import sta_rate_lag as lag_slots
 from pathfollow.controllers import sta_rate_understeer as understeer
 from pathfollow.controllers.sta_rate_filter import blend_gain, filter_step
+from pathfollow.controllers import sta_rate_delay as delay_slots
+from pathfollow.controllers import sta_rate_latency as latency_slots
+from pathfollow.controllers import sta_rate_gain_ratio as ratio_slots
+from pathfollow.controllers.sta_rate_delay import delay_and_share
+from pathfollow.controllers.sta_rate_gain_ratio import ratio_step
 from pathfollow.controllers.sta_rate_lag import compensate, lag_step
+from pathfollow.controllers.sta_rate_latency import N_DELAY_MAX, record, roll_forward
 from pathfollow.controllers.sta_rate_understeer import estimate_step
-from pathfollow.errors import ValidationError
 from pathfollow.models import design_model as dm
 from pathfollow.models.design_model import eq1_rates
-from pathfollow.params.base import Params, Tunable, boolean, in_range, non_negative, param, positive
-
-
-@dataclasses.dataclass(frozen=True)
-class SuperTwistingRateParams(Params):
-    kind = "sta-rate"
-
-    lam: float = param(1.2, "1/s", "slope lambda of s = e_dot + lambda*e (eq. 16): e decays as exp(-lambda t) on s = 0; keep lambda < c", positive)
-    c: float = param(2.5, "1/s", "slope c of sigma = s_dot + c*s: s decays as exp(-c t) on sigma = 0; keep c below ~1/(3*(T + tyre lag)) = 8 1/s", positive)
-    k1: float = param(3.0, "m^0.5/s^2", "super-twisting proportional gain on |sigma|^0.5 sign(sigma); rule: k1 >= k1_min of the Levant condition for the perturbation slope L (pathfollow gains)", non_negative)
-    k2: float = param(2.0, "m/s^4", "super-twisting integral gain on int sign(sigma) dt; rule: Km*k2 > L, the slope of the perturbation of sigma_dot (pathfollow gains)", non_negative)
-    gain_ratio_min: float = param(1.0, "-", "Km: lower bound of true/nominal steer gain b = g_true/g (design rule: the softest car expected; Table II tyres give 2.0-2.7)", positive)
-    gain_ratio_max: float = param(3.0, "-", "KM: upper bound of b; the implicit prediction uses it so one period never overshoots (small-signal factor 1 - b/KM)", positive)
-    preview_time: float = param(0.2, "s", "preview of the eq. 8 steer-rate feed-forward (covers the ZOH, tyre lag and the sigma/s cascade)", non_negative)
-    feedforward_gain: float = param(1.0, "-", "scale on the eq. 8 steer-rate feed-forward (1 = design model as printed)", in_range(0.0, 2.0))
-    model_drift: float = param(1.0, "-", "weight of the design model's sideslip/yaw drift in phi (0 = treat it as perturbation, 1 = eq. 1)", in_range(0.0, 1.0))
-    rate_budget: float = param(1.0, "-", "share of max_steer_rate the law may use (1 = all of eq. 14's rate)", in_range(0.0, 1.0, low_open=True))
-    min_speed: float = param(1.0, "m/s", "floor on V in the 1/V terms of eq. 1", positive)
-    perturbation_slope: float = param(0.4, "m/s^4", "L: bound of |d/dt| of what phi and the feed-forward leave in sigma_dot (gain conditions only, pathfollow gains)", positive)
-    sampling_margin: float = param(1.0, "-", "conditions are checked at L*(1 + margin): explicit margin for ZOH sampling and parasitic lags (gain conditions only)", non_negative)
-    understeer_estimation: bool = param(False, "-", "feed forward eq. 8 with the understeer gradient K estimated online (recursive least squares on delta - L*r/V = K*a_y + D*r_dot, measured signals only); False: the design model's K as printed", boolean)
-    estimator_memory: float = param(2.0, "s", "forgetting time T/(1 - lambda_f) of the estimator; rule: longer than one manoeuvre (a lane change, 2-3 s at most) so one transient cannot swing it, short against the run", positive)
-    estimator_filter_time: float = param(0.05, "s", "time constant of the state-variable filter applied alike to delta - L*r/V, a_y and r (r_dot = its filtered derivative); rule: a few control periods (noise), below the yaw-mode time constant (~0.1-0.2 s)", positive)
-    estimator_min_ay: float = param(1.0, "m/s^2", "excitation threshold: the estimator updates only while |filtered a_y| >= this; rule: >= 10 x the a_y noise (0.1 m/s^2) so noise cannot bias K", positive)
-    estimator_prior_ratio: float = param(3.0, "-", "prior standard deviation of K and D as a multiple of the design values (initial covariance); rule: >= 1 (the plant may be several times off), larger converges faster", positive)
-    understeer_ratio_max: float = param(1.5, "-", "upper clamp of K as a multiple of the design model's; lower clamp is 0 (neutral steer: production cars understeer)", positive)
-    filter_time_ay: float = param(0.0, "s", "measurement filter (sta_rate_filter.py) on a_y: time constant of the blend with its one-period prediction (design steer gain x last rate); 0 = off; rule: <= 2 control periods, a_y's lag is a lag inside the sigma loop (0.05 s doubles max |e| on curvy)", non_negative)
-    filter_time_error: float = param(0.0, "s", "measurement filter on e and e_dot (kinematic prediction, no lag on what it explains); 0 = off; rule: a few periods (0.05 s took a third off the noise-driven steer TV on curvy)", non_negative)
-    lag_compensation: bool = param(True, "-", "measure the share phi of each commanded step the actuator reaches in one period (RLS, sta_rate_lag.py) and command the step / phi; phi = 1 (no lag) leaves the command untouched, bit for bit", boolean)
-    lag_memory: float = param(0.5, "s", "forgetting time of the lag estimate; rule: several lag time constants, short against a manoeuvre", positive)
-    lag_min_step: float = param(2e-4, "rad", "excitation: the estimate moves only while the mean |commanded step| over lag_memory exceeds this; rule: well above the steer's rounding, below R*T (4.4e-3 rad)", positive)
-    lag_share_min: float = param(0.05, "-", "lowest phi (a stuck or very slow actuator is not amplified beyond 1/phi)", in_range(0.0, 1.0, low_open=True))
-    lag_move_share_max: float = param(0.25, "-", "only samples whose measured steer move is at most this share of R*T enter the lag estimate (a lag moves the wheels slowly, a rate limit by its full rate); rule: below the rate share a rate fault may leave, above phi", in_range(0.0, 1.0, low_open=True))
-
-    # the law's slopes, gains, preview and feed-forward scale; the gain-condition-only and estimator fields are not searched
-    search_space = (Tunable("lam", 0.3, 5.0, log=True), Tunable("c", 0.5, 8.0, log=True), Tunable("k1", 0.3, 30.0, log=True),
-                    Tunable("k2", 0.1, 20.0, log=True), Tunable("preview_time", 0.0, 0.5), Tunable("feedforward_gain", 0.5, 1.5))
-
-    def validate(self) -> None:
-        if self.gain_ratio_max < self.gain_ratio_min:
-            raise ValidationError("sta-rate.gain_ratio_max", self.gain_ratio_max, f"must be >= gain_ratio_min ({self.gain_ratio_min})")
+from pathfollow.controllers.sta_rate_params import SuperTwistingRateParams
 
 
 def implicit_twist(sigma: float, w: float, k1: float, k2: float, horizon: float, dt: float) -> tuple[float, float]:
@@ -214,26 +182,32 @@ def law_step(law, model, limits, ff, tab, tay, k_us, v, steer, ay, yaw_rate, e_d
 P_LAW, P_MODEL, P_LIMITS, P_FF, P_K_DESIGN, P_ESTIMATING, P_EST = 0, 9, 17, 20, 23, 24, 25
 P_FILTER = P_EST + understeer.N_CONSTANTS
 P_LAG = P_FILTER + measurement_filter.N_CONSTANTS
-N_PACKED = P_LAG + lag_slots.N_CONSTANTS
+P_LATENCY = P_LAG + lag_slots.N_CONSTANTS  # switch, fixed delay (periods), forgetting, excitation, switch ratio
+N_PACKED = P_LATENCY + 11  # then the gain ratio: fixed (0: estimated), largest |a_y| used, Km, KM, excitation; the horizon's growth
 # state: the integral w, then the slots of the estimator, the measurement filter and the lag estimate
 # (named in their modules), then the held-sample pair
 S_W, S_EST = 0, 1
 S_MEASUREMENT_FILTER = S_EST + understeer.N_SLOTS
 S_LAG = S_MEASUREMENT_FILTER + measurement_filter.N_SLOTS
-S_HOLD = S_LAG + lag_slots.N_SLOTS  # time of the last fresh sample, the law's last command
+S_LATENCY = S_LAG + lag_slots.N_SLOTS  # the commands sent (sta_rate_latency.py), then the delay estimate's fits
+S_DELAY = S_LATENCY + latency_slots.N_SLOTS
+S_RATIO = S_DELAY + delay_slots.N_SLOTS
+S_HOLD = S_RATIO + ratio_slots.N_SLOTS  # time of the last fresh sample, the law's last command
 N_STATE = S_HOLD + 2
 
 
 def sample_step(p, tab, tay, st, t, vx, steer, ay, yaw_rate, e_dot, e, curvature, beta, s_path):
     """One sample on the packed vectors: the estimator, the measurement filter and the lag estimate
     (each when on), :func:`law_step`, the lag compensation; updates ``st`` and returns (command, sigma,
-    s, integral term, feed-forward, steer rate, saturation side, K, the lag's share phi). Compiled for
-    the Python controller and the compiled loop alike.
+    s, integral term, feed-forward, steer rate, saturation side, K, the lag's share phi, the delay rolled
+    over in s). Compiled for the Python controller and the compiled loop alike. With the latency
+    compensation and a delay d > 0 the reading is rolled forward d periods first (sta_rate_latency.py).
 
     A sample whose time did not advance is a lost one, held (``dropout``): its steer is where the
     wheels were a period ago, and stepping from it would pull them back by the last step, so the
     law steps from its own last command instead (and the lag estimate learns nothing from it)."""
     repeated = t <= st[S_HOLD]
+    raw_steer = steer
     if repeated:
         steer = st[S_HOLD + 1]
     else:
@@ -252,9 +226,26 @@ def sample_step(p, tab, tay, st, t, vx, steer, ay, yaw_rate, e_dot, e, curvature
         gain = p[P_MODEL + 6] * v * v / (v * v + p[P_MODEL + 7])  # g_eff of the law
         ay, e_dot, e = filter_step(st, S_MEASUREMENT_FILTER, p[P_FILTER], p[P_FILTER + 1], p[P_LIMITS + 2], gain, ay, e_dot, e, curvature, v)
     share = 1.0
-    if p[P_LAG] > 0.5:
+    d = 0
+    if p[P_LATENCY] > 0.5:  # the delay (fixed or estimated) and the lag's share paired with it
+        share, d = delay_and_share(p, P_LATENCY, P_LAG, st, S_DELAY, S_LATENCY, S_LAG, repeated, steer)
+        ratio = p[P_LATENCY + 5]
+        if ratio <= 0.0:
+            ratio = st[S_RATIO + ratio_slots.RATIO] if repeated else ratio_step(
+                st, S_RATIO, ay, steer, p[P_MODEL + 6] * v * v / (v * v + p[P_MODEL + 7]), p[P_LATENCY + 2], p[P_LATENCY + 9],
+                p[P_LATENCY + 6], p[P_LATENCY + 7], p[P_LATENCY + 8])
+    elif p[P_LAG] > 0.5:
         share = st[S_LAG + lag_slots.SHARE] if repeated else lag_step(p, P_LAG, st, S_LAG, steer)
-    law = (p[0], p[1], p[2], p[3], p[4], p[5], p[6], p[7], p[8])
+    if d > 0:  # the reading rolled forward to the present (one period more for a held reading)
+        n = d + 1 if repeated and d < N_DELAY_MAX else d
+        measured = raw_steer if -amax <= raw_steer <= amax else held
+        slope = ff_slope_at(tab, tab, p[P_FF], p[P_FF + 1], p[P_FF + 2] > 0.5, s_path, 0.0) / p[P_MODEL + 7] * p[P_MODEL + 6] if math.isfinite(s_path) else 0.0
+        model = (p[9], p[10], p[11], p[12], p[13], p[14], p[15], p[16])
+        held, ay, yaw_rate, e_dot, e, curvature, beta = roll_forward(model, ratio, st, S_LATENCY, n, share, p[P_LIMITS + 2], amax, v, measured, ay,
+                                                                     yaw_rate, e_dot, e, curvature, beta, slope)
+        s_path = s_path + v * n * p[P_LIMITS + 2]
+    # the implicit prediction's horizon grows with the delay rolled over (paper-notes 5.9, 'Latency')
+    law = (p[0], p[1], p[2], p[3], p[4] * (1.0 + p[P_LATENCY + 10] * d), p[5], p[6], p[7], p[8])
     model = (p[9], p[10], p[11], p[12], p[13], p[14], p[15], p[16])
     limits = (p[17], p[18], p[19])
     ff = (p[20], p[21], p[22] > 0.5)
@@ -265,7 +256,9 @@ def sample_step(p, tab, tay, st, t, vx, steer, ay, yaw_rate, e_dot, e, curvature
     st[S_HOLD + 1] = cmd
     if p[P_LAG] > 0.5:
         cmd = compensate(st, S_LAG, cmd, held, math.nan if repeated else steer, share, amax)
-    return cmd, sigma, s, integral, u_ff, u, sat, k_us, share
+    if p[P_LATENCY] > 0.5:
+        record(st, S_LATENCY, cmd)
+    return cmd, sigma, s, integral, u_ff, u, sat, k_us, share, d * p[P_LIMITS + 2]
 
 
 # the Measurement slots the law reads, for the compiled loop's observation vector
@@ -276,9 +269,9 @@ _E_RATE, _E, _KAPPA, _S = (Measurement._fields.index(n) for n in ("lateral_error
 def compiled_compute(obs, beta, state, params, tab, tay, diag):
     """:func:`sample_step` on the simulator's observation vector; writes the diagnostics into
     ``diag`` and returns the command. Compiled by the simulator."""
-    cmd, sigma, s, integral, u_ff, u, sat, k_us, share = sample_step(params, tab, tay, state, obs[_T], obs[_VX], obs[_STEER], obs[_AY], obs[_YAW_RATE],
+    cmd, sigma, s, integral, u_ff, u, sat, k_us, share, delay = sample_step(params, tab, tay, state, obs[_T], obs[_VX], obs[_STEER], obs[_AY], obs[_YAW_RATE],
                                                              obs[_E_RATE], obs[_E], obs[_KAPPA], beta, obs[_S])
-    diag[0], diag[1], diag[2], diag[3], diag[4], diag[5], diag[6], diag[7] = sigma, s, integral, u_ff, u, sat, k_us, share
+    diag[0], diag[1], diag[2], diag[3], diag[4], diag[5], diag[6], diag[7], diag[8] = sigma, s, integral, u_ff, u, sat, k_us, share, delay
     return cmd
 
 
@@ -298,7 +291,7 @@ class SuperTwistingRateController(Controller):
     params_type = SuperTwistingRateParams
     description = "super-twisting on sigma = s_dot + c*s with the steer rate as control (eq. 14 inside the design): never clipped by the actuator"
     diagnostic_names = ("sigma", "sliding_variable", "integral_term", "feedforward", "steer_rate", "saturated", "understeer_gradient",
-                        "steering_lag_share")
+                        "steering_lag_share", "measurement_delay")
     needs_beta = True
 
     def reset(self, context) -> None:
@@ -323,15 +316,21 @@ class SuperTwistingRateController(Controller):
         filters = (blend_gain(dt, p.filter_time_ay), blend_gain(dt, p.filter_time_error))
         lag = (1.0 if p.lag_compensation else 0.0, 1.0 - dt / p.lag_memory if p.lag_memory > dt else 0.5, p.lag_min_step**2 * max(p.lag_memory / dt, 1.0),
                p.lag_share_min, p.lag_move_share_max * limits[1] * dt)
-        packed = (*law, *coef, g, g * wheelbase, *limits, *ff, self._k_design, 1.0 if p.understeer_estimation else 0.0, *estimator, *filters, *lag)
+        delay_memory = max(p.delay_memory / dt, 1.0)
+        latency = (1.0 if p.latency_compensation else 0.0, float(min(round(p.latency / dt), latency_slots.N_DELAY_MAX)), 1.0 - 1.0 / delay_memory,
+                   p.lag_min_step**2 * delay_memory, p.delay_switch_ratio, p.prediction_gain_ratio,
+                   0.5 * float(v.friction) * 9.81, p.gain_ratio_min, p.gain_ratio_max, (g * p.lag_min_step) ** 2 * delay_memory, p.horizon_per_delay)
+        packed = (*law, *coef, g, g * wheelbase, *limits, *ff, self._k_design, 1.0 if p.understeer_estimation else 0.0, *estimator, *filters, *lag,
+                  *latency)
         assert len(packed) == N_PACKED
         self._packed = np.array(packed, dtype=float)
         self._state = np.zeros(N_STATE)
         self._state[S_EST + understeer.P11], self._state[S_EST + understeer.P22] = p0
         self._state[S_EST + understeer.K], self._state[S_EST + understeer.D] = self._k_design, d_design
         self._state[S_LAG + lag_slots.SHARE] = 1.0  # no lag until one is measured
+        self._state[S_RATIO + ratio_slots.RATIO] = math.sqrt(p.gain_ratio_min * p.gain_ratio_max)
         self._state[S_HOLD] = -math.inf
-        self._diag = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, self._k_design, 1.0)
+        self._diag = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, self._k_design, 1.0, 0.0)
         _compiled_sample_step()
 
     def _build_feedforward_table(self, path) -> None:

@@ -24,8 +24,10 @@ the law asked (a 40 % rate fault on dlc-120 went from completed to off-path when
 used). A lag moves the wheels slowly, far below the rate limit (tau = 0.1 s: at most a tenth of
 R*T per period), so only samples whose measured move is at most ``lag_move_share_max`` of the rate
 budget (R*T) enter the estimate: the saturated moves of a rate fault that leaves more than that
-share never do, and its unsaturated ones read as no lag. A measurement delay still looks like a lag
-to this estimate (docs/paper-notes.md 5.9).
+share never do, and its unsaturated ones read as no lag. A measurement delay would look like a lag
+to this pairing (a d-period-old reading's move answers the command sent d periods before the last): with
+the latency compensation the caller pairs each move with that command instead (:func:`lag_update`,
+:mod:`pathfollow.controllers.sta_rate_delay`; docs/paper-notes.md 5.9).
 
 Plain arithmetic on the controller's vectors (offsets given by the caller).
 """
@@ -46,21 +48,33 @@ UNITY = 1.0 - 1e-6  # an estimate this close to 1 is no lag (rounding of the act
 def lag_step(p, pb, st, sb, steer) -> float:
     """Update the estimate with the steer measured now; return phi (exactly 1.0 for no lag)."""
     if st[sb + SENT] > 0.5 and math.isfinite(steer):
-        step = st[sb + LAST_COMMAND] - st[sb + LAST_STEER]
-        moved = steer - st[sb + LAST_STEER]
-        if moved != 0.0 and -p[pb + 4] <= moved <= p[pb + 4]:
-            forget = p[pb + 1]
-            num = forget * st[sb + MOVED_TIMES_STEP] + moved * step
-            den = forget * st[sb + STEP_SQUARED] + step * step
-            st[sb + MOVED_TIMES_STEP], st[sb + STEP_SQUARED] = num, den
-            if den > p[pb + 2]:
-                share = num / den
-                if share >= UNITY:
-                    share = 1.0
-                elif share < p[pb + 3]:
-                    share = p[pb + 3]
-                st[sb + SHARE] = share
+        lag_update(p, pb, st, sb, steer - st[sb + LAST_STEER], st[sb + LAST_COMMAND] - st[sb + LAST_STEER])
     return st[sb + SHARE]
+
+
+def lag_update(p, pb, st, sb, moved, step) -> float:
+    """One least-squares update of phi with a measured move and the step commanded for it (with a
+    measurement delay the caller pairs the move with the command sent that many periods earlier,
+    :mod:`pathfollow.controllers.sta_rate_delay`); returns phi."""
+    if moved != 0.0 and -p[pb + 4] <= moved <= p[pb + 4]:
+        forget = p[pb + 1]
+        num = forget * st[sb + MOVED_TIMES_STEP] + moved * step
+        den = forget * st[sb + STEP_SQUARED] + step * step
+        restart(p, pb, st, sb, num, den)
+    return st[sb + SHARE]
+
+
+def restart(p, pb, st, sb, num, den) -> None:
+    """Set the least-squares sums (the delay estimator restarts phi from its own fit when the delay
+    estimate changes) and phi from them, above the excitation."""
+    st[sb + MOVED_TIMES_STEP], st[sb + STEP_SQUARED] = num, den
+    if den > p[pb + 2]:
+        share = num / den
+        if share >= UNITY:
+            share = 1.0
+        elif share < p[pb + 3]:
+            share = p[pb + 3]
+        st[sb + SHARE] = share
 
 
 def compensate(st, sb, cmd, steer, measured, share, max_angle) -> float:
