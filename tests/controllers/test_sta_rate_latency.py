@@ -100,6 +100,7 @@ def _packed_delay(memory=1.0, min_step=2e-4, ratio=0.5, lag_memory=0.5):
     p = np.zeros(N_PACKED)
     p[P_LAG:P_LAG + 5] = 1.0, 1.0 - T / lag_memory, min_step**2 * lag_memory / T, 0.05, 0.25 * RATE * T
     p[P_LATENCY:P_LATENCY + 5] = 1.0, 0.0, 1.0 - T / memory, min_step**2 * memory / T, ratio
+    p[P_LATENCY + 11] = RATE * T
     return p
 
 
@@ -211,3 +212,21 @@ def test_without_a_delay_the_compensation_is_inert_bit_for_bit():
     for column in ("steer_cmd", "steer", "lateral_error", "sigma"):
         assert np.array_equal(on.result.columns[column], off.result.columns[column])
     assert np.all(on.result.columns["measurement_delay"] == 0.0)
+
+
+# ----------------------------------------------------------------- pathfollow gains: the latency loop
+@pytest.mark.parametrize("b", [1.0, 2.0, 2.9])
+def test_latency_loop_radius_without_delay_is_the_implicit_steps_small_signal_factor(b):
+    from pathfollow.analysis.sta_rate_gains import latency_loop_radius
+
+    assert latency_loop_radius(b, 0.0, 0, 0.0, 0.0, T, 3.0) == pytest.approx(abs(1.0 - b / 3.0), abs=1e-9)
+
+
+def test_gains_report_states_the_latency_condition():
+    from pathfollow.analysis.sta_rate_gains import sta_rate_report
+    from pathfollow.controllers.sta_rate_params import SuperTwistingRateParams
+
+    r = sta_rate_report()["latency"]
+    assert r["satisfied"] and [row["delay_s"] for row in r["rows"]] == pytest.approx([0.0, 0.01, 0.02, 0.03])
+    assert all(row["worst_radius_without_roll_forward"] > 1.0 for row in r["rows"][2:])  # 20-30 ms: unstable without it
+    assert not sta_rate_report(SuperTwistingRateParams(latency_compensation=False))["latency"]["satisfied"]

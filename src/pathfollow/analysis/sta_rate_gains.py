@@ -27,6 +27,14 @@ at most half the kinematic limit tan(max_steer_angle)/L, i.e. R >= 16 m):
 - cascade: on sigma = 0, e_ddd = -lambda*c*(lambda + c)*e near e = 0, so an offset e0
   needs a steer rate of about lambda*c*(lambda + c)*e0/(Km*g): the largest offset
   that fits the rate budget is reported (the reason lambda, c stay small).
+
+Latency (``latency_compensation``, paper-notes 5.9 "Latency"): the reading is rolled forward over
+the d commands in flight with the design model scaled by b_hat, and the implicit horizon grows to
+KM*T*(1 + h*d). The small-signal sigma loop is then an integrator sigma_{k+1} = sigma_k + T*b*u_f,k
+through an unmodelled first-order tyre lag tau_p (u_f), read d periods late, with
+u_k = -(sigma_{k-d} + b_hat*T*sum_{j=1..d} u_{k-j})/H. Its spectral radius must stay below 1 for
+every b in [Km, KM], tau_p in {0, 15, 30} ms and b_hat both at the band's centre sqrt(Km*KM) (the
+start) and equal to b (the estimate converged), d = 0..3 (0-30 ms); speed-free (g cancels).
 """
 
 from __future__ import annotations
@@ -64,6 +72,50 @@ def moreno_osorio_tolerated(k1: float, k2: float) -> float:
         return 0.0
     a = 2.0 / (k1 * k1)
     return (-1.0 + math.sqrt(1.0 + 4.0 * a * k2)) / (2.0 * a)
+
+
+def latency_loop_radius(b: float, b_hat: float, d: int, h: float, tau: float, dt: float, km_max: float) -> float:
+    """Spectral radius of the small-signal sigma loop under a d-period delay (module docstring)."""
+    import numpy as np
+
+    a = 1.0 - math.exp(-dt / tau) if tau > 0.0 else 1.0
+    horizon = km_max * dt * (1.0 + h * d)
+    n = d + 2 + d  # sigma_k..sigma_{k-d}, u_f, u_{k-1}..u_{k-d}
+    u = np.zeros(n)
+    u[d] = -1.0 / horizon
+    u[d + 2:] = -b_hat * dt / horizon
+    m = np.zeros((n, n))
+    m[d + 1] = a * u
+    m[d + 1, d + 1] += 1.0 - a
+    m[0] = dt * b * m[d + 1]
+    m[0, 0] += 1.0
+    for i in range(1, d + 1):
+        m[i, i - 1] = 1.0
+    if d > 0:
+        m[d + 2] = u
+        for j in range(1, d):
+            m[d + 2 + j, d + 1 + j] = 1.0
+    return float(max(abs(np.linalg.eigvals(m))))
+
+
+def latency_report(p, control_dt: float) -> dict[str, Any]:
+    """Worst spectral radius per delay of the latency-compensated loop (module docstring)."""
+    km, kmax = p.gain_ratio_min, p.gain_ratio_max
+    bs = [km + (kmax - km) * i / 10.0 for i in range(11)]
+    centre = math.sqrt(km * kmax)
+    rows = []
+    for d in range(4):
+        worst = max(latency_loop_radius(b, bh, d, p.horizon_per_delay, tau, control_dt, kmax)
+                    for b in bs for bh in (centre, b) for tau in (0.0, 0.015, 0.03))
+        uncompensated = max(latency_loop_radius(b, 0.0, d, 0.0, tau, control_dt, kmax) for b in bs for tau in (0.0, 0.015, 0.03))
+        rows.append({"delay_s": d * control_dt, "worst_radius": worst, "worst_radius_without_roll_forward": uncompensated, "stable": bool(worst < 1.0)})
+    return {
+        "statement": "max |eig| < 1 over b in [Km, KM], tau_p in {0, 15, 30} ms, b_hat in {sqrt(Km*KM), b}, horizon KM*T*(1 + h*d)",
+        "compensated": bool(p.latency_compensation),
+        "horizon_per_delay": p.horizon_per_delay,
+        "rows": rows,
+        "satisfied": bool(p.latency_compensation and all(r["stable"] for r in rows)),
+    }
 
 
 def _speed_row(v_kmh: float, p, coef, vehicle: VehicleParams, k1e: float, k2e: float) -> dict[str, Any]:
@@ -138,14 +190,16 @@ def sta_rate_report(params=None, vehicle: VehicleParams = C_CLASS, control_dt: f
             "max_steer_rate_radps": vehicle.max_steer_rate * p.rate_budget,
             "max_steer_angle_rad": vehicle.max_steer_angle,
         },
+        "latency": latency_report(p, control_dt),
         "speeds": rows,
         "all_speeds_within_budget": all(r["verdict"] for r in rows),
-        "verdict": bool(levant_ok and all(r["verdict"] for r in rows)),
+        "verdict": bool(levant_ok and all(r["verdict"] for r in rows) and (not p.latency_compensation or latency_report(p, control_dt)["satisfied"])),
         "references": [
             "A. Levant, Sliding order and sliding accuracy in sliding mode control, Int. J. Control 58(6), 1993",
             "J. A. Moreno, M. Osorio, Strict Lyapunov functions for the super-twisting algorithm, IEEE TAC 57(4), 2012",
             "R. Seeber, B. Andritsch, Proper implicit discretization of the super-twisting controller - without and with actuator saturation, Automatica 173, 2025, 112027",
             "B. Brogliato, A. Polyakov, D. Efimov, The implicit discretization of the super-twisting sliding-mode control algorithm, IEEE TAC 65(8), 2020",
+            "O. J. M. Smith, Closer control of loops with dead time, Chem. Eng. Prog. 53(5), 1957 (the roll-forward)",
         ],
     }
 
@@ -169,5 +223,9 @@ def format_sta_rate_report(r: dict[str, Any]) -> str:
             f"  {row['speed_kmh']:6.0f}  {math.degrees(row['steady_steer_at_demand_rad']):12.2f}  {math.degrees(row['feedforward_rate_radps']):14.2f}"
             f"  {math.degrees(row['rate_left_for_feedback_radps']):16.2f}  {row['perturbation_magnitude_tolerated_mps3']:12.3g}  {row['max_offset_within_rate_budget_m']:9.3g}  {'yes' if row['verdict'] else 'NO'}"
         )
-    lines.append(f"Verdict for the configured gains: {'HOLDS' if r['verdict'] else 'does NOT hold'} (conditions and budget over {r['speeds'][0]['speed_kmh']:g}-{r['speeds'][-1]['speed_kmh']:g} km/h)")
+    lat = r["latency"]
+    lines.append(f"Latency ({lat['statement']}; h = {lat['horizon_per_delay']:g}, compensation {'on' if lat['compensated'] else 'OFF'}):")
+    for row in lat["rows"]:
+        lines.append(f"  {row['delay_s'] * 1000:4.0f} ms  worst |eig| {row['worst_radius']:.3f}  (not rolled forward: {row['worst_radius_without_roll_forward']:.3f})  {'yes' if row['stable'] else 'NO'}")
+    lines.append(f"Verdict for the configured gains: {'HOLDS' if r['verdict'] else 'does NOT hold'} (conditions, latency loop and budget over {r['speeds'][0]['speed_kmh']:g}-{r['speeds'][-1]['speed_kmh']:g} km/h)")
     return "\n".join(lines)

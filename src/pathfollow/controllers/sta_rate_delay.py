@@ -51,35 +51,42 @@ def residual(st, sb, d) -> float:
     return st[sb + SYY]
 
 
-def delay_step(st, sb, sc, steer, forget, threshold, switch_ratio) -> int:
+def delay_step(st, sb, sc, steer, forget, threshold, switch_ratio, max_move) -> int:
     """Update the fits with the steer measured now and return the delay estimate (periods).
     ``sc``: offset of the command ring buffer; ``threshold``: excitation on S_yy; ``switch_ratio``:
-    the residual share a candidate must reach to replace the current estimate."""
+    the residual share a candidate must reach to replace the current estimate; ``max_move``: moves of
+    this size or more (the actuator at its rate limit) are left out."""
     if not math.isfinite(steer):
         st[sb + HAVE_PREVIOUS] = 0.0
         return int(st[sb + DELAY])
     if st[sb + HAVE_PREVIOUS] > 0.5 and st[sc + COUNT] > N_DELAY_MAX + 0.5:
         prev = st[sb + PREVIOUS]
         y = steer - prev
-        st[sb + SYY] = forget * st[sb + SYY] + y * y
-        for d in range(N_DELAY_MAX + 1):
-            x = st[sc + COMMANDS + d] - prev
-            st[sb + SXY + d] = forget * st[sb + SXY + d] + x * y
-            st[sb + SXX + d] = forget * st[sb + SXX + d] + x * x
-        if st[sb + SYY] > threshold:
-            current = int(st[sb + DELAY])
-            r_current = residual(st, sb, current)
-            if r_current > EXACT * st[sb + SYY]:
-                best, r_best = current, r_current
-                for d in range(N_DELAY_MAX + 1):
-                    r = residual(st, sb, d)
-                    if r < r_best:
-                        best, r_best = d, r
-                if r_best < switch_ratio * r_current:
-                    st[sb + DELAY] = float(best)
+        if -max_move < y < max_move:  # at the rate limit the actuator is not linear in the command: skipped
+            fit(st, sb, sc, prev, y, forget, threshold, switch_ratio)
     st[sb + PREVIOUS] = steer
     st[sb + HAVE_PREVIOUS] = 1.0
     return int(st[sb + DELAY])
+
+
+def fit(st, sb, sc, prev, y, forget, threshold, switch_ratio) -> None:
+    """One sample into every candidate's fit; a better candidate replaces the estimate."""
+    st[sb + SYY] = forget * st[sb + SYY] + y * y
+    for d in range(N_DELAY_MAX + 1):
+        x = st[sc + COMMANDS + d] - prev
+        st[sb + SXY + d] = forget * st[sb + SXY + d] + x * y
+        st[sb + SXX + d] = forget * st[sb + SXX + d] + x * x
+    if st[sb + SYY] > threshold:
+        current = int(st[sb + DELAY])
+        r_current = residual(st, sb, current)
+        if r_current > EXACT * st[sb + SYY]:
+            best, r_best = current, r_current
+            for d in range(N_DELAY_MAX + 1):
+                r = residual(st, sb, d)
+                if r < r_best:
+                    best, r_best = d, r
+            if r_best < switch_ratio * r_current:
+                st[sb + DELAY] = float(best)
 
 
 def delay_and_share(p, pl, pb_lag, st, sb, sc, s_lag, repeated, steer):
@@ -96,7 +103,7 @@ def delay_and_share(p, pl, pb_lag, st, sb, sc, s_lag, repeated, steer):
         return (st[s_lag + SHARE] if lag_on else 1.0), (fixed if fixed > 0 else int(st[sb + DELAY]))
     have_prev, prev = st[sb + HAVE_PREVIOUS] > 0.5 and st[sc + COUNT] > N_DELAY_MAX + 0.5, st[sb + PREVIOUS]
     before = int(st[sb + DELAY])
-    estimate = delay_step(st, sb, sc, steer, p[pl + 2], p[pl + 3], p[pl + 4])
+    estimate = delay_step(st, sb, sc, steer, p[pl + 2], p[pl + 3], p[pl + 4], 0.95 * p[pl + 11])
     d = fixed if fixed > 0 else estimate
     if not lag_on:
         return 1.0, d
