@@ -89,7 +89,8 @@ def test_same_seed_same_episode_and_random_start():
 def test_env_is_the_simulator_and_return_is_minus_iwpei(p_controller):
     """A policy run in the env and the same policy as a controller in simulate(): same commands, same end;
     the return is minus eq. 50 computed from the simulator's trace with the env's T, E and D."""
-    env = gymnasium.make("pathfollow/PathFollow-v0", scenario="iso3888-1", reading="eq14").unwrapped
+    # the v1.1 line: a proportional law without feed-forward spins on the default max-clearance line (4.2 m/s^2 at 80 km/h)
+    env = gymnasium.make("pathfollow/PathFollow-v0", scenario="iso3888-1", reading="eq14", scenario_params={"reference": "min-curvature"}).unwrapped
     observations, actions, rewards, terminated, truncated, info = episode(env, p_law)
     assert (terminated, truncated, info["status"]) == (True, False, "completed")
     r = resolve(dataclasses.replace(env.case, controller=p_controller))
@@ -145,7 +146,7 @@ def test_policy_scored_by_compare_and_stability(p_controller, tmp_path):
     from pathfollow.experiments.compare import compare
     from pathfollow.experiments.stability import StabilityGrid, run_stability
 
-    comp = compare(Case(scenario="iso3888-1", controller="stanley"), ["stanley", p_controller], workers=2)
+    comp = compare(Case(scenario="iso3888-1", scenario_params={"reference": "min-curvature"}, controller="stanley"), ["stanley", p_controller], workers=2)
     rows = {r["controller"]: r for r in comp.rows}
     assert rows[p_controller]["status"] == "completed" and rows["stanley"]["status"] == "completed"
     assert 0.0 < rows[p_controller]["iwpei"] < 1.0 and rows[p_controller]["iwpei"] != rows["stanley"]["iwpei"]
