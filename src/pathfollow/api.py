@@ -126,24 +126,31 @@ def make_case(scenario: str | None = None, controller: Any = None, *, path: str 
               speed_kmh: float | None = None, gains: Mapping | None = None, plant: str = "dual-track", vehicle: Mapping | None = None,
               nominal: Mapping | None = None, tire: str = "A", reading: str | None = None, observer: str | None = "sto",
               faults: Sequence[str] | str = (), sim: Mapping | None = None, scenario_params: Mapping | None = None,
-              smooth_path: float | None = None, spec: str | Path | None = None) -> Case:
+              smooth_path: float | None = None, speed_profile: str | None = None, profile_lat_accel: float | None = None,
+              profile_accel: float | None = None, profile_decel: float | None = None, spec: str | Path | None = None) -> Case:
     """The :class:`Case` these arguments spell (what :func:`run` runs), validated.
 
     ``controller``: a registered name or a Controller subclass (registered if it is not);
     None: the spec's, else ``sta``. ``spec``: a TOML case spec, then ``controller`` and
     ``reading`` may change it (the other arguments belong to a case without a spec).
+    ``smooth_path``: a path file's fit tolerance (m; None: from the points' noise; 0: the points as
+    given). ``speed_profile="auto"``: the path's speeds capped by ``profile_lat_accel`` (m/s^2, None:
+    0.5 mu g), ``profile_accel`` and ``profile_decel`` (m/s^2, None: 1.5 and 2.0).
     """
     from pathfollow.experiments.case import case_from_user, validate_case
 
     _check_argument_types(scenario=scenario, plant=plant, tire=tire, reading=reading, observer=observer, faults=faults,
-                          path=path, cones=cones, spec=spec, speed_kmh=speed_kmh, smooth_path=smooth_path)
+                          path=path, cones=cones, spec=spec, speed_kmh=speed_kmh, smooth_path=smooth_path, profile_lat_accel=profile_lat_accel,
+                          profile_accel=profile_accel, profile_decel=profile_decel)
     if spec is not None:
         from pathfollow.experiments.spec import load_spec
 
         given = [name for name, value, default in (("scenario", scenario, None), ("path", path, None), ("cones", cones, None), ("speed_kmh", speed_kmh, None),
                                                    ("gains", gains, None), ("plant", plant, "dual-track"), ("vehicle", vehicle, None), ("nominal", nominal, None),
                                                    ("tire", tire, "A"), ("observer", observer, "sto"), ("faults", tuple(faults), ()), ("sim", sim, None),
-                                                   ("scenario_params", scenario_params, None), ("smooth_path", smooth_path, None)) if value != default]
+                                                   ("scenario_params", scenario_params, None), ("smooth_path", smooth_path, None),
+                                                   ("speed_profile", speed_profile, None), ("profile_lat_accel", profile_lat_accel, None),
+                                                   ("profile_accel", profile_accel, None), ("profile_decel", profile_decel, None)) if value != default]
         if given:
             raise ValidationError("spec", str(spec), f"the spec is the whole case: give {', '.join(given)} in it, not beside it")
         case = load_spec(spec)
@@ -167,7 +174,8 @@ def make_case(scenario: str | None = None, controller: Any = None, *, path: str 
         data = {"scenario": scenario, "path_file": None if path is None else str(path), "cones_file": None if cones is None else str(cones),
                 "speed_kmh": speed_kmh, "controller": _controller_name("sta" if controller is None else controller), "gains": maps["gains"], "plant": plant,
                 "vehicle": maps["vehicle"], "nominal_vehicle": maps["nominal"], "tire": tire, "observer": observer,
-                "sim": maps["sim"], "scenario_params": maps["scenario_params"], "faults": list(faults), "path_smoothing": smooth_path}
+                "sim": maps["sim"], "scenario_params": maps["scenario_params"], "faults": list(faults), "path_smoothing": smooth_path,
+                "speed_profile": speed_profile, "profile_lat_accel": profile_lat_accel, "profile_accel": profile_accel, "profile_decel": profile_decel}
         try:
             case = case_from_user({k: v for k, v in data.items() if v is not None or k in ("observer",)})
         except TypeError as exc:
@@ -195,7 +203,7 @@ def _check_argument_types(**arguments: Any) -> None:
     faults = arguments["faults"]
     if not isinstance(faults, str) and not (isinstance(faults, (list, tuple)) and all(isinstance(f, str) for f in faults)):
         raise ValidationError("faults", faults, "must be a fault spec NAME[:PARAM=VALUE,...] or a list of them")
-    for name in ("speed_kmh", "smooth_path"):
+    for name in ("speed_kmh", "smooth_path", "profile_lat_accel", "profile_accel", "profile_decel"):
         value = arguments[name]
         if value is not None and (isinstance(value, bool) or not isinstance(value, (int, float))):
             raise ValidationError(name, value, "must be a number or None")

@@ -36,7 +36,13 @@ def _add_case_options(p: argparse.ArgumentParser, *, controller: bool = True) ->
     src.add_argument("--spec", help="TOML case spec (SI units; unknown keys are errors); other options may not be given with it")
     p.add_argument("--cones", dest="cones_file", metavar="FILE", help="cones CSV (x, y, side, gate, section) for --path; default: cones.csv beside the path, if there is one")
     p.add_argument("--smooth-path", dest="smooth_path", type=float, nargs="?", const=0.5, metavar="TOL_M",
-                   help="smooth the path before the run, moving no point more than TOL_M (m, default 0.5); warnings say where a path is beyond the steering")
+                   help="a path file's points are fitted within a tolerance chosen from their noise; this fits them within TOL_M (m, default 0.5) "
+                   "instead, 0 takes them as given (a scenario: smooth its path this far); warnings say where a path is beyond the steering")
+    p.add_argument("--speed-profile", choices=["auto"], help="auto: cap the path's speeds by a lateral acceleration (--profile-lat-accel) and "
+                   "acceleration/braking passes, so a bend is entered slowly enough; default: the path's own speeds")
+    p.add_argument("--profile-lat-accel", type=float, metavar="MPS2", help="lateral-acceleration cap of --speed-profile auto (m/s^2; default 0.5 mu g of the design car)")
+    p.add_argument("--profile-accel", type=float, metavar="MPS2", help="acceleration cap of --speed-profile auto (m/s^2; default 1.5)")
+    p.add_argument("--profile-decel", type=float, metavar="MPS2", help="braking cap of --speed-profile auto (m/s^2; default 2.0)")
     p.add_argument("--speed-kmh", type=float, help="constant speed (km/h): overrides the scenario's or the CSV's")
     p.add_argument("--lanelet", help="with --path scenario.xml: CommonRoad lanelet IDs ID[,ID...] whose centre line to follow")
     if controller:
@@ -107,7 +113,12 @@ def _plain_case_from_args(args: argparse.Namespace, controller: str | None = Non
     _finite("--plant-dt", args.plant_dt, positive=True)
     _finite("--control-dt", args.control_dt, positive=True)
     _finite("--steer-lag", args.steer_lag, non_negative=True)
-    _finite("--smooth-path", args.smooth_path, positive=True)
+    _finite("--smooth-path", args.smooth_path, non_negative=True)
+    for option in ("--profile-lat-accel", "--profile-accel", "--profile-decel"):
+        _finite(option, getattr(args, option[2:].replace("-", "_")), positive=True)
+    caps = [o for o in ("--profile-lat-accel", "--profile-accel", "--profile-decel") if getattr(args, o[2:].replace("-", "_")) is not None]
+    if args.speed_profile is None and caps:
+        raise ValidationError(caps[0], getattr(args, caps[0][2:].replace("-", "_")), "goes with --speed-profile auto")
     if args.seed < 0:
         raise ValidationError("--seed", args.seed, "must be >= 0")
     vehicle = _assignments("--vehicle", args.vehicle, numbers=True)
@@ -146,6 +157,10 @@ def _plain_case_from_args(args: argparse.Namespace, controller: str | None = Non
         "faults": list(args.fault),
         "cones_file": _cones_file(args),
         "path_smoothing": args.smooth_path,
+        "speed_profile": args.speed_profile,
+        "profile_lat_accel": args.profile_lat_accel,
+        "profile_accel": args.profile_accel,
+        "profile_decel": args.profile_decel,
     }
     return case_from_user(data)
 

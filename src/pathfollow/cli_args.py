@@ -57,7 +57,8 @@ SPEC_EXCLUSIVE = (("speed_kmh", "--speed-kmh"), ("controller", "--controller"), 
                   ("plant_dt", "--plant-dt"), ("control_dt", "--control-dt"), ("seed", "--seed"), ("true_beta", "--true-beta"),
                   ("observer", "--observer"), ("fault", "--fault"), ("steer_lag", "--steer-lag"), ("vehicle", "--vehicle"),
                   ("nominal", "--nominal"), ("cones_file", "--cones"), ("smooth_path", "--smooth-path"),
-                  ("lanelet", "--lanelet"))
+                  ("lanelet", "--lanelet"), ("speed_profile", "--speed-profile"), ("profile_lat_accel", "--profile-lat-accel"),
+                  ("profile_accel", "--profile-accel"), ("profile_decel", "--profile-decel"))
 
 
 def refuse_with_spec(args, defaults: dict[str, Any]) -> None:

@@ -68,7 +68,7 @@ def test_speed_profile_is_the_lanelet_limits(path):
     # the joint takes the lower limit: the slow-down lies on the faster lanelet, within one vertex spacing (2 m)
     s_joint = path.project(60.0, 0.0).s
     assert path.speed_at(s_joint + path.ds) == pytest.approx(50.0 / KMH, rel=1e-4)
-    assert path.speed_at(s_joint - 2.2) == pytest.approx(70.0 / KMH, rel=1e-4) and path.speed_at(s_joint - 1.0) < 60.0 / KMH
+    assert path.speed_at(s_joint - 2.2) == pytest.approx(70.0 / KMH, rel=1e-4) and path.speed_at(s_joint - 1.0) == pytest.approx(60.0 / KMH, rel=1e-4)  # linear: midway
     # a sequence starting after the first sign: 102 alone keeps no limit, 101-102 are 50 km/h
     np.testing.assert_allclose(lanelet_path(SCENARIO, [101, 102]).speed, 50.0 / KMH, rtol=1e-4)
 

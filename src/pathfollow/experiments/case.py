@@ -17,6 +17,7 @@ from typing import Any, Callable, NamedTuple
 
 from pathfollow import __version__
 from pathfollow.errors import ValidationError, unknown_name
+from pathfollow.experiments.case_paths import build_path_and_cones  # noqa: F401 - moved; importable from here
 from pathfollow.params.vehicle import C_CLASS, VehicleParams
 from pathfollow.sim.config import SimConfig
 
@@ -58,8 +59,13 @@ class Case:
     path_file: str | None = _field(None, kind=NAME, doc="reference path CSV: x, y and v_mps (m/s) or v_kmh (km/h); or a CommonRoad scenario XML with lanelets")
     lanelets: tuple[int, ...] = _field(kind=SPECS, factory=tuple, doc="CommonRoad lanelet IDs whose centre line the path follows (path_file a scenario XML)")
     cones_file: str | None = _field(None, kind=NAME, doc="cones CSV (x, y, side, gate, section) for a path file")
-    path_smoothing: float | None = _field(None, kind=NUMBER, unit="m", doc="smooth the path, moving it at most this far (None: as given)")
+    path_smoothing: float | None = _field(None, kind=NUMBER, unit="m", doc="path file: the fit's tolerance (None: from the points' noise; 0: the points as given); "
+                                          "scenario: smooth its path this far (None: as built)")
     speed: float | None = _field(None, kind=NUMBER, unit="m/s", doc="constant speed replacing the path file's profile", spec_key="speed_kmh")
+    speed_profile: str | None = _field(None, kind=NAME, doc="auto: cap the path's speeds by profile_lat_accel and the accel/decel passes (None: the path's own)")
+    profile_lat_accel: float | None = _field(None, kind=NUMBER, unit="m/s^2", doc="lateral-acceleration cap of speed_profile (None: 0.5 mu g of the design car)")
+    profile_accel: float | None = _field(None, kind=NUMBER, unit="m/s^2", doc="acceleration cap of speed_profile (None: 1.5)")
+    profile_decel: float | None = _field(None, kind=NUMBER, unit="m/s^2", doc="braking cap of speed_profile (None: 2.0)")
     controller: str = _field("sta", kind=NAME, doc="registered controller")
     gains: dict[str, Any] = _field(kind=MAPPING, factory=dict, doc="controller parameters changed from their defaults")
     plant: str = _field("dual-track", kind=NAME, doc="plant model")
@@ -113,13 +119,23 @@ class Case:
         if head == "sim":
             return dataclasses.replace(self, sim=self.sim.replace(**{rest: value}))
         if head == "scenario":
+            from pathfollow.experiments.case_paths import check_scenario_key
+
+            check_scenario_key(self, rest, value)  # an unknown name is refused here, before any case is built
             return dataclasses.replace(self, scenario_params={**self.scenario_params, rest: value})
-        raise ValidationError(dotted, value, "unknown section; use plant., vehicle., nominal., controller., sim. or scenario.")
+        if head == "profile" and f"profile_{rest}" in PROFILE_FIELDS:
+            return dataclasses.replace(self, **{f"profile_{rest}": value})
+        raise ValidationError(dotted, value, "unknown section; use plant., vehicle., nominal., controller., sim., scenario. or profile. (lat_accel, accel, decel)")
+
+
+PROFILE_FIELDS = ("profile_lat_accel", "profile_accel", "profile_decel")
+KEYLESS_WHEN_NONE = ("speed_profile", *PROFILE_FIELDS)  # fields added in issue 25: left out of the key while None, so earlier cases keep their keys
 
 
 def config_key(config: dict[str, Any]) -> str:
     """:meth:`Case.key` of a case's ``to_dict()`` (a caller that has the dict already saves a second one)."""
     sim = {k: v for k, v in config["sim"].items() if k != "loop"}
+    config = {k: v for k, v in config.items() if not (k in KEYLESS_WHEN_NONE and v is None)}
     blob = json.dumps({**config, "sim": sim}, sort_keys=True, default=str)
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
@@ -153,48 +169,6 @@ def case_from_user(data: dict[str, Any]) -> Case:
         else:
             data["speed"] = kmh / KMH
     return Case.from_dict(data)
-
-
-def build_path_and_cones(case: Case):
-    """The reference path (with speed profile) and cones of a case."""
-    from pathfollow.paths.reference_path import ReferencePath
-
-    if case.lanelets and case.path_file is None:
-        raise ValidationError("--lanelet", ",".join(map(str, case.lanelets)), "needs --path with a CommonRoad scenario XML")
-    if case.path_file is not None and (case.lanelets or str(case.path_file).lower().endswith(".xml")):
-        from pathfollow.paths.commonroad import lanelet_path
-
-        return lanelet_path(case.path_file, case.lanelets, case.speed), None
-    if case.path_file is not None:
-        path = ReferencePath.from_csv(case.path_file, None if case.speed is None else case.speed * KMH)
-        cones = None
-        if case.cones_file is not None:
-            from pathfollow.scenarios.base import Cones
-
-            cones = Cones.from_csv(case.cones_file)
-        return _drivable(case, path), cones
-    if case.cones_file is not None:
-        raise ValidationError("cones_file", case.cones_file, "cones go with a path file; a scenario brings its own")
-    if case.scenario is None:
-        raise ValidationError("scenario", None, "give a scenario name or a path file")
-    from pathfollow.scenarios.registry import get_scenario
-
-    params = dict(case.scenario_params)
-    if case.speed is not None:
-        params.setdefault("speed_kmh", case.speed * KMH)
-    scenario = get_scenario(case.scenario, **params)
-    path = scenario.path if case.path_smoothing is None else _drivable(case, scenario.path)
-    return path, scenario.cones
-
-
-def _drivable(case: Case, path):
-    """A user's path, smoothed if the case asks, with a warning where the car cannot follow it."""
-    from pathfollow.paths.feasibility import smooth_path, warn_undrivable
-
-    if case.path_smoothing is not None:
-        path = smooth_path(path, case.path_smoothing)
-    warn_undrivable(path, case.vehicle)
-    return path
 
 
 MATCHED_TIRE_SUFFIX = "-matched"

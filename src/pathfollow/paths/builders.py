@@ -11,13 +11,10 @@
 from __future__ import annotations
 
 import math
-import os
-from pathlib import Path
 
 import numpy as np
 
 from pathfollow.errors import ValidationError
-from pathfollow.params.limits import MAX_SPEED_KMH, MIN_PATH_LENGTH, speed_kmh_text
 
 MAX_TURN_PER_WAYPOINT = math.radians(120.0)  # a sharper corner is a cusp or reversal
 MAX_PATH_LENGTH = 200_000.0  # m: 200 km of samples at 0.1 m is 2e6 points
@@ -25,11 +22,9 @@ MAX_COORDINATE = 1e7  # m
 MAX_PATH_POINTS = 500_000  # samples: a path longer than 50 km is sampled every length/MAX_PATH_POINTS m, not every ds
 DENSE_BLOCK = 1 << 18  # dense arc-length samples evaluated at a time (bounded memory whatever the length)
 
-
 def sample_spacing(length: float, ds: float) -> float:
     """The sample spacing actually used: ``ds``, widened so a path has at most MAX_PATH_POINTS samples."""
     return max(ds, length / MAX_PATH_POINTS)
-
 
 def float_array(field: str, value) -> np.ndarray:
     """``value`` as a float array, or a ValidationError (not numpy's TypeError or ValueError)."""
@@ -40,7 +35,6 @@ def float_array(field: str, value) -> np.ndarray:
     except (TypeError, ValueError, OverflowError):
         raise ValidationError(field, value, "must be numbers (an array or list)") from None
 
-
 def check_builder_options(closed, ds, name) -> None:
     from pathfollow.params.base import boolean, in_range
 
@@ -49,8 +43,7 @@ def check_builder_options(closed, ds, name) -> None:
     if not isinstance(name, str):
         raise ValidationError("name", name, "must be a str")
 
-
-def _speed_array(speed, n: int, field: str = "speed") -> np.ndarray:
+def speed_array(speed, n: int, field: str = "speed") -> np.ndarray:
     if speed is None:
         return np.zeros(n)
     arr = float_array(field, speed)
@@ -63,7 +56,6 @@ def _speed_array(speed, n: int, field: str = "speed") -> np.ndarray:
     if np.any(arr < 0):
         raise ValidationError(field, float(arr.min()), "speeds must be >= 0")
     return arr
-
 
 def integrate_curvature(cls, s_knots, kappa_knots, speed, *, x0, y0, heading0, ds, closed, name, speed_s=None):
     from pathfollow.params.base import finite
@@ -112,7 +104,7 @@ def integrate_curvature(cls, s_knots, kappa_knots, speed, *, x0, y0, heading0, d
             if grid.shape != arr.shape:
                 raise ValidationError("speed", arr.shape, f"needs one value per point of speed_s {grid.shape}")
             sp = np.interp(s_out, grid, arr)
-        sp = _speed_array(sp, n_seg + 1)
+        sp = speed_array(sp, n_seg + 1)
     if closed:
         gap = math.hypot(x[-1] - x[0], y[-1] - y[0])
         if gap > 0.05 * ds_out + 1e-3:
@@ -120,12 +112,10 @@ def integrate_curvature(cls, s_knots, kappa_knots, speed, *, x0, y0, heading0, d
         x, y, heading, kappa, sp = x[:-1], y[:-1], heading[:-1], kappa[:-1], sp[:-1]
     return cls(np.ascontiguousarray(x), np.ascontiguousarray(y), np.ascontiguousarray(heading), np.ascontiguousarray(kappa), np.ascontiguousarray(sp), ds_out, closed, name)
 
-
 def _cumulative_simpson(f: np.ndarray, h: float) -> np.ndarray:
     """Integral of samples f (spacing h, odd count) at every second sample, by Simpson's rule."""
     pairs = (f[0:-2:2] + 4.0 * f[1:-1:2] + f[2::2]) * (h / 3.0)
     return np.concatenate(([0.0], np.cumsum(pairs)))
-
 
 def validate_waypoints(x: np.ndarray, y: np.ndarray, closed: bool = False) -> None:
     if x.ndim != 1 or x.shape != y.shape:
@@ -156,7 +146,6 @@ def validate_waypoints(x: np.ndarray, y: np.ndarray, closed: bool = False) -> No
             k = cusp[0] + 1
             raise ValidationError(f"waypoints[{k}]", (float(x[k]), float(y[k])), f"path turns {math.degrees(turn[cusp[0]]):.0f} deg there: cusps and reversals are not allowed (max {math.degrees(MAX_TURN_PER_WAYPOINT):.0f} deg)")
 
-
 def spline_waypoints(cls, x, y, speed, *, closed: bool, ds: float, name: str):
     from scipy.interpolate import CubicSpline
 
@@ -164,7 +153,7 @@ def spline_waypoints(cls, x, y, speed, *, closed: bool, ds: float, name: str):
     x = float_array("waypoints.x", x)
     y = float_array("waypoints.y", y)
     validate_waypoints(x, y, closed)
-    sp_way = _speed_array(speed, x.size)
+    sp_way = speed_array(speed, x.size)
     if closed and math.hypot(x[-1] - x[0], y[-1] - y[0]) < 1e-6:
         x, y, sp_way = x[:-1], y[:-1], sp_way[:-1]
     if closed:
@@ -183,9 +172,14 @@ def spline_waypoints(cls, x, y, speed, *, closed: bool, ds: float, name: str):
     else:
         sx = CubicSpline(chord, xc, bc_type=bc)
         sy = CubicSpline(chord, yc, bc_type=bc)
-    ds = sample_spacing(chord[-1], ds)
-    n_dense = max(2000, int(chord[-1] / ds) * 8)
-    s_out, u_out, arc_way, ds_out = _dense_arc(sx, sy, float(chord[-1]), n_dense, chord, ds)
+    return sample_splines(cls, sx, sy, float(chord[-1]), chord, spc, closed=closed, ds=ds, name=name)
+
+def sample_splines(cls, sx, sy, total: float, chord: np.ndarray, spc: np.ndarray, *, closed: bool, ds: float, name: str):
+    """The path of the curve (sx(u), sy(u)), u in [0, total], at uniform arc length: heading and curvature from the
+    splines' derivatives, speed ``spc`` (given at the parameters ``chord``) interpolated in arc length."""
+    ds = sample_spacing(total, ds)
+    n_dense = max(2000, int(total / ds) * 8)
+    s_out, u_out, arc_way, ds_out = _dense_arc(sx, sy, total, n_dense, chord, ds)
     dx, dy = sx(u_out, 1), sy(u_out, 1)
     ddx, ddy = sx(u_out, 2), sy(u_out, 2)
     px, py = sx(u_out), sy(u_out)
@@ -195,7 +189,6 @@ def spline_waypoints(cls, x, y, speed, *, closed: bool, ds: float, name: str):
     if closed:
         px, py, heading, kappa, sp = px[:-1], py[:-1], heading[:-1], kappa[:-1], sp[:-1]
     return cls(np.ascontiguousarray(px), np.ascontiguousarray(py), np.ascontiguousarray(heading), np.ascontiguousarray(kappa), np.ascontiguousarray(sp), ds_out, closed, name)
-
 
 def _dense_blocks(sx, sy, total: float, n_dense: int):
     """(u, arc) of the dense arc-length table in blocks that share their end sample: the values of
@@ -213,7 +206,6 @@ def _dense_blocks(sx, sy, total: float, n_dense: int):
         carry = float(arc[-1])
         yield u, arc
 
-
 def _interp_blocks(sx, sy, total: float, n_dense: int, queries: np.ndarray, by_arc: bool) -> np.ndarray:
     """np.interp of sorted ``queries`` over the dense table (arc -> u when ``by_arc``, else u -> arc), blockwise:
     each query is interpolated between the same two table samples as over the whole table."""
@@ -225,7 +217,6 @@ def _interp_blocks(sx, sy, total: float, n_dense: int, queries: np.ndarray, by_a
         out[start:stop] = np.interp(queries[start:stop], xp, fp)
         start = stop
     return out
-
 
 def _dense_arc(sx, sy, total: float, n_dense: int, chord: np.ndarray, ds: float):
     """Arc length of the spline on a dense table, in bounded memory: (s at the output samples,
@@ -240,112 +231,5 @@ def _dense_arc(sx, sy, total: float, n_dense: int, chord: np.ndarray, ds: float)
     arc_way = _interp_blocks(sx, sy, total, n_dense, chord, by_arc=False)
     return s_out, u_out, arc_way, ds_out
 
-
-def check_input_file(field: str, filename) -> Path:
-    """``filename`` as a readable regular file, or a ValidationError saying what it is instead."""
-    if not isinstance(filename, (str, os.PathLike)) or os.fspath(filename) == "":
-        raise ValidationError(field, filename, "must be a file name")
-    path = Path(filename)
-    if "\x00" in os.fspath(filename):
-        raise ValidationError(field, str(filename), "must not contain a NUL character")
-    try:
-        exists = path.exists()
-    except OSError as exc:  # a name too long, a loop of links
-        raise ValidationError(field, str(filename), f"cannot be read ({exc.strerror or exc})") from None
-    if not exists:
-        raise ValidationError(field, str(filename), "file does not exist")
-    if path.is_dir():
-        raise ValidationError(field, str(filename), "is a directory, not a file")
-    if not path.is_file():
-        kind = "a device" if (path.is_char_device() or path.is_block_device()) else "a pipe" if path.is_fifo() else "not a regular file"
-        raise ValidationError(field, str(filename), f"is {kind}, not a regular file")
-    return path
-
-
-SPEED_COLUMNS = {"v_mps": 1.0, "v_kmh": 1.0 / 3.6, "v": 1.0 / 3.6}  # header -> m/s per unit; a bare v is km/h
-FRAME_COLUMNS = ("s", "x", "y", "heading", "kappa")  # a sampled path as `scenario export` writes it
-
-
-class PathFileWarning(UserWarning):
-    """Something in a path file that is accepted but should be said (a bare ``v`` column)."""
-
-
-def _read_columns(path: Path) -> dict[str, np.ndarray]:
-    import csv
-
-    try:
-        with path.open(newline="", encoding="utf-8-sig") as fh:
-            rows = list(csv.reader(fh))
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ValidationError("path", str(path), f"cannot be read as CSV text ({exc})") from None
-    rows = [r for r in rows if r and any(c.strip() for c in r) and not r[0].lstrip().startswith("#")]  # '#' lines are comments
-    if not rows:
-        raise ValidationError("path", str(path), "file is empty")
-    header = [h.strip().lower() for h in rows[0]]
-    repeated = sorted({h for h in header if h and header.count(h) > 1})
-    if repeated:  # which of two x columns is meant? refused, not the first one taken
-        raise ValidationError(f"{path.name}: columns", header, f"{', '.join(map(repr, repeated))} given twice; name each column once")
-    for col in ("x", "y"):
-        if col not in header:
-            raise ValidationError(f"{path.name}: column {col!r}", header, "missing; need columns x, y and optionally v_mps (m/s) or v_kmh (km/h)")
-    speeds = [c for c in SPEED_COLUMNS if c in header]
-    if len(speeds) > 1:
-        raise ValidationError(f"{path.name}: columns", speeds, "give one speed column: v_mps (m/s) or v_kmh (km/h)")
-    wanted = ("x", "y", *speeds, *(c for c in FRAME_COLUMNS if c in header and c not in ("x", "y")))
-    cols = {name: header.index(name) for name in wanted}
-    data: dict[str, list[float]] = {name: [] for name in cols}
-    for line_no, row in enumerate(rows[1:], start=2):
-        for name, idx in cols.items():
-            cell = row[idx].strip() if idx < len(row) else ""
-            try:
-                value = float(cell)
-            except ValueError:
-                raise ValidationError(f"{path.name}: line {line_no}, column {name!r}", cell, "must be a number") from None
-            if not math.isfinite(value):
-                raise ValidationError(f"{path.name}: line {line_no}, column {name!r}", cell, "must be finite")
-            data[name].append(value)
-    return {k: np.array(v) for k, v in data.items()}
-
-
-def load_waypoints_csv(cls, filename, speed_kmh=None, *, closed=None, ds: float):
-    """Read x, y and a speed column: ``v_mps`` (m/s), ``v_kmh`` or a bare ``v`` (km/h, with a
-    warning naming the explicit headers); ``speed_kmh`` overrides it.
-
-    A file with every column of a sampled path (s, x, y, heading, kappa, as ``scenario
-    export`` writes it) at uniform s is read as is, not splined again: an exported
-    scenario replays on the very samples it was built on.
-    """
-    path = check_input_file("path", filename)
-    data = _read_columns(path)
-    unit = next((c for c in SPEED_COLUMNS if c in data), None)
-    v = None
-    if unit is not None:  # validated even when --speed-kmh overrides it: bad data is refused, not ignored
-        if np.any(data[unit] < 0):
-            raise ValidationError(f"{path.name}: column {unit!r}", float(data[unit].min()), "speeds must be >= 0")
-        v = data[unit] * SPEED_COLUMNS[unit]
-        if np.any(v * 3.6 > MAX_SPEED_KMH):
-            raise ValidationError(f"{path.name}: line {int(np.argmax(v * 3.6 > MAX_SPEED_KMH)) + 2}, column {unit!r}", float(data[unit].max()), speed_kmh_text())
-        if unit == "v":
-            import warnings
-
-            warnings.warn(PathFileWarning(f"{path.name}: column 'v' read as km/h; name it v_kmh (km/h) or v_mps (m/s) to say so"), stacklevel=2)
-    if speed_kmh is not None:
-        speed = float(speed_kmh) / 3.6
-    elif v is not None:
-        speed = v
-    else:
-        raise ValidationError("speed", None, f"{path.name} has no speed column (v_mps or v_kmh): give --speed-kmh")
-    x, y = data["x"], data["y"]
-    length = float(np.sum(np.hypot(np.diff(x), np.diff(y))))
-    if x.size >= 2 and not length >= MIN_PATH_LENGTH:  # points a micrometre apart "completed" after one sample
-        raise ValidationError(f"{path.name}: path length", f"{length:.3g} m", f"must be at least {MIN_PATH_LENGTH:g} m (x and y are in metres)")
-    if all(c in data for c in FRAME_COLUMNS) and x.size > 2:
-        s = data["s"]
-        step = np.diff(s)
-        if step.min() > 0 and np.ptp(step) <= 1e-9 * max(1.0, float(s[-1])):
-            sample_ds = float(s[1] - s[0])
-            is_closed = math.hypot(x[-1] - x[0], y[-1] - y[0]) < 1.5 * sample_ds if closed is None else closed
-            return cls(x, y, data["heading"], data["kappa"], np.broadcast_to(np.asarray(speed, dtype=float), x.shape).copy(), sample_ds, bool(is_closed), path.stem)
-    if closed is None:
-        closed = x.size > 3 and math.hypot(x[-1] - x[0], y[-1] - y[0]) < 1e-6
-    return spline_waypoints(cls, x, y, speed, closed=closed, ds=ds, name=path.stem)
+# the path files (moved to csv_files.py; these names stay importable from here)
+from pathfollow.paths.csv_files import FRAME_COLUMNS, SPEED_COLUMNS, PathFileWarning, check_input_file, load_waypoints_csv  # noqa: E402,F401

@@ -3,9 +3,11 @@
 ``--path scenario.xml --lanelet 100,101,102`` follows the lanelets' centre vertices in
 order, each lanelet a successor of the one before (checked: an error names the two IDs).
 The vertices are joined (a successor's first vertex, within ``JOIN_TOL`` of its
-predecessor's last, is the same point) and a curvature-continuous cubic spline is laid
-through all of them (:meth:`ReferencePath.from_waypoints`), so the path passes through
-every centre vertex.
+predecessor's last, is the same point) and read by the default path loader, as a CSV's
+points are (:func:`pathfollow.paths.fit.fit_points`, paper-notes 2.1): a smoothing spline
+within a tolerance chosen from the vertices' noise (0.5 mm on clean vertices), or given
+(``--smooth-path TOL_M``), or the spline through every vertex (``--smooth-path 0``); a
+note says when the vertices are noisy.
 
 Speed profile: a lanelet's limit is the lowest ``MAX_SPEED`` element (any country's
 ``TrafficSignID*.MAX_SPEED``; CommonRoad stores it in m/s) of the traffic signs the lanelet
@@ -107,8 +109,11 @@ def centre_line(lanelets: Sequence, limits: Sequence[float] | None) -> tuple[np.
     return np.array(xs), np.array(ys), (np.array(vs) if limits is not None else None)
 
 
-def lanelet_path(filename, lanelet_ids: Sequence[int], speed: float | None = None, *, ds: float | None = None):
-    """The reference path along the lanelets' centre line; ``speed`` (m/s) replaces the limits."""
+def lanelet_path(filename, lanelet_ids: Sequence[int], speed: float | None = None, *, ds: float | None = None, smoothing: float | None = None):
+    """The reference path along the lanelets' centre line; ``speed`` (m/s) replaces the limits. The vertices go
+    through the default loader as a CSV's points do (``smoothing``: the fit's tolerance, None from their noise,
+    0 through them)."""
+    from pathfollow.paths.fit import fit_points
     from pathfollow.paths.reference_path import DEFAULT_DS, ReferencePath
 
     network = read_lanelet_network(filename)
@@ -118,4 +123,5 @@ def lanelet_path(filename, lanelet_ids: Sequence[int], speed: float | None = Non
     if speed is None and v is None:
         raise ValidationError("--speed-kmh", None, f"lanelets {','.join(str(i) for i in lanelet_ids)} of {filename} carry no speed limit: give a constant speed")
     name = f"{Path(filename).stem}:{','.join(str(i) for i in lanelet_ids)}"
-    return ReferencePath.from_waypoints(x, y, speed if speed is not None else v, ds=ds or DEFAULT_DS, name=name)
+    return fit_points(ReferencePath, x, y, speed if speed is not None else v, closed=False, ds=ds or DEFAULT_DS, name=name, tolerance=smoothing,
+                      source=f"{Path(filename).name}:{','.join(str(i) for i in lanelet_ids)}")

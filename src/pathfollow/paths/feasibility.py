@@ -11,7 +11,8 @@ limit delta_dot_max (small slip angles; understeer only makes them harder):
 
 :func:`smooth_path` fits a smoothing spline to x(s), y(s) and picks the most smoothing
 whose points stay within ``tolerance`` of their original positions (pointwise, at
-the same arc length: an upper bound on the distance between the two curves).
+the same arc length: an upper bound on the distance between the two curves); the fit
+itself is :mod:`pathfollow.paths.fit`'s.
 """
 
 from __future__ import annotations
@@ -78,10 +79,12 @@ def warn_undrivable(path: Any, vehicle: Any) -> None:
 
 
 def smooth_path(path: Any, tolerance: float) -> Any:
-    """``path`` smoothed as much as it can be while no point moves more than ``tolerance`` (m)."""
-    from scipy.interpolate import make_smoothing_spline
+    """``path`` smoothed as much as it can be while no point moves more than ``tolerance`` (m): the fit of
+    :mod:`pathfollow.paths.fit` on the path's samples 0.5 m apart (a path file is fitted on its own points instead)."""
+    from pathfollow.paths.builders import sample_splines
+    from pathfollow.paths.fit import PathFit, fit_splines
 
-    if not (isinstance(tolerance, (int, float)) and math.isfinite(tolerance) and tolerance > 0):
+    if isinstance(tolerance, bool) or not (isinstance(tolerance, (int, float)) and math.isfinite(tolerance) and tolerance > 0):
         raise ValidationError("--smooth-path", tolerance, "tolerance must be a finite distance > 0 m")
     if path.closed:
         raise ValidationError("--smooth-path", path.name, "smoothing a closed path is not supported; smooth it before saving")
@@ -90,23 +93,12 @@ def smooth_path(path: Any, tolerance: float) -> Any:
     s = np.linspace(0.0, path.length, n)
     x, y = path.position(s)
     speed = np.interp(s, np.arange(path.n_points) * path.ds, path.speed)
-
-    def fit(log_lam: float):
-        lam = 10.0**log_lam
-        xs, ys = make_smoothing_spline(s, x, lam=lam)(s), make_smoothing_spline(s, y, lam=lam)(s)
-        return xs, ys, float(np.max(np.hypot(xs - x, ys - y)))
-
-    lo, hi = -6.0, 8.0  # log10 of the spline's lambda (m^3): 1e-6 ~ interpolation, 1e8 ~ a straight line
-    best = (x, y, 0.0)
-    if fit(lo)[2] > tolerance:
+    fitted = fit_splines(s, np.asarray(x, dtype=float), np.asarray(y, dtype=float), float(tolerance))
+    if fitted is None:
         raise ValidationError("--smooth-path", tolerance, "tolerance too small for the path's sampling; give a larger one")
-    for _ in range(40):
-        mid = 0.5 * (lo + hi)
-        xs, ys, dev = fit(mid)
-        if dev <= tolerance:
-            lo, best = mid, (xs, ys, dev)
-        else:
-            hi = mid
-    xs, ys, _ = best
-    smoothed = type(path).from_waypoints(xs, ys, speed, closed=False, ds=path.ds, name=path.name)
-    return smoothed
+    sx, sy, dev = fitted
+    smoothed = sample_splines(type(path), sx, sy, float(s[-1]), s, speed, closed=False, ds=path.ds, name=path.name)
+    import dataclasses
+
+    info = PathFit(float(tolerance), "given", 0.0, float(dev.max()), float(np.sqrt(np.mean(dev**2))), int(n), float(step))
+    return dataclasses.replace(smoothed, fit=info)

@@ -18,7 +18,7 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 from numba import njit
@@ -192,6 +192,7 @@ class ReferencePath:
     ds: float
     closed: bool = False
     name: str = "path"
+    fit: Any = None  # PathFit: how the loader read measured points (tolerance, deviations), None for a built path
 
     def __post_init__(self) -> None:
         n = self.x.shape[0]
@@ -304,7 +305,7 @@ class ReferencePath:
         sp = np.broadcast_to(np.asarray(speed, dtype=float), self.x.shape).copy()
         if np.any(sp < 0):
             raise ValidationError("path.speed", float(sp.min()), "speeds must be >= 0")
-        return ReferencePath(self.x.copy(), self.y.copy(), self.heading.copy(), self.curvature.copy(), sp, self.ds, self.closed, self.name)
+        return ReferencePath(self.x.copy(), self.y.copy(), self.heading.copy(), self.curvature.copy(), sp, self.ds, self.closed, self.name, self.fit)
 
     def to_frame(self):
         import pandas as pd
@@ -355,8 +356,10 @@ class ReferencePath:
         return spline_waypoints(cls, x, y, speed, closed=closed, ds=ds, name=name)
 
     @classmethod
-    def from_csv(cls, filename, speed_kmh: float | None = None, *, closed: bool | None = None, ds: float = DEFAULT_DS) -> "ReferencePath":
-        """Path from a CSV with columns x, y and a speed column v_mps (m/s) or v_kmh (km/h) (see load_waypoints_csv)."""
-        from pathfollow.paths.builders import load_waypoints_csv
+    def from_csv(cls, filename, speed_kmh: float | None = None, *, closed: bool | None = None, ds: float = DEFAULT_DS,
+                 smoothing: float | None = None) -> "ReferencePath":
+        """Path from a CSV with columns x, y and a speed column v_mps (m/s) or v_kmh (km/h) (see load_waypoints_csv):
+        a smoothing fit of the points within ``smoothing`` m (None: a tolerance chosen from their noise; 0: through them)."""
+        from pathfollow.paths.csv_files import load_waypoints_csv
 
-        return load_waypoints_csv(cls, filename, speed_kmh, closed=closed, ds=ds)
+        return load_waypoints_csv(cls, filename, speed_kmh, closed=closed, ds=ds, smoothing=smoothing)

@@ -26,6 +26,7 @@ import math
 
 import numpy as np
 
+from pathfollow.paths.speed_profile import speed_profile  # noqa: F401 - the profile lives in paths/ (also used by library.py)
 from pathfollow.paths.reference_path import ReferencePath
 from pathfollow.scenarios.base import Scenario, ScenarioBuilder
 
@@ -130,25 +131,6 @@ def design_table() -> list[dict[str, float | str]]:
         kind = "straight" if k0 == k1 == 0.0 else ("arc" if k0 == k1 else "clothoid")
         rows.append({"kind": kind, "s_start_m": float(s_k[i]), "length_m": float(s_k[i + 1] - s_k[i]), "kappa_start": k0, "kappa_end": k1})
     return rows
-
-
-def speed_profile(kappa: np.ndarray, ds: float, *, v_max: float, lat_accel: float, accel: float, decel: float, closed: bool) -> np.ndarray:
-    """Quasi-steady speed profile: curvature limit, then acceleration and braking passes."""
-    v = np.minimum(v_max, np.sqrt(lat_accel / np.maximum(np.abs(kappa), 1e-12)))
-    n = v.shape[0]
-    # on a loop, both passes start at the slowest point, which no pass can lower
-    start = int(np.argmin(v)) if closed else 0
-    order = (np.arange(n) + start) % n if closed else np.arange(n)
-    v2_acc, v2_dec = 2.0 * accel * ds, 2.0 * decel * ds
-    prev = v[order[0]]
-    for i in order[1:]:
-        prev = v[i] = min(v[i], math.sqrt(prev * prev + v2_acc))
-    if not closed:
-        order = np.arange(n)
-    nxt = v[order[0]] if closed else v[-1]
-    for i in order[::-1][:-1] if closed else order[::-1][1:]:
-        nxt = v[i] = min(v[i], math.sqrt(nxt * nxt + v2_dec))
-    return v
 
 
 def lap_time(path: ReferencePath) -> float:
