@@ -230,3 +230,23 @@ def test_gains_report_states_the_latency_condition():
     assert r["satisfied"] and [row["delay_s"] for row in r["rows"]] == pytest.approx([0.0, 0.01, 0.02, 0.03])
     assert all(row["worst_radius_without_roll_forward"] > 1.0 for row in r["rows"][2:])  # 20-30 ms: unstable without it
     assert not sta_rate_report(SuperTwistingRateParams(latency_compensation=False))["latency"]["satisfied"]
+
+
+@pytest.mark.parametrize("gains, vehicle", [({"latency": 0.03}, C_CLASS), ({"latency": 0.02}, C_CLASS.replace(steering_time_constant=0.1))])
+def test_compiled_loop_repeats_the_python_loop_bit_for_bit_with_the_roll_forward(gains, vehicle):
+    """A fixed latency rolls every reading forward (no delay fault: the compiled loop runs no faults),
+    the ring buffer, the fits and the gain ratio going through the compiled loop's state."""
+    from pathfollow.experiments.case import resolve
+    from pathfollow.sim.config import SimConfig
+    from pathfollow.sim.simulator import simulate
+
+    def run(loop):
+        r = resolve(Case(scenario="dlc-120", controller="sta-rate", gains=gains, vehicle=vehicle, sim=SimConfig(loop=loop)))
+        return simulate(r.path, r.controller, r.plant, r.case.sim, observer=r.observer, nominal_vehicle=r.case.nominal_vehicle, faults=list(r.faults))
+
+    py, cc = run("python"), run("compiled")
+    assert py.status == cc.status
+    for name in py.columns:
+        if name != "step_time_us":
+            assert np.array_equal(py.columns[name], cc.columns[name], equal_nan=True), name
+    assert np.all(py.columns["measurement_delay"] == gains["latency"])
