@@ -67,6 +67,7 @@ import numpy as np
 
 from pathfollow.cache import cached_floats
 from pathfollow.errors import ValidationError
+from pathfollow.params.vehicle import C_CLASS
 from pathfollow.paths.reference_path import ReferencePath
 from pathfollow.scenarios.base import Cones, Scenario, ScenarioBuilder, ScenarioParam
 from pathfollow.scenarios.iso3888_mincurv import MINCURV_GRID, min_curvature_offsets  # noqa: F401 - the v1.1 line's LP, re-exported
@@ -79,6 +80,7 @@ ISO2_OFFSET = 1.0  # m, left cone line of lane 1 to right cone line of lane 3
 ISO2_MIN_EXIT_WIDTH = 3.0  # m
 REFERENCES = ("max-clearance", "min-curvature", "centre")  # reference lines of iso3888-1/-2; the first is the default
 GRAVITY = 9.80665  # m/s^2
+FRONT_FROM_CG = C_CLASS.cg_to_front_axle + C_CLASS.front_overhang  # m, the c-class body's front edge ahead of the CG (as the cone check)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -210,7 +212,6 @@ def _build(name, description, lanes, section_lengths, speed_kmh, vehicle_width, 
     v = speed_kmh / 3.6
     clearance = None
     if reference == "max-clearance":
-        from pathfollow.params.vehicle import C_CLASS
         from pathfollow.scenarios import iso3888_clearance as mc
 
         length, front, slack, slack_max, share = footprint
@@ -261,14 +262,14 @@ def _build(name, description, lanes, section_lengths, speed_kmh, vehicle_width, 
 
 
 def build_iso3888_1(speed_kmh: float, vehicle_width: float, lead_in_m: float, run_out_m: float, reference: str = REFERENCES[0], margin_m: float = 0.05,
-                    vehicle_length_m: float = 4.26, front_from_cg_m: float = 1.915, curvature_slack: float = 0.05, curvature_slack_max: float = 0.5, lat_accel_share: float = 0.5) -> Scenario:
+                    vehicle_length_m: float = C_CLASS.length, front_from_cg_m: float = FRONT_FROM_CG, curvature_slack: float = 0.05, curvature_slack_max: float = 0.5, lat_accel_share: float = 0.5) -> Scenario:
     return _build("iso3888-1", "ISO 3888-1:2018 severe double lane change", iso3888_1_lanes(vehicle_width), ISO1_SECTIONS, speed_kmh, vehicle_width, lead_in_m, run_out_m, 5.0,
                   {"offset_m": ISO1_OFFSET, "offset_between": "right cone lines of lanes 1 and 3"}, reference, margin_m,
                   footprint=_footprint(reference, vehicle_length_m, front_from_cg_m, curvature_slack, curvature_slack_max, lat_accel_share))
 
 
 def build_iso3888_2(speed_kmh: float, vehicle_width: float, lead_in_m: float, run_out_m: float, reference: str = REFERENCES[0], margin_m: float = 0.05,
-                    vehicle_length_m: float = 4.26, front_from_cg_m: float = 1.915, curvature_slack: float = 0.05, curvature_slack_max: float = 0.5, lat_accel_share: float = 0.5) -> Scenario:
+                    vehicle_length_m: float = C_CLASS.length, front_from_cg_m: float = FRONT_FROM_CG, curvature_slack: float = 0.05, curvature_slack_max: float = 0.5, lat_accel_share: float = 0.5) -> Scenario:
     return _build("iso3888-2", "ISO 3888-2:2011 obstacle avoidance lane change", iso3888_2_lanes(vehicle_width), ISO2_SECTIONS, speed_kmh, vehicle_width, lead_in_m, run_out_m, 3.0,
                   {"offset_m": ISO2_OFFSET, "offset_between": "left cone line of lane 1 and right cone line of lane 3"}, reference, margin_m,
                   footprint=_footprint(reference, vehicle_length_m, front_from_cg_m, curvature_slack, curvature_slack_max, lat_accel_share))
@@ -302,8 +303,8 @@ def _reference_params() -> tuple[ScenarioParam, ...]:
                     "the curvature budget allows), 'min-curvature' (a b-wide segment square to the line, least peak curvature, v1.1) or 'centre' "
                     "(lane centres, v1.0)", choices=REFERENCES),
         ScenarioParam("margin_m", 0.05, "m", "min-curvature line: clearance kept between the car body (line +- b/2) and every cone line", 0.0, 0.5),
-        ScenarioParam("vehicle_length_m", 4.26, "m", "max-clearance line: body length of the footprint (c-class car)", 1.0, 20.0),
-        ScenarioParam("front_from_cg_m", 1.915, "m", "max-clearance line: front bumper ahead of the CG (c-class: lf + front overhang)", 0.1, 15.0),
+        ScenarioParam("vehicle_length_m", C_CLASS.length, "m", "max-clearance line: body length of the footprint (c-class car)", 1.0, 20.0),
+        ScenarioParam("front_from_cg_m", FRONT_FROM_CG, "m", "max-clearance line: front bumper ahead of the CG (c-class: lf + front overhang)", 0.1, 15.0),
         ScenarioParam("curvature_slack", 0.05, "-", "max-clearance line: share by which its peak curvature may always exceed the least one (room bought with lateral acceleration)", 0.0, 1.0),
         ScenarioParam("curvature_slack_max", 0.5, "-", "max-clearance line: share by which its peak curvature may at most exceed the least one to buy room", 0.0, 2.0),
         ScenarioParam("lat_accel_share", 0.5, "-", "max-clearance line: room is bought with lateral acceleration up to this share of mu*g (nominal car), where that is more than curvature_slack gives", 0.0, 1.0),
