@@ -105,7 +105,7 @@ def check_axis(name: str, values: Sequence[Any]) -> list[Any]:
     return values
 
 
-BARE_AXES = ("reading", "controller", "observer", "faults", "tire", "plant", "scenario", "path_file")
+BARE_AXES = ("reading", "controller", "observer", "faults", "tire", "plant", "scenario", "path_file", "speed_profile")
 
 
 def _fault_specs(name: str, value: Any) -> tuple[str, ...]:
