@@ -82,7 +82,7 @@ def test_format():
 
 # ----------------------------------------------------------------- sta-rate section
 def test_sta_rate_conditions_by_hand():
-    from pathfollow.analysis.sta_rate_gains import levant_tolerated, moreno_osorio_tolerated, sta_rate_report
+    from pathfollow.analysis.sta_rate_gains import levant_tolerated, moreno_osorio_tolerated
 
     # Levant at k1 = 3, k2 = 2: 9 = 4 L (2 + L)/(2 - L) -> 4 L^2 + 17 L - 18 = 0
     assert levant_tolerated(3.0, 2.0) == pytest.approx((-17 + math.sqrt(289 + 288)) / 8, rel=1e-9)

@@ -21,7 +21,7 @@ from pathfollow.experiments.case import Case, RunOutput, score
 from pathfollow.experiments.run_files import write_run
 from pathfollow.paths.reference_path import ReferencePath
 from pathfollow.sim.config import SimConfig
-from pathfollow.sim.simulator import Fault, PlantSetup, SimResult, simulate
+from pathfollow.sim.simulator import Fault, PlantSetup, simulate
 from tests.helpers import ConstantSteer, ConstantSteerParams, SequenceSteer
 
 OLD = b"complete old content\n"

@@ -11,7 +11,6 @@ import fcntl
 import json
 import os
 
-import pytest
 
 from pathfollow.cli import main
 

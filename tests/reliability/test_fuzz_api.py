@@ -7,7 +7,6 @@ FUZZ_TARGETS is the list to extend: (name, function, strategy of (args, kwargs))
 
 from __future__ import annotations
 
-import math
 import os
 
 import pytest

@@ -189,7 +189,6 @@ def test_max_clearance_footprint_keeps_its_stated_clearance_by_the_cone_check(kw
 
 def test_max_clearance_buys_room_within_its_curvature_budget():
     lc = get_scenario("iso3888-1")
-    mc = get_scenario("iso3888-1", reference="min-curvature")
     least = get_scenario("iso3888-1", curvature_slack=0.0, curvature_slack_max=0.0)  # no room bought: the least curvature with the footprint in
     assert abs(min(least.params["lane_clearance_m"])) < 0.01
     peak_least = np.abs(least.path.curvature).max()

@@ -32,7 +32,6 @@ made by :func:`pack_tire`; the index constants name its entries.
 
 from __future__ import annotations
 
-import math
 import types
 
 import numpy as np
