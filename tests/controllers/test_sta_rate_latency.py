@@ -250,3 +250,34 @@ def test_compiled_loop_repeats_the_python_loop_bit_for_bit_with_the_roll_forward
         if name != "step_time_us":
             assert np.array_equal(py.columns[name], cc.columns[name], equal_nan=True), name
     assert np.all(py.columns["measurement_delay"] == gains["latency"])
+
+
+# ----------------------------------------------------------------- low-speed horizon (low_speed_horizon, on by default)
+def test_low_speed_horizon_ends_the_corner_limit_cycle_at_10_kmh():
+    """R = 12.5 m corner at 10 km/h: the previous horizon KM*T limit-cycles at the rate limit (12 % of the
+    time, measured); stretched below V0 the steer stays off it and the corner passes."""
+    params = {"radius_m": 12.5, "speed_kmh": 10.0, "transition_m": 10.0}
+    new = run_case(Case(scenario="corner", scenario_params=params, controller="sta-rate")).metrics
+    old = run_case(Case(scenario="corner", scenario_params=params, controller="sta-rate", gains={"low_speed_horizon": False})).metrics
+    assert old["verdict"] == "fail" and old["verdict_reason"] == "oscillation"
+    assert new["verdict"] == "pass" and new["share_at_rate_limit"] == 0.0 and new["max_abs_lateral_error_m"] < 0.02
+
+
+def test_low_speed_horizon_is_inert_above_v0_bit_for_bit():
+    on, off = run_case(_case("dlc-120")), run_case(_case("dlc-120", {"low_speed_horizon": False}))
+    assert np.array_equal(on.result.columns["steer_cmd"], off.result.columns["steer_cmd"])
+
+
+def test_gains_report_implicit_step_factor_at_the_transient_gain():
+    """1 - 1/(fade*stretch), fade = V^2/(V^2 + g*L) with g = mu*Cf/m: >= -1 at every speed with the
+    stretch; without it 1 - 1/fade (about -6.5 at 10 km/h)."""
+    from pathfollow.analysis.sta_rate_gains import sta_rate_report
+    from pathfollow.controllers.sta_rate_params import SuperTwistingRateParams
+
+    rows = sta_rate_report()["speeds"]
+    assert all(r["implicit_step_stable"] for r in rows)
+    old = sta_rate_report(SuperTwistingRateParams(low_speed_horizon=False))["speeds"]
+    v = 10.0 / 3.6
+    fade = v * v / (v * v + G_STEER * C_CLASS.wheelbase)
+    assert old[0]["implicit_step_worst_factor"] == pytest.approx(1.0 - 1.0 / fade, rel=1e-9) and not old[0]["implicit_step_stable"]
+    assert [r["implicit_step_worst_factor"] for r in rows[3:]] == [r["implicit_step_worst_factor"] for r in old[3:]]  # 40 km/h up

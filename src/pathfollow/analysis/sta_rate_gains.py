@@ -24,6 +24,10 @@ at most half the kinematic limit tan(max_steer_angle)/L, i.e. R >= 16 m):
 - angle: eq. 8 steer at 0.7*mu*g (design model) must be below max_steer_angle;
 - rate: the feed-forward rate of a clothoid that builds 0.7*mu*g in 1 s, plus the
   integral's share Km*g*U_sta >= D, must fit max_steer_rate*rate_budget;
+- implicit step at the car's transient gain: the nominal gain fades to V^2/L at walking pace,
+  the front axle's response to a steer step does not (up to KM*g unfaded), so one step's
+  small-signal factor is 1 - 1/(fade*stretch); it must stay >= -1 (stretch = max(1, 1/(2*fade)) with
+  ``low_speed_horizon``, 1 without: -6.5 at 10 km/h, the low-speed steer limit cycle);
 - cascade: on sigma = 0, e_ddd = -lambda*c*(lambda + c)*e near e = 0, so an offset e0
   needs a steer rate of about lambda*c*(lambda + c)*e0/(Km*g): the largest offset
   that fits the rate budget is reported (the reason lambda, c stay small).
@@ -130,6 +134,10 @@ def _speed_row(v_kmh: float, p, coef, vehicle: VehicleParams, k1e: float, k2e: f
     ff_rate = abs(p.feedforward_gain * steer_ss / CLOTHOID_BUILD_S)
     rate_left = rate - ff_rate
     cascade = p.lam * p.c * (p.lam + p.c)
+    # the implicit step against the car's transient (unfaded, front-axle) gain, up to KM*g_nominal: its
+    # small-signal factor 1 - (KM/fade)/(KM*stretch) must stay >= -1 (stretch: the low-speed horizon)
+    stretch = max(1.0, 0.5 / fade) if getattr(p, "low_speed_horizon", False) else 1.0
+    factor = 1.0 - 1.0 / (fade * stretch)
     return {
         "speed_kmh": v_kmh,
         "demand_curvature_1pm": kappa,
@@ -142,7 +150,10 @@ def _speed_row(v_kmh: float, p, coef, vehicle: VehicleParams, k1e: float, k2e: f
         # the integral can cancel a perturbation of sigma_dot up to Km*g*(rate left)
         "perturbation_magnitude_tolerated_mps3": max(rate_left, 0.0) * p.gain_ratio_min * g,
         "max_offset_within_rate_budget_m": max(rate_left, 0.0) * p.gain_ratio_min * g / cascade,
-        "verdict": bool(abs(steer_ss) < vehicle.max_steer_angle and rate_left > 0.0),
+        "implicit_step_horizon_s": p.gain_ratio_max * 0.01 * stretch,
+        "implicit_step_worst_factor": factor,
+        "implicit_step_stable": bool(factor >= -1.0 - 1e-12),
+        "verdict": bool(abs(steer_ss) < vehicle.max_steer_angle and rate_left > 0.0 and factor >= -1.0 - 1e-12),
     }
 
 
@@ -216,12 +227,12 @@ def format_sta_rate_report(r: dict[str, Any]) -> str:
         f"Moreno-Osorio ({mo['statement']}): tolerates L < {mo['L_tolerated']:.4g} ({mo['L_tolerated_with_margin']:.4g} with the margin) -> {'SATISFIED' if mo['satisfied'] else 'NOT satisfied'}",
         f"Implicit step: horizon {r['implicit_step']['horizon_s']:.3g} s, stable for b < {r['implicit_step']['stable_for_gain_ratio_below']:g}, accuracy |sigma| ~ {r['implicit_step']['accuracy_bound_sigma']:.2g} m/s^2",
         f"Budget ({r['budget_assumptions']['lateral_demand_g_share_of_mu']:g} mu g, clothoid built in {r['budget_assumptions']['clothoid_build_time_s']:g} s; rate {math.degrees(r['budget_assumptions']['max_steer_rate_radps']):.1f} deg/s, angle {math.degrees(r['budget_assumptions']['max_steer_angle_rad']):.1f} deg):",
-        "    km/h  steer_ss(deg)  ff_rate(deg/s)  rate_left(deg/s)  D_tol(m/s^3)  e0_max(m)  ok",
+        "    km/h  steer_ss(deg)  ff_rate(deg/s)  rate_left(deg/s)  D_tol(m/s^3)  e0_max(m)  step(worst)  ok",
     ]
     for row in r["speeds"]:
         lines.append(
             f"  {row['speed_kmh']:6.0f}  {math.degrees(row['steady_steer_at_demand_rad']):12.2f}  {math.degrees(row['feedforward_rate_radps']):14.2f}"
-            f"  {math.degrees(row['rate_left_for_feedback_radps']):16.2f}  {row['perturbation_magnitude_tolerated_mps3']:12.3g}  {row['max_offset_within_rate_budget_m']:9.3g}  {'yes' if row['verdict'] else 'NO'}"
+            f"  {math.degrees(row['rate_left_for_feedback_radps']):16.2f}  {row['perturbation_magnitude_tolerated_mps3']:12.3g}  {row['max_offset_within_rate_budget_m']:9.3g}  {row['implicit_step_worst_factor']:11.2f}  {'yes' if row['verdict'] else 'NO'}"
         )
     lat = r["latency"]
     lines.append(f"Latency ({lat['statement']}; h = {lat['horizon_per_delay']:g}, compensation {'on' if lat['compensated'] else 'OFF'}):")

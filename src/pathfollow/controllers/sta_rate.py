@@ -183,7 +183,8 @@ P_LAW, P_MODEL, P_LIMITS, P_FF, P_K_DESIGN, P_ESTIMATING, P_EST = 0, 9, 17, 20, 
 P_FILTER = P_EST + understeer.N_CONSTANTS
 P_LAG = P_FILTER + measurement_filter.N_CONSTANTS
 P_LATENCY = P_LAG + lag_slots.N_CONSTANTS  # switch, fixed delay (periods), forgetting, excitation, switch ratio
-N_PACKED = P_LATENCY + 12  # then the gain ratio: fixed (0: estimated), largest |a_y| used, Km, KM, excitation; the horizon's growth; R*T
+P_LOW_SPEED = P_LATENCY + 12  # the low-speed horizon's switch
+N_PACKED = P_LOW_SPEED + 1  # then the gain ratio: fixed (0: estimated), largest |a_y| used, Km, KM, excitation; the horizon's growth; R*T
 # state: the integral w, then the slots of the estimator, the measurement filter and the lag estimate
 # (named in their modules), then the held-sample pair
 S_W, S_EST = 0, 1
@@ -247,7 +248,12 @@ def sample_step(p, tab, tay, st, t, vx, steer, ay, yaw_rate, e_dot, e, curvature
     # the implicit prediction's horizon grows with the delay rolled over, and the preview by as much: it
     # covers the law's lags, of which the horizon is one (paper-notes 5.9, 'Latency')
     grow = p[4] * p[P_LATENCY + 10] * d
-    law = (p[0], p[1], p[2], p[3], p[4] + grow, p[5], p[6], p[7], p[8] + grow)
+    horizon = p[4] + grow
+    if p[P_LOW_SPEED] > 0.5:  # the transient gain is the unfaded KM*g: a horizon that keeps one step stable below V0
+        stretch = 0.5 * (v * v + p[P_MODEL + 7]) / (v * v)
+        if stretch > 1.0:
+            horizon = horizon * stretch
+    law = (p[0], p[1], p[2], p[3], horizon, p[5], p[6], p[7], p[8] + grow)
     model = (p[9], p[10], p[11], p[12], p[13], p[14], p[15], p[16])
     limits = (p[17], p[18], p[19])
     ff = (p[20], p[21], p[22] > 0.5)
@@ -321,7 +327,7 @@ class SuperTwistingRateController(Controller):
         delay_memory = max(p.delay_memory / dt, 1.0)
         latency = (1.0 if p.latency_compensation else 0.0, float(min(round(p.latency / dt), latency_slots.N_DELAY_MAX)), 1.0 - 1.0 / delay_memory,
                    p.lag_min_step**2 * delay_memory, p.delay_switch_ratio, p.prediction_gain_ratio,
-                   0.5 * float(v.friction) * 9.81, p.gain_ratio_min, p.gain_ratio_max, (g * p.lag_min_step) ** 2 * delay_memory, p.horizon_per_delay, float(v.max_steer_rate) * dt)
+                   0.5 * float(v.friction) * 9.81, p.gain_ratio_min, p.gain_ratio_max, (g * p.lag_min_step) ** 2 * delay_memory, p.horizon_per_delay, float(v.max_steer_rate) * dt, 1.0 if p.low_speed_horizon else 0.0)
         packed = (*law, *coef, g, g * wheelbase, *limits, *ff, self._k_design, 1.0 if p.understeer_estimation else 0.0, *estimator, *filters, *lag,
                   *latency)
         assert len(packed) == N_PACKED
