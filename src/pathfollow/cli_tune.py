@@ -42,9 +42,17 @@ def add_commands(sub, print_table: Callable) -> None:
             print(f"[{time.perf_counter() - t0:6.1f} s] trial {row['trial'] + 1}/{args.budget} score {row['score']:.4g} best {best:.4g}", file=sys.stderr, flush=True)
 
         from pathfollow.experiments.tuning import tune, write_tune
+        from pathfollow.experiments.tuning_storage import default_storage
 
-        res = tune(args.controller, train, test, budget=args.budget, seed=args.seed, reading=args.reading, batch_size=args.batch_size,
-                   evaluate=evaluate, on_trial=on_trial)
+        storage = args.storage or default_storage(args.out)
+        try:
+            res = tune(args.controller, train, test, budget=args.budget, seed=args.seed, reading=args.reading, batch_size=args.batch_size,
+                       evaluate=evaluate, on_trial=on_trial, storage=storage, study_name=args.study_name)
+        except KeyboardInterrupt:
+            print(f"pathfollow: interrupted: the finished trials are kept in {storage}; the same command resumes (same trials, same gains)", file=sys.stderr)
+            return 130
+        if res.resumed_trials:
+            print(f"resumed: {res.resumed_trials} trial(s) read from {storage}, {res.budget - res.resumed_trials} run now", file=sys.stderr)
         files = write_tune(Path(args.out), res)
         rows = [{"scenario": s, "split": split, **{f"{g}_{k}": next(r[k] for r in res.scores if r["scenario"] == s and r["gains"] == g) for g in ("default", "tuned") for k in ("score", "status")}}
                 for split, names in (("train", res.train), ("test", res.test)) for s in names]
@@ -67,7 +75,10 @@ def add_commands(sub, print_table: Callable) -> None:
     dask = p.add_mutually_exclusive_group()
     dask.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="evaluate the trials on this Dask distributed scheduler instead of the local pool")
     dask.add_argument("--dask-local", type=int, metavar="N", help="evaluate the trials on a Dask LocalCluster of N worker processes")
-    p.add_argument("--out", required=True, help="output directory: gains.toml, trials.csv, trials.parquet, scores.csv, tune.json")
+    p.add_argument("--out", required=True, help="output directory: gains.toml, trials.csv, trials.parquet, scores.csv, tune.json, study.db")
+    p.add_argument("--storage", metavar="URL", help="optuna storage holding every finished trial, read back on a re-run to resume "
+                   "(default sqlite:///OUT/study.db; optuna-dashboard opens it)")
+    p.add_argument("--study-name", help="study name in the storage (default pathfollow-tune-CONTROLLER)")
     p.set_defaults(func=cmd_tune)
 
 

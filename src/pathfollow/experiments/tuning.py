@@ -96,6 +96,8 @@ class TuneResult:
     scores: list[dict[str, Any]]  # defaults and tuned on every train and test scenario
     wall_time_s: float
     version: str = __version__
+    storage: str | None = None  # the optuna storage URL holding the trials, if any
+    resumed_trials: int = 0  # trials found there and replayed, not run again
 
     def to_dict(self) -> dict[str, Any]:
         d = dataclasses.asdict(self)
@@ -146,8 +148,13 @@ def _score_batch(results, cases, norms) -> list[tuple[float, float | None, str]]
 
 
 def tune(controller: str, train: Sequence[str], test: Sequence[str], *, budget: int, seed: int = 0, reading: str = "eq14",
-         batch_size: int = DEFAULT_BATCH, evaluate: Evaluator | None = None, on_trial: Callable[[dict[str, Any], float], None] | None = None) -> TuneResult:
-    """Tune ``controller`` on ``train`` with ``budget`` trials (defaults first) and score defaults and best on ``test``."""
+         batch_size: int = DEFAULT_BATCH, evaluate: Evaluator | None = None, on_trial: Callable[[dict[str, Any], float], None] | None = None,
+         storage: str | None = None, study_name: str | None = None) -> TuneResult:
+    """Tune ``controller`` on ``train`` with ``budget`` trials (defaults first) and score defaults and best on ``test``.
+
+    ``storage`` (an optuna database URL): every trial is committed there as it ends, and the trials
+    found there are replayed, not run again (:mod:`pathfollow.experiments.tuning_storage`).
+    """
     import optuna
 
     t0 = time.perf_counter()
@@ -159,20 +166,31 @@ def tune(controller: str, train: Sequence[str], test: Sequence[str], *, budget: 
     norms = {s: fixed_normalisers(c) for s, c in zip([*train, *test], scenario_cases(controller, [*train, *test], reading, {}))}
     defaults = default_gains(controller)
     optuna.logging.set_verbosity(optuna.logging.WARNING)
+    store, resumed = None, 0
+    if storage is not None:
+        from pathfollow.experiments import tuning_storage as ts
+
+        store = ts.TrialStore(storage, study_name or ts.default_study_name(controller), ts.settings(controller, train, reading, seed, batch_size, space))
+        resumed = min(len(store.rows), budget)
+    # the seeded in-memory study decides every trial, resumed or not (a stored study's sampler would start afresh)
     study = optuna.create_study(direction="minimize", sampler=optuna.samplers.TPESampler(seed=seed))
     study.enqueue_trial(defaults)
     rows: list[dict[str, Any]] = []
     while len(rows) < budget:
         trials = [study.ask(dists) for _ in range(min(batch_size, budget - len(rows)))]
-        cases = [c for t in trials for c in scenario_cases(controller, train, reading, t.params)]
-        scored = _score_batch(evaluate(cases), cases, norms)
-        for i, trial in enumerate(trials):
-            per = scored[i * len(train):(i + 1) * len(train)]
-            score = sum(p[0] for p in per) / len(per)
-            study.tell(trial, score)  # in trial order: the history, hence the next batch, never depends on timing
-            row = {"trial": trial.number, **trial.params, "score": score}
-            for name, (s, value, status) in zip(train, per):
-                row.update({f"score_{name}": s, f"iwpei_{name}": value, f"status_{name}": status})
+        stored = [store.check(t.number, t.params) if store is not None and t.number < len(store.rows) else None for t in trials]
+        new = [t for t, row in zip(trials, stored) if row is None]
+        cases = [c for t in new for c in scenario_cases(controller, train, reading, t.params)]
+        scored = iter(_score_batch(evaluate(cases), cases, norms) if cases else [])
+        for trial, row in zip(trials, stored):
+            if row is None:
+                per = [next(scored) for _ in train]
+                row = {"trial": trial.number, **trial.params, "score": sum(p[0] for p in per) / len(per)}
+                for name, (s, value, status) in zip(train, per):
+                    row.update({f"score_{name}": s, f"iwpei_{name}": value, f"status_{name}": status})
+                if store is not None:
+                    store.commit(row, trial.params, dists)
+            study.tell(trial, row["score"])  # in trial order: the history, hence the next batch, never depends on timing
             rows.append(row)
             if on_trial:
                 on_trial(row, study.best_value)
@@ -180,7 +198,7 @@ def tune(controller: str, train: Sequence[str], test: Sequence[str], *, budget: 
     tuned = {d.name: float(best[d.name]) for d in space}
     scores = final_scores(controller, train, test, reading, defaults, tuned, norms, evaluate)
     return TuneResult(controller, reading, budget, seed, batch_size, train, test, space, norms, rows, int(best["trial"]), defaults, tuned, scores,
-                      time.perf_counter() - t0)
+                      time.perf_counter() - t0, storage=storage, resumed_trials=resumed)
 
 
 def final_scores(controller, train, test, reading, defaults, tuned, norms, evaluate) -> list[dict[str, Any]]:
