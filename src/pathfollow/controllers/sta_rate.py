@@ -29,7 +29,9 @@ where x is sigma one period ahead under the nominal prediction (closed form,
 see :func:`implicit_twist`), zeta in Sgn(x) and u_ff = d(delta_ref)/dt of
 eq. 8 along the path preview. The nominal gain g_eff = g*V^2/(V^2 + g*L)
 blends in the kinematic gain V^2/L at walking pace (design model alone:
-g, independent of V, far above what the car gives below 7 m/s).
+g, independent of V, far above what the car gives below 7 m/s). Below V0 = sqrt(g*L) the prediction horizon is
+stretched by (V^2 + g*L)/(2*V^2) (``low_speed_horizon``): the car's transient, front-axle gain does
+not fade with g_eff, and one period must not overshoot it by more than the stability bound.
 
 Anti-windup (conditioning): when u saturates, the integral increment that
 would deepen the saturation is dropped, and |w| is bounded by g_eff times
