@@ -67,8 +67,8 @@ def test_check_env_passes_and_spaces():
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         check_env(env.unwrapped)
-    # the only advice the checker gives is on the unbounded observation box (poses, time)
-    assert all("infinity" in str(w.message) for w in caught), [str(w.message) for w in caught]
+    # the observation box is finite (+-1e6): gymnasium's checker has no advice
+    assert [str(w.message) for w in caught] == []
     assert env.observation_space.shape == (19,)
     assert env.action_space.high[0] == pytest.approx(np.radians(20.0))
     rate_env = gymnasium.make("pathfollow/PathFollow-v0", action="steer-rate", reading="no-rate-limit")
@@ -201,3 +201,78 @@ def test_env_with_faults_is_the_simulator_with_faults(p_controller):
     np.testing.assert_array_equal(result["steer_cmd"][:-1], np.clip(actions, -env._limit, env._limit))
     _, other, *_ = episode(env, p_law, seed=6)  # another seed, other noise
     assert np.max(np.abs(other - actions)) > 1e-4
+
+
+# ---------------------------------------------------------------- issue 26: the usual RL tools
+
+
+def test_normalized_actions_pass_both_checkers_without_warnings():
+    from gymnasium.utils.env_checker import check_env
+    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+    env = gymnasium.make("pathfollow/PathFollow-v0", normalize_actions=True, render_mode="rgb_array", reward="progress").unwrapped
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        check_env(env)
+        sb3_check_env(env)
+    assert [str(w.message) for w in caught] == []
+    assert env.action_space.dtype == np.float32 and (env.action_space.low[0], env.action_space.high[0]) == (-1.0, 1.0)
+    env.reset(seed=0)
+    env.step(np.array([-0.5], dtype=np.float32))
+    assert env._command == pytest.approx(-0.5 * np.radians(20.0), rel=1e-6)  # -1..1 is the +-20 deg steer limit
+    plain = gymnasium.make("pathfollow/PathFollow-v0").unwrapped
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        sb3_check_env(plain)
+    assert any("normalized Box action space" in str(w.message) for w in caught)  # what the flag is for
+
+
+def test_make_vec_env_and_gymnasium_vector_env():
+    from stable_baselines3.common.env_util import make_vec_env
+
+    venv = make_vec_env("pathfollow/PathFollow-v0", n_envs=2, seed=0, env_kwargs={"normalize_actions": True, "reward": "progress"})
+    obs = venv.reset()
+    assert obs.shape == (2, 19)
+    obs, rewards, dones, infos = venv.step(np.zeros((2, 1), dtype=np.float32))
+    assert obs.shape == (2, 19) and rewards.shape == (2,) and not dones.any()
+    venv.close()
+    genv = gymnasium.make_vec("pathfollow/PathFollow-v0", num_envs=2, vectorization_mode="sync", render_mode="rgb_array")
+    genv.reset(seed=1)
+    frames = genv.render()
+    assert len(frames) == 2 and frames[0].shape == (320, 480, 3)
+    genv.close()
+
+
+def test_rgb_array_frames_and_no_matplotlib_at_import():
+    env = gymnasium.make("pathfollow/PathFollow-v0", scenario="iso3888-1", render_mode="rgb_array")
+    env.reset(seed=0)
+    first = env.render()
+    assert first.shape == (320, 480, 3) and first.dtype == np.uint8
+    for _ in range(100):
+        env.step(np.array([0.05]))
+    later = env.render()
+    assert later.shape == first.shape and (later != first).any()  # the car and the camera moved
+    assert len(np.unique(later.reshape(-1, 3), axis=0)) > 3  # a drawing, not a blank canvas
+    assert gymnasium.make("pathfollow/PathFollow-v0").unwrapped.render() is None  # render_mode None: no frames
+    with pytest.raises(ValidationError, match="render_mode"):
+        gymnasium.make("pathfollow/PathFollow-v0", render_mode="ansi")
+    code = ("import sys, numpy as np, gymnasium, pathfollow.envs; e = gymnasium.make('pathfollow/PathFollow-v0'); e.reset(seed=0); "
+            "e.step(np.array([0.0])); print('matplotlib' in sys.modules)")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"
+
+
+def test_progress_reward_pays_surviving_and_tracking():
+    env = gymnasium.make("pathfollow/PathFollow-v0", scenario="straight", reward="progress", sim={"duration": 0.0}).unwrapped
+    # on the line with straight wheels the tracking cost is 0: every step earns its share of the path, 1 in all
+    _, _, rewards, terminated, _, info = episode(env, lambda o: 0.0)
+    assert (terminated, info["status"]) == (True, "completed")
+    assert rewards.min() >= 0.0 and rewards.sum() == pytest.approx(env._progress / env.path.length, rel=1e-12)
+    assert rewards.sum() == pytest.approx(1.0, abs=0.02)
+    course = gymnasium.make("pathfollow/PathFollow-v0", scenario="iso3888-1", reward="progress", scenario_params={"reference": "min-curvature"}).unwrapped
+    _, _, survive, _, _, info = episode(course, p_law)
+    assert info["status"] == "completed" and 0.5 < survive.sum() < 1.0 and survive.min() >= 0.0
+    _, _, crash, _, _, info = episode(course, lambda o: 0.2)  # full-ish lock: off the road within a second or two
+    assert info["status"] == "off-path" and crash.sum() < -course.failure_penalty + 0.1 < 0.0 < survive.sum()
+    with pytest.raises(ValidationError, match="reward"):
+        gymnasium.make("pathfollow/PathFollow-v0", reward="survival")

@@ -8,17 +8,33 @@ the simulator's own functions); only the controller is replaced by the agent.
   gets, as a float64 vector in field order (``MEASUREMENT_FIELDS``, SI units,
   ISO 8855 signs), ``beta`` being the observer's estimate (the true sideslip with
   ``sim={"use_true_beta": True}`` or ``observer=None``).
+- Observation bounds: +-``OBS_BOUND`` (1e6, SI units) on every field, finite so that checkers
+  see limits; no run comes near them (a run ends off-path at ``sim.max_lateral_error``), and a
+  diverged final sample is clipped to them.
 - Action: the front road-wheel steer command (rad, ``action="steer"``) or its rate
   (rad/s, ``action="steer-rate"``, integrated over the control period), clipped to
   +-max_steer_angle of the nominal car, as :class:`PolicyController` does (a NaN action
   is 0, the wheels held straight, as every built-in law does with a NaN command).
-- Reward: minus the IWPEI integrand (paper eq. 50) by the trapezoidal rule,
-  ``-(w1*c/(E*T) + w2*(t-t0)*c/(E*T^2) + w3*|delta|/(D*T)) dt`` with
+  ``normalize_actions=True``: a float32 action in [-1, 1], times the bound (max steer angle,
+  or max steer rate), what RL libraries expect (no checker warning then).
+- Reward ``reward="iwpei"`` (default): minus the IWPEI integrand (paper eq. 50) by the
+  trapezoidal rule, ``-(w1*c/(E*T) + w2*(t-t0)*c/(E*T^2) + w3*|delta|/(D*T)) dt`` with
   c = |e_trc| + |r - vx*kappa| and delta the applied steer: an episode's return is
   minus the run's IWPEI with T = ``reference_duration`` (``sim.duration`` if set,
   else path length / mean reference speed), E = ``norm_error`` (default
   ``sim.max_lateral_error``, the off-path bound) and D = ``norm_steer`` (default the
   max steer angle). A failure (off-path, spun, diverged) also costs ``failure_penalty``.
+  Every step costs, so an agent learns that crashing early costs least: score policies with
+  it, train with ``"progress"``.
+- Reward ``reward="progress"``: ``(ds/L) * (1 - q)`` per step, ds the arc length gained, L the
+  path length, q = min(1, (w1 + w2)*c/E + w3*|delta|/D) the step's tracking cost without the
+  time weighting, clipped to [0, 1]: every step earns between 0 and its share of the path, a
+  completed run between 0 and 1 in all (1: on the line with straight wheels), and a failure
+  costs ``failure_penalty`` (10) more than any run can earn, so surviving pays and tracking
+  well pays more.
+- Rendering: ``render_mode="rgb_array"``: ``render()`` returns a 480 x 320 RGB uint8 frame of
+  the car to scale on its path (:mod:`pathfollow.reports.env_frame`, matplotlib imported there,
+  on the first frame); ``None`` (default): no frames.
 - End: ``terminated`` on the path's end (status completed), off-path, spun or diverged;
   ``truncated`` on the run's time limit (status timeout) or on ``sim.duration``
   (status completed). ``info["status"]`` is the simulator's status (``running`` before).
@@ -43,6 +59,8 @@ from pathfollow.sim import simulator as S
 
 MEASUREMENT_FIELDS = Measurement._fields
 ACTIONS = ("steer", "steer-rate")
+REWARDS = ("iwpei", "progress")
+OBS_BOUND = 1e6
 
 
 class _NoController:
@@ -69,19 +87,29 @@ def env_case(scenario: str | None, plant: str, reading: str, case_fields: dict[s
 
 
 class PathFollowEnv(gym.Env):
-    metadata = {"render_modes": []}
+    metadata = {"render_modes": ["rgb_array"], "render_fps": 100}
 
     def __init__(self, scenario: str | None = "iso3888-1", plant: str = "dual-track", reading: str = "eq14", *, action: str = "steer",
+                 reward: str = "iwpei", normalize_actions: bool = False, render_mode: str | None = None,
                  weights=DEFAULT_WEIGHTS, norm_error: float | None = None, norm_steer: float | None = None, failure_penalty: float = 10.0,
                  initial_offset_range: float = 0.0, initial_heading_range: float = 0.0, **case_fields: Any) -> None:
         from pathfollow.experiments.case import build_path_and_cones, plant_tires
 
         if action not in ACTIONS:
             raise ValidationError("action", action, f"must be one of {', '.join(ACTIONS)}")
+        if reward not in REWARDS:
+            raise ValidationError("reward", reward, f"must be one of {', '.join(REWARDS)}")
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValidationError("render_mode", render_mode, "must be 'rgb_array' or None")
+        if not isinstance(normalize_actions, bool):
+            raise ValidationError("normalize_actions", normalize_actions, "must be True or False")
         self.case = env_case(scenario, plant, reading, dict(case_fields))
         c = self.case
         tire, tire_rear = plant_tires(c)
-        self.path, _ = build_path_and_cones(c)
+        self.path, self._cones = build_path_and_cones(c)
+        self.render_mode, self.reward_kind, self.normalize_actions = render_mode, reward, normalize_actions
+        self.metadata = {**self.metadata, "render_fps": round(1.0 / c.sim.control_dt)}  # one frame per control step
+        self._frame = None
         self._plant = S.PlantSetup(model=c.plant, vehicle=c.vehicle, tire=tire, tire_rear=tire_rear)
         self._faults = self._make_faults(c)
         self._observer = None
@@ -106,10 +134,14 @@ class PathFollowEnv(gym.Env):
         mean_speed = float(np.mean(self.path.speed))
         self.reference_duration = c.sim.duration if c.sim.duration > 0 else self.path.length / max(mean_speed, 1e-3)
         self._limit = nominal.max_steer_angle
-        bound = nominal.max_steer_rate if action == "steer-rate" else nominal.max_steer_angle
-        self.action_space = gym.spaces.Box(-bound, bound, shape=(1,), dtype=np.float64)
-        self.observation_space = gym.spaces.Box(-np.inf, np.inf, shape=(len(MEASUREMENT_FIELDS),), dtype=np.float64)
+        bound = self._bound = nominal.max_steer_rate if action == "steer-rate" else nominal.max_steer_angle
+        if normalize_actions:
+            self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(1,), dtype=np.float32)
+        else:
+            self.action_space = gym.spaces.Box(-bound, bound, shape=(1,), dtype=np.float64)
+        self.observation_space = gym.spaces.Box(-OBS_BOUND, OBS_BOUND, shape=(len(MEASUREMENT_FIELDS),), dtype=np.float64)
         self._run = None
+        self._o = None
 
     @staticmethod
     def _make_faults(c) -> tuple:
@@ -143,6 +175,7 @@ class PathFollowEnv(gym.Env):
         self._s_prev = o[K.O_S]
         self._o = o
         self._g = self._integrand(o)
+        self._trail = [(o[K.O_X], o[K.O_Y])]
         return self._measure(o), {"status": "running"}
 
     def _measure(self, o: list) -> np.ndarray:
@@ -154,7 +187,7 @@ class PathFollowEnv(gym.Env):
             if not self._use_true_beta:
                 m = m._replace(beta=beta_est)
         self._m = m
-        return np.array(m, dtype=np.float64)
+        return np.clip(np.array(m, dtype=np.float64), -OBS_BOUND, OBS_BOUND)
 
     def _integrand(self, o: list) -> float:
         """The IWPEI integrand at a sample (eq. 50 with the integrands of eqs. 47-49)."""
@@ -163,10 +196,19 @@ class PathFollowEnv(gym.Env):
         c = abs(o[K.O_E]) + abs(o[K.O_YAW_RATE] - o[K.O_VX] * o[K.O_KAPPA])
         return (w1 + w2 * (o[K.O_T] - self._t0) / big_t) * c / (self.norm_error * big_t) + w3 * abs(o[K.O_STEER]) / (self.norm_steer * big_t)
 
+    def _cost(self, o: list) -> float:
+        """The ``progress`` reward's tracking cost q of a sample, in [0, 1] (the integrand without its time weighting)."""
+        w1, w2, w3 = self._weights
+        c = abs(o[K.O_E]) + abs(o[K.O_YAW_RATE] - o[K.O_VX] * o[K.O_KAPPA])
+        q = (w1 + w2) * c / self.norm_error + w3 * abs(o[K.O_STEER]) / self.norm_steer
+        return min(1.0, q) if math.isfinite(q) else 1.0
+
     def step(self, action):
         if self._run is None:
             raise RuntimeError("PathFollowEnv: step() called before reset()")
         a = float(np.asarray(action, dtype=np.float64).reshape(-1)[0])
+        if self.normalize_actions:
+            a *= self._bound
         run, o = self._run, self._o
         cmd = self._command + a * self.config.control_dt if self.action_kind == "steer-rate" else a
         cmd = self._command = clip_steer(cmd, self._limit)[0]  # as PolicyController: NaN holds the wheels straight
@@ -184,10 +226,15 @@ class PathFollowEnv(gym.Env):
         o = run.obs.tolist()
         self._k += 1
         g = self._integrand(o)
-        reward = -0.5 * (self._g + g) * (o[K.O_T] - self._o[K.O_T])
+        progress = self._progress
+        end = self._end(o)  # advances self._progress
+        if self.reward_kind == "progress":
+            reward = (self._progress - progress) / self.path.length * (1.0 - self._cost(o))
+        else:
+            reward = -0.5 * (self._g + g) * (o[K.O_T] - self._o[K.O_T])
         self._g, self._o = g, o
+        self._trail.append((o[K.O_X], o[K.O_Y]))
         obs = self._measure(o)
-        end = self._end(o)
         if end is None:
             return obs, reward, False, False, {"status": "running"}
         status, message = S._end_status(end, o, self._ends, self._progress)
@@ -224,6 +271,25 @@ class PathFollowEnv(gym.Env):
         status, message = S._end_status(end, o, self._ends, self._progress)
         self._run = None
         return np.array(self._m, dtype=np.float64), reward, True, False, {"status": status, "message": message}
+
+    def render(self):
+        """An RGB frame (height, width, 3) of the car on its path with ``render_mode="rgb_array"``; None otherwise or before reset."""
+        if self.render_mode is None or self._o is None:
+            return None
+        if self._frame is None:
+            from pathfollow.metrics.cones import cone_xy
+            from pathfollow.reports.env_frame import EnvFrame  # matplotlib only here: the env imports without it
+
+            self._frame = EnvFrame(self.path, self.case.vehicle, cone_xy(self._cones) if self._cones is not None else None)
+        o = self._o
+        text = f"t = {o[K.O_T]:5.2f} s  v = {3.6 * o[K.O_VX]:.0f} km/h  e = {o[K.O_E]:+.2f} m"
+        return self._frame.draw(o[K.O_X], o[K.O_Y], o[K.O_YAW], o[K.O_STEER], self._trail, text)
+
+    def close(self) -> None:
+        if self._frame is not None:
+            self._frame.close()
+            self._frame = None
+        super().close()
 
     @property
     def measurement(self) -> Measurement:
