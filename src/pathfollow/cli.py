@@ -143,7 +143,8 @@ def _plain_case_from_args(args: argparse.Namespace, controller: str | None = Non
     tire = str(args.tire).upper() if str(args.tire).upper() in ("A", "B") else args.tire
     data = {
         "scenario": args.scenario,
-        "path_file": args.path_file,
+        # a road network is read again by export: absolute, so the run exports from any directory
+        "path_file": str(Path(args.path_file).resolve()) if args.path_file is not None and args.lanelet else args.path_file,
         "lanelets": _lanelet_ids(args.lanelet),
         "speed_kmh": args.speed_kmh,
         "controller": controller or args.controller,
@@ -276,6 +277,24 @@ _OPTIONAL_PACKAGES = {"vehiclemodels": "commonroad", "commonroad": "commonroad",
                       "optuna": "tune", "dask": "dask", "distributed": "dask", "imageio": "video", "imageio_ffmpeg": "video", "polars": "polars"}
 
 
+def _import_failure(exc: ImportError, extra: str) -> str:
+    """A missing optional package, or (the package is there: a submodule or name inside it failed, as commonroad-io
+    2024 against 2026's API) the import that failed, the installed version and the range the extra wants."""
+    from importlib import metadata
+
+    top = (exc.name or "").split(".")[0]
+    if type(exc) is ModuleNotFoundError and exc.name == top:
+        return f"this needs the optional package {top!r}: pip install 'pathfollow[{extra}]'"
+    dist = (metadata.packages_distributions().get(top) or [top])[0]
+    try:
+        version = metadata.version(dist)
+        wanted = [r.split(";")[0] for r in metadata.requires("pathfollow") or () if r.lower().replace("_", "-").startswith(dist.lower().replace("_", "-")) and f'"{extra}"' in r]
+    except metadata.PackageNotFoundError:
+        version, wanted = "?", []
+    need = f" (pathfollow[{extra}] needs {wanted[0]})" if wanted else ""
+    return f"import of {exc.name!r} failed ({type(exc).__name__}: {exc}) with the installed {dist} {version}{need}"
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     import warnings
 
@@ -313,11 +332,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("pathfollow: interrupted", file=sys.stderr)
         return 130
-    except ModuleNotFoundError as exc:
+    except ImportError as exc:
         extra = _OPTIONAL_PACKAGES.get((exc.name or "").split(".")[0])
         if extra is None:
             raise
-        print(f"pathfollow: error: this needs the optional package {exc.name!r}: pip install 'pathfollow[{extra}]'", file=sys.stderr)
+        print(f"pathfollow: error: {_import_failure(exc, extra)}", file=sys.stderr)
         return 2
     except Exception as exc:  # internal error: exit 1 with a one-line message and the traceback
         import traceback

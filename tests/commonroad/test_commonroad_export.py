@@ -19,17 +19,31 @@ SCENARIO = Path(__file__).resolve().parents[2] / "tests" / "data" / "commonroad_
 
 
 @pytest.fixture(scope="module")
-def exported(tmp_path_factory):
+def run_dir(tmp_path_factory):
     root = tmp_path_factory.mktemp("cr")
     assert main(["run", "--path", str(SCENARIO), "--lanelet", "100,101,102", "--controller", "stanley", "--initial-offset-m", "0.4",
                  "--out", str(root / "run")]) == 0
-    assert main(["export", str(root / "run"), "--commonroad", str(root / "run.xml")]) == 0
-    return pd.read_csv(root / "run" / "trace.csv"), CommonRoadFileReader(str(root / "run.xml")).open()[0]
+    return root / "run"
+
+
+@pytest.fixture(scope="module")
+def exported(run_dir):
+    assert main(["export", str(run_dir), "--commonroad", str(run_dir.parent / "run.xml"), "--time-step", "control"]) == 0
+    return pd.read_csv(run_dir / "trace.csv"), CommonRoadFileReader(str(run_dir.parent / "run.xml")).open()[0]
+
+
+def occupancy_centre(shape, state) -> tuple[float, float]:
+    """The body's centre at a state: commonroad-io 2026's RectObstacleShape or 2024's Rectangle."""
+    if hasattr(shape, "compute_occupancy_for_state"):
+        occ = shape.compute_occupancy_for_state(state)
+        return occ.rect_center.x, occ.rect_center.y
+    centre = shape.rotate_translate_local(state.position, state.orientation).center
+    return float(centre[0]), float(centre[1])
 
 
 def test_round_trip_positions_orientation_velocity_time(exported):
     trace, scenario = exported
-    assert scenario.dt == pytest.approx(0.01)
+    assert scenario.dt == pytest.approx(0.01)  # --time-step control: every trace sample
     (car,) = scenario.dynamic_obstacles
     states = [car.initial_state, *car.prediction.trajectory.state_list]
     assert len(states) == len(trace)
@@ -52,10 +66,11 @@ def test_shape_is_the_car_body_and_map_is_kept(exported):
     shape = car.obstacle_shape
     assert (shape.length, shape.width) == (C_CLASS.length, C_CLASS.width)
     # body from 1.915 m ahead of the CG to 2.345 m behind it: centre 0.215 m behind the CG
-    occ = shape.compute_occupancy_for_state(car.initial_state)
-    cx, cy = occ.rect_center.x, occ.rect_center.y
+    cx, cy = occupancy_centre(shape, car.initial_state)
     front = C_CLASS.cg_to_front_axle + C_CLASS.front_overhang
-    assert math.hypot(cx - (car.initial_state.position[0] + front - 0.5 * C_CLASS.length), cy - car.initial_state.position[1]) < 1e-9
+    # commonroad-io 2024 writes no centre offset for a dynamic obstacle: its body is centred on the CG
+    shift = front - 0.5 * C_CLASS.length if hasattr(shape, "compute_occupancy_for_state") else 0.0
+    assert math.hypot(cx - (car.initial_state.position[0] + shift), cy - car.initial_state.position[1]) < 1e-9
     assert sorted(la.lanelet_id for la in scenario.lanelet_network.lanelets) == [100, 101, 102, 103]
 
 
@@ -75,7 +90,7 @@ def test_a_run_with_trace_parquet_exports_the_same_positions(tmp_path):
 
     output = run_case(Case(scenario="iso3888-1", controller="stanley", sim=SimConfig(duration=3.0)))
     write_run(tmp_path / "run", output, trace_format="parquet")
-    assert main(["export", str(tmp_path / "run"), "--commonroad", str(tmp_path / "run.xml")]) == 0
+    assert main(["export", str(tmp_path / "run"), "--commonroad", str(tmp_path / "run.xml"), "--time-step", "control"]) == 0
     scenario = CommonRoadFileReader(str(tmp_path / "run.xml")).open()[0]
     (car,) = scenario.dynamic_obstacles
     pos = np.array([st.position for st in [car.initial_state, *car.prediction.trajectory.state_list]])

@@ -11,7 +11,8 @@ note says when the vertices are noisy.
 
 Speed profile: a lanelet's limit is the lowest ``MAX_SPEED`` element (any country's
 ``TrafficSignID*.MAX_SPEED``; CommonRoad stores it in m/s) of the traffic signs the lanelet
-references; a lanelet without one keeps the limit of the lanelet before it (a limit holds
+references (a 2018b file's ``<speedLimit>`` lanelet element, m/s, becomes such a sign, as
+commonroad-io's full ``open()`` makes it: its ``open_lanelet_network()`` drops it); a lanelet without one keeps the limit of the lanelet before it (a limit holds
 until the next sign), and lanelets before the first sign take the first limit after them.
 A joint between two lanelets gets the lower of their limits, so the profile (linear between
 vertices) slows down on the faster lanelet, within its last vertex spacing, and never exceeds
@@ -32,6 +33,18 @@ from pathfollow.errors import ValidationError
 JOIN_TOL = 0.01  # m: consecutive vertices closer than this are one point (files round to 1e-4 m)
 
 
+def read_header(filename) -> dict:
+    """The root element's attributes: ``timeStepSize`` (float s), ``benchmarkID``, ``commonRoadVersion``."""
+    from xml.etree import ElementTree
+
+    try:
+        _, root = next(ElementTree.iterparse(str(filename), events=("start",)))
+        dt = float(root.get("timeStepSize", "nan"))
+    except (ElementTree.ParseError, StopIteration, ValueError) as exc:
+        raise ValidationError("--path", str(filename), f"not a CommonRoad XML scenario ({type(exc).__name__}: {exc})") from None
+    return {"time_step": dt, "benchmark_id": root.get("benchmarkID") or "", "version": root.get("commonRoadVersion") or ""}
+
+
 def read_lanelet_network(filename):
     """The lanelet network of a CommonRoad file; a file commonroad-io cannot read is a ValidationError."""
     from commonroad.common.file_reader import CommonRoadFileReader
@@ -40,9 +53,52 @@ def read_lanelet_network(filename):
 
     check_input_file("--path", filename)
     try:
-        return CommonRoadFileReader(str(filename)).open_lanelet_network()
+        network = CommonRoadFileReader(str(filename)).open_lanelet_network()
     except Exception as exc:  # the reader raises many kinds for a malformed file
         raise ValidationError("--path", str(filename), f"not a CommonRoad scenario commonroad-io can read ({type(exc).__name__}: {exc})") from None
+    header = read_header(filename)
+    if header["version"] == "2018b":
+        add_2018b_speed_limits(network, filename, header["benchmark_id"])
+    return network
+
+
+def _country_sign_ids(benchmark_id: str):
+    """The MAX_SPEED sign enum of the scenario's country (as commonroad-io's reader picks it; Zamunda otherwise)."""
+    from commonroad.scenario.traffic_sign import SupportedTrafficSignCountry, TrafficSignIDCountries, TrafficSignIDZamunda
+
+    country = benchmark_id[2:5] if benchmark_id.startswith("C-") else benchmark_id[:3]
+    if country in {c.value for c in SupportedTrafficSignCountry}:
+        return TrafficSignIDCountries[country]
+    return TrafficSignIDZamunda
+
+
+def add_2018b_speed_limits(network, filename, benchmark_id: str) -> None:
+    """Each 2018b ``<lanelet><speedLimit>`` (m/s) as a MAX_SPEED sign on that lanelet, read from the XML."""
+    from xml.etree import ElementTree
+
+    from commonroad.scenario.traffic_sign import TrafficSign, TrafficSignElement
+
+    limits = {}
+    for node in ElementTree.parse(str(filename)).getroot().iter("lanelet"):
+        text = node.findtext("speedLimit")
+        if text is not None:
+            try:
+                value = float(text)
+            except ValueError:
+                raise ValidationError(f"lanelet {node.get('id')} speedLimit", text.strip(), "must be a number (m/s)") from None
+            if not (math.isfinite(value) and value > 0):
+                raise ValidationError(f"lanelet {node.get('id')} speedLimit", value, "must be > 0 m/s")
+            limits[int(node.get("id"))] = value
+    if not limits:
+        return
+    ids = [la.lanelet_id for la in network.lanelets] + [t.traffic_sign_id for t in network.traffic_signs] + [t.traffic_light_id for t in network.traffic_lights]
+    sign_id = max(ids) + 1  # fresh IDs past every object the network holds
+    max_speed = _country_sign_ids(benchmark_id).MAX_SPEED
+    for lanelet_id, value in sorted(limits.items()):
+        lanelet = network.find_lanelet_by_id(lanelet_id)
+        sign = TrafficSign(sign_id, [TrafficSignElement(max_speed, [repr(value)])], {lanelet_id}, np.asarray(lanelet.right_vertices[0], dtype=float))
+        network.add_traffic_sign(sign, {lanelet_id})
+        sign_id += 1
 
 
 def lanelet_sequence(network, lanelet_ids: Sequence[int], filename: str = "scenario") -> list:
