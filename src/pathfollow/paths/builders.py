@@ -11,6 +11,9 @@
 from __future__ import annotations
 
 import math
+import os
+
+from pathlib import Path
 
 import numpy as np
 
@@ -231,5 +234,28 @@ def _dense_arc(sx, sy, total: float, n_dense: int, chord: np.ndarray, ds: float)
     arc_way = _interp_blocks(sx, sy, total, n_dense, chord, by_arc=False)
     return s_out, u_out, arc_way, ds_out
 
-# the path files (moved to csv_files.py; these names stay importable from here)
-from pathfollow.paths.csv_files import FRAME_COLUMNS, SPEED_COLUMNS, PathFileWarning, check_input_file, load_waypoints_csv  # noqa: E402,F401
+
+# ---------------------------------------------------------------- path files (read in csv_files.py)
+class PathFileWarning(UserWarning):
+    """Something in a path file that is accepted but should be said (a bare ``v`` column)."""
+
+
+def check_input_file(field: str, filename) -> Path:
+    """``filename`` as a readable regular file, or a ValidationError saying what it is instead."""
+    if not isinstance(filename, (str, os.PathLike)) or os.fspath(filename) == "":
+        raise ValidationError(field, filename, "must be a file name")
+    path = Path(filename)
+    if "\x00" in os.fspath(filename):
+        raise ValidationError(field, str(filename), "must not contain a NUL character")
+    try:
+        exists = path.exists()
+    except OSError as exc:  # a name too long, a loop of links
+        raise ValidationError(field, str(filename), f"cannot be read ({exc.strerror or exc})") from None
+    if not exists:
+        raise ValidationError(field, str(filename), "file does not exist")
+    if path.is_dir():
+        raise ValidationError(field, str(filename), "is a directory, not a file")
+    if not path.is_file():
+        kind = "a device" if (path.is_char_device() or path.is_block_device()) else "a pipe" if path.is_fifo() else "not a regular file"
+        raise ValidationError(field, str(filename), f"is {kind}, not a regular file")
+    return path

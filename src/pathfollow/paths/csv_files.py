@@ -12,7 +12,6 @@ column and the path comes from x, y.
 from __future__ import annotations
 
 import math
-import os
 import warnings
 from pathlib import Path
 
@@ -20,35 +19,11 @@ import numpy as np
 
 from pathfollow.errors import ValidationError
 from pathfollow.params.limits import MAX_SPEED_KMH, MIN_PATH_LENGTH, speed_kmh_text
-
-
-def check_input_file(field: str, filename) -> Path:
-    """``filename`` as a readable regular file, or a ValidationError saying what it is instead."""
-    if not isinstance(filename, (str, os.PathLike)) or os.fspath(filename) == "":
-        raise ValidationError(field, filename, "must be a file name")
-    path = Path(filename)
-    if "\x00" in os.fspath(filename):
-        raise ValidationError(field, str(filename), "must not contain a NUL character")
-    try:
-        exists = path.exists()
-    except OSError as exc:  # a name too long, a loop of links
-        raise ValidationError(field, str(filename), f"cannot be read ({exc.strerror or exc})") from None
-    if not exists:
-        raise ValidationError(field, str(filename), "file does not exist")
-    if path.is_dir():
-        raise ValidationError(field, str(filename), "is a directory, not a file")
-    if not path.is_file():
-        kind = "a device" if (path.is_char_device() or path.is_block_device()) else "a pipe" if path.is_fifo() else "not a regular file"
-        raise ValidationError(field, str(filename), f"is {kind}, not a regular file")
-    return path
+from pathfollow.paths.builders import PathFileWarning, check_input_file  # noqa: F401 - importable from here too
 
 
 SPEED_COLUMNS = {"v_mps": 1.0, "v_kmh": 1.0 / 3.6, "v": 1.0 / 3.6}  # header -> m/s per unit; a bare v is km/h
 FRAME_COLUMNS = ("s", "x", "y", "heading", "kappa")  # a sampled path as `scenario export` writes it
-
-
-class PathFileWarning(UserWarning):
-    """Something in a path file that is accepted but should be said (a bare ``v`` column)."""
 
 
 def _read_columns(path: Path) -> dict[str, np.ndarray]:
