@@ -91,6 +91,7 @@ def _backend(args: argparse.Namespace, workers: Callable) -> dict[str, Any]:
 
 def cmd_sweep(args: argparse.Namespace, case_from_args: Callable, workers: Callable, case_defaults: dict[str, Any]) -> int:
     from pathfollow import __version__
+    from pathfollow.experiments.executor_dask import SchedulerLost
     from pathfollow.experiments.folder_claim import claim_folder
     from pathfollow.experiments.sweep import execute_sweep
     from pathfollow.io import write_json
@@ -109,6 +110,11 @@ def cmd_sweep(args: argparse.Namespace, case_from_args: Callable, workers: Calla
         prog.stop()
         print(f"pathfollow: interrupted: {prog.done} case(s) finished in this run, kept with the earlier ones in {out / 'cases'}; resume with: {resume}", file=sys.stderr)
         return 130
+    except SchedulerLost as exc:  # what finished is committed
+        prog.stop()
+        print(f"pathfollow: {exc}: {prog.done} case(s) finished in this run, kept with the earlier ones in {out / 'cases'}; "
+              f"start a scheduler and resume with: {resume}", file=sys.stderr)
+        return 1
     prog.stop()
     _summary(report)
     return 0

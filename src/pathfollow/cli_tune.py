@@ -41,6 +41,7 @@ def add_commands(sub, print_table: Callable) -> None:
         def on_trial(row, best):
             print(f"[{time.perf_counter() - t0:6.1f} s] trial {row['trial'] + 1}/{args.budget} score {row['score']:.4g} best {best:.4g}", file=sys.stderr, flush=True)
 
+        from pathfollow.experiments.executor_dask import SchedulerLost
         from pathfollow.experiments.tuning import tune, write_tune
         from pathfollow.experiments.tuning_storage import default_storage
 
@@ -51,6 +52,9 @@ def add_commands(sub, print_table: Callable) -> None:
         except KeyboardInterrupt:
             print(f"pathfollow: interrupted: the finished trials are kept in {storage}; the same command resumes (same trials, same gains)", file=sys.stderr)
             return 130
+        except SchedulerLost as exc:  # no trial of the lost batch was stored
+            print(f"pathfollow: {exc}; the finished trials are kept in {storage}; the same command resumes", file=sys.stderr)
+            return 1
         if res.resumed_trials:
             print(f"resumed: {res.resumed_trials} trial(s) read from {storage}, {res.budget - res.resumed_trials} run now", file=sys.stderr)
         files = write_tune(Path(args.out), res)

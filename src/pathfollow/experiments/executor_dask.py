@@ -6,6 +6,13 @@ that dies while running it. The scheduler then retries the task on another worke
 (``distributed.scheduler.allowed-failures``; a LocalCluster started here allows one retry),
 and a task that still fails is a :class:`WorkerDied` result. Worker processes live for the
 whole sweep, so each compiles its kernels and loads its MPC solvers once, on its first case.
+
+Files a case names (``path_file``, ``cones_file``, ``fmu:FILE.fmu``) are made absolute here, on
+the client, and checked before anything is submitted: a worker runs in its own folder, often on
+another machine (its cluster must share the file system). The case's key is the one given, so
+a resumed sweep finds what it committed. A lost scheduler ends the sweep with
+:class:`SchedulerLost` (the cases committed so far stay committed; the same command resumes),
+not with every case left reported as a dead worker.
 """
 
 from __future__ import annotations
@@ -17,6 +24,11 @@ from pathfollow.errors import ValidationError
 from pathfollow.experiments.case import Case
 from pathfollow.experiments.executor_base import Outcome, Reduce, WorkerDied, run_one, transportable
 
+
+class SchedulerLost(ConnectionError):
+    """The Dask scheduler went away during a sweep: an infrastructure failure of the whole run."""
+
+
 RETRIES_ON_DEATH = 1  # allowed-failures of a LocalCluster started here: a dying case is retried once
 
 
@@ -25,6 +37,40 @@ def _task(case: Case, reduce: Reduce | None) -> tuple[Any, float]:
     if isinstance(result, BaseException):
         result = transportable(result)
     return result, wall
+
+
+def _absolute(field: str, name: str) -> str:
+    import os
+
+    full = os.path.abspath(os.path.expanduser(name))
+    if not os.path.isfile(full):
+        raise ValidationError(field, name, f"no such file ({full}, resolved on the client before the cases go to the workers)")
+    return full
+
+
+def client_paths(case: Case) -> Case:
+    """``case`` with its files as absolute paths of this (the client's) folder, each checked to exist."""
+    import dataclasses
+
+    from pathfollow.models.registry import FMU_PREFIX
+
+    changes: dict[str, Any] = {}
+    for field in ("path_file", "cones_file"):
+        name = getattr(case, field)
+        if name is not None:
+            changes[field] = _absolute(f"case.{field}", str(name))
+    if case.plant.startswith(FMU_PREFIX):
+        changes["plant"] = FMU_PREFIX + _absolute("--plant", case.plant[len(FMU_PREFIX):])
+    return dataclasses.replace(case, **changes) if changes else case
+
+
+def scheduler_lost(client, exc: BaseException) -> bool:
+    """Whether a task's failure is the client's connection to the scheduler going away, not its worker dying."""
+    from distributed import KilledWorker
+
+    if isinstance(exc, KilledWorker):
+        return False
+    return client.status != "running" or "scheduler-connection-lost" in str(exc) or type(exc).__name__ in ("CommClosedError", "FutureCancelledError", "CancelledError")
 
 
 def check_scheduler(address: str) -> str:
@@ -67,22 +113,26 @@ def iter_dask(cases: Sequence[Case], *, reduce: Reduce | None = None, scheduler:
               n_workers: int | None = None) -> Iterator[Outcome]:
     from distributed import as_completed
 
+    sent = [client_paths(case) for case in cases]  # before the client: a missing file is exit 2 with nothing started
     client, cluster = _connect(scheduler, n_workers)
     futures: dict[Any, int] = {}
     try:
         stamp = time.time_ns()
-        for i, case in enumerate(cases):  # unique keys: a second sweep never reuses a finished task
+        for i, case in enumerate(sent):  # unique keys: a second sweep never reuses a finished task
             futures[client.submit(_task, case, reduce, key=f"pathfollow-case-{stamp}-{i}", pure=False)] = i
         for fut in as_completed(list(futures)):
             i = futures.pop(fut)
             try:
                 result, wall = fut.result()
-            except Exception as exc:  # KilledWorker, lost connection: the infrastructure, not the case
+            except Exception as exc:  # KilledWorker: the case's worker died twice; else the scheduler may be gone
+                if scheduler_lost(client, exc):
+                    raise SchedulerLost(f"the Dask scheduler {scheduler or 'of the LocalCluster'} was lost ({type(exc).__name__}: {exc}); "
+                                        f"{len(futures) + 1} case(s) unfinished") from None
                 yield Outcome(i, WorkerDied(RETRIES_ON_DEATH + 1, f"{type(exc).__name__}: {exc}"), 0.0, RETRIES_ON_DEATH + 1)
                 continue
             yield Outcome(i, result, wall, 1)
     finally:
-        if futures:
+        if futures and client.status == "running":
             client.cancel(list(futures), force=True)
         client.close(timeout=2)
         if cluster is not None:

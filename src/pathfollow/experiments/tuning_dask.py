@@ -30,12 +30,16 @@ class DaskEvaluator:
         self.client = client
 
     def __call__(self, cases: Sequence[Case]) -> list[RunOutput | BaseException]:
-        futures = self.client.map(_evaluate, list(cases), pure=False)
+        from pathfollow.experiments.executor_dask import SchedulerLost, client_paths, scheduler_lost
+
+        futures = self.client.map(_evaluate, [client_paths(c) for c in cases], pure=False)
         out: list[RunOutput | BaseException] = []
         for fut in futures:
             try:
                 out.append(fut.result())
-            except Exception as exc:  # a worker died
+            except Exception as exc:  # a worker died: that case scores the worst; a lost scheduler stops the tuning
+                if scheduler_lost(self.client, exc):
+                    raise SchedulerLost(f"the Dask scheduler was lost ({type(exc).__name__}: {exc})") from None
                 out.append(exc)
         return out
 
