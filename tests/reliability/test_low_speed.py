@@ -66,11 +66,13 @@ def path_files(tmp_path_factory):
 
 
 def _cases(path_files, controllers):
+    # path_smoothing=0: the files hold exact analytical paths, read as given (the default loader's fit,
+    # issue 25, moves them by up to 0.5 mm, enough to tip the paper's STA, unstable under eq. 14, either way)
     cases = []
     for c in controllers:
         for m in MODELS:
-            cases.append(Case(scenario=None, path_file=path_files["stop-go"], controller=c, plant=m, label=f"stop-go/{c}/{m}"))
-            cases.append(Case(scenario=None, path_file=path_files["standing-start"], controller=c, plant=m,
+            cases.append(Case(scenario=None, path_file=path_files["stop-go"], path_smoothing=0.0, controller=c, plant=m, label=f"stop-go/{c}/{m}"))
+            cases.append(Case(scenario=None, path_file=path_files["standing-start"], path_smoothing=0.0, controller=c, plant=m,
                               sim=SimConfig(initial_speed=0.0), label=f"standing-start/{c}/{m}"))
     return cases
 
