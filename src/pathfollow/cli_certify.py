@@ -15,6 +15,7 @@ def cmd_certify(args: argparse.Namespace) -> int:
     from pathfollow.cli_progress import finished
     from pathfollow.cli_sweep import SweepProgress, _backend
     from pathfollow.experiments.certify import prepare, run_certify
+    from pathfollow.experiments.executor_dask import SchedulerLost
     from pathfollow.experiments.certify_battery import load_battery
     from pathfollow.experiments.gains_file import option_gains
     from pathfollow.experiments.readings import check_reading
@@ -47,6 +48,11 @@ def cmd_certify(args: argparse.Namespace) -> int:
         prog.stop()
         print(f"pathfollow: interrupted: {prog.done} cell(s) finished in this run, kept in {out / 'cases'}; resume with the same command", file=sys.stderr)
         return 130
+    except SchedulerLost as exc:  # what finished is committed, as in `sweep`
+        prog.stop()
+        print(f"pathfollow: {exc}: {prog.done} cell(s) finished in this run, kept in {out / 'cases'}; start a scheduler and resume with the same command",
+              file=sys.stderr)
+        return 1
     prog.stop()
     card = result.scorecard()
     card["command"] = "pathfollow " + shlex.join(sys.argv[1:]) if sys.argv[1:2] == ["certify"] else f"pathfollow certify --out {out}"

@@ -163,3 +163,17 @@ def test_bad_batteries_exit_2_naming_the_place(change, text, tmp_path, capsys):
 def test_docs_from_certify_input_errors_exit_2(tmp_path):
     assert main(["docs", "--from-certify", str(tmp_path), "--docs", str(tmp_path)]) == 2  # needs --write
     assert main(["docs", "--write", "--from-certify", str(tmp_path), "--docs", str(tmp_path)]) == 2  # no scorecard.json there
+
+
+def test_a_lost_scheduler_is_exit_1_saying_so(battery, tmp_path, capsys, monkeypatch):
+    """As `sweep`: the Dask scheduler gone mid-battery is a failed command that says what happened, not a traceback."""
+    import pathfollow.experiments.certify as certify
+    from pathfollow.experiments.executor_dask import SchedulerLost
+
+    def lost(*args, **kwargs):
+        raise SchedulerLost("the Dask scheduler tcp://127.0.0.1:1 was lost (CommClosedError: gone)")
+
+    monkeypatch.setattr(certify, "run_certify", lost)
+    code = main(["certify", "--controller", "stanley", "--battery", str(battery), "--out", str(tmp_path / "c")])
+    err = capsys.readouterr().err
+    assert code == 1 and "was lost" in err and "resume with the same command" in err and "Traceback" not in err
