@@ -276,3 +276,25 @@ def test_progress_reward_pays_surviving_and_tracking():
     assert info["status"] == "off-path" and crash.sum() < -course.failure_penalty + 0.1 < 0.0 < survive.sum()
     with pytest.raises(ValidationError, match="reward"):
         gymnasium.make("pathfollow/PathFollow-v0", reward="survival")
+
+
+def test_a_stalled_car_ends_in_the_env_as_in_the_simulator(p_controller, tmp_path):
+    """Issue 28: the env's end conditions had no stall check, so a car that stopped short of the end ran on to
+    max_time there. A path whose speed drops to zero half-way: the simulator ends it 'timeout' (no progress)
+    after stall_time; the env ends it at the same sample with the same status and message."""
+    import pandas as pd
+
+    from pathfollow.sim.config import SimConfig
+
+    x = np.arange(0.0, 200.0, 1.0)
+    pd.DataFrame({"x": x, "y": np.zeros_like(x), "v_kmh": np.where(x < 40.0, 20.0, 0.0)}).to_csv(tmp_path / "stop.csv", index=False)
+    fields = dict(scenario=None, path_file=str(tmp_path / "stop.csv"), sim=SimConfig(stall_time=3.0))
+    env = gymnasium.make("pathfollow/PathFollow-v0", **fields).unwrapped
+    _, actions, _, terminated, truncated, info = episode(env, p_law)
+    r = resolve(dataclasses.replace(env.case, controller=p_controller))
+    result = simulate(r.path, r.controller, r.plant, r.case.sim, observer=r.observer, nominal_vehicle=r.case.nominal_vehicle)
+    assert result.status == "timeout" and "no progress" in result.message
+    assert result.sim_time_s < 60.0  # the stall ended it, long before max_time
+    assert (info["status"], info["message"]) == (result.status, result.message)
+    assert truncated and not terminated
+    assert len(actions) + 1 == len(result.columns["steer_cmd"])  # the same last sample (the simulator computes one more command)

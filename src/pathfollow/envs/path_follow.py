@@ -173,6 +173,8 @@ class PathFollowEnv(gym.Env):
         self._k = 0
         o = self._run.obs.tolist()
         self._s_prev = o[K.O_S]
+        # no progress: STALL_DISTANCE along the path must be gained within stall_time, again and again (simulator._loop)
+        self._stall_mark, self._stall_deadline = S.STALL_DISTANCE, o[K.O_T] + self._ends.stall_time
         self._o = o
         self._g = self._integrand(o)
         self._trail = [(o[K.O_X], o[K.O_Y])]
@@ -240,7 +242,7 @@ class PathFollowEnv(gym.Env):
         status, message = S._end_status(end, o, self._ends, self._progress)
         if status in ("off-path", "spun", "diverged"):
             reward -= self.failure_penalty
-        truncated = end in ("duration", "timeout")
+        truncated = end in ("duration", "timeout", "stalled")
         self._run = None
         return obs, reward, not truncated, truncated, {"status": status, "message": message}
 
@@ -263,6 +265,10 @@ class PathFollowEnv(gym.Env):
             return "end"
         elif e.stops_at_end and o[K.O_S] >= e.length - S.STOP_ZONE and abs(o[K.O_VX]) < S.STOP_SPEED:
             return "stopped"
+        if self._progress >= self._stall_mark:
+            self._stall_mark, self._stall_deadline = self._progress + S.STALL_DISTANCE, o[K.O_T] + e.stall_time
+        elif o[K.O_T] >= self._stall_deadline and e.duration <= 0:
+            return "stalled"
         if o[K.O_T] >= e.max_time - 1e-9 or self._k + 1 >= e.n_max:
             return "timeout"
         return None
