@@ -160,3 +160,21 @@ def test_an_axis_given_twice_under_two_spellings_is_exit_2(tmp_path, capsys, axe
     assert main(["sweep", str(plan), "--out", str(tmp_path / "out")]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "twice" in err and not (tmp_path / "out").exists(), err
+
+
+def test_random_samples_above_the_case_bound_are_exit_2_at_once(tmp_path, capsys):
+    """Issue 29: random mode took samples = 1e9 and ran 92 s into a MemoryError; it is refused before a case is drawn,
+    in a plan file and through the API's combinations alike."""
+    from pathfollow.cli import main
+    from pathfollow.errors import ValidationError
+    from pathfollow.experiments.sweep import MAX_CASES, combinations
+
+    plan = tmp_path / "big.toml"
+    plan.write_text('[base]\nscenario = "straight"\ncontroller = "stanley"\n[axes]\n"plant.mass" = {low = 1200, high = 1600}\n'
+                    '[sweep]\nmode = "random"\nsamples = 1000000000\n')
+    assert main(["sweep", str(plan), "--out", str(tmp_path / "out")]) == 2
+    assert "sweep.samples" in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()  # refused before the plan's folder is touched
+    with pytest.raises(ValidationError, match="sweep.samples"):
+        combinations({"plant.mass": {"low": 1200.0, "high": 1600.0}}, "random", samples=MAX_CASES + 1)
+    assert len(combinations({"plant.mass": {"low": 1200.0, "high": 1600.0}}, "random", samples=3)) == 3

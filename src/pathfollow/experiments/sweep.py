@@ -213,6 +213,8 @@ def combinations(axes: dict[str, Any], mode: str = "grid", *, samples: int | Non
     if mode == "random":
         if samples is None:
             raise ValidationError("sweep.samples", None, "mode = \"random\" needs samples = N")
+        if samples > MAX_CASES:
+            raise ValidationError("sweep.samples", samples, f"more than the {MAX_CASES:,} cases a sweep takes; split the plan (several seeds)")
         return _draw(axes, samples, seed)
     total = 1
     for v in axes.values():

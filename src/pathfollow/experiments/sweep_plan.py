@@ -26,7 +26,7 @@ from typing import Any
 from pathfollow.errors import ValidationError
 from pathfollow.experiments.case import Case
 from pathfollow.experiments.spec import case_from_mapping
-from pathfollow.experiments.sweep import MODES, Point, sweep_points
+from pathfollow.experiments.sweep import MAX_CASES, MODES, Point, sweep_points
 from pathfollow.experiments.sweep_run import validate_all
 
 SECTIONS = ("base", "axes", "sweep")
@@ -97,6 +97,8 @@ def _sweep_section(data: Any, source: str) -> tuple[str, int | None, int]:
         raise ValidationError(f"{source}: sweep.{key}", data[key], "only for mode = \"random\"")
     if mode == "random" and samples is None:
         raise ValidationError(f"{source}: sweep.samples", None, "mode = \"random\" needs samples = N")
+    if samples is not None and samples > MAX_CASES:  # checked before a case is drawn (1e9 once ran 92 s into a MemoryError)
+        raise ValidationError(f"{source}: sweep.samples", samples, f"more than the {MAX_CASES:,} cases a sweep takes; split the plan (several seeds)")
     return mode, samples, seed
 
 
