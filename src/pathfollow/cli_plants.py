@@ -38,10 +38,13 @@ def cmd_plant_fmu(args: argparse.Namespace) -> int:
             if not math.isfinite(value) or value <= 0:
                 raise ValidationError(option, value, "must be a positive number")
             changes[field] = value
-    if not math.isfinite(args.internal_step) or args.internal_step <= 0:
-        raise ValidationError("--internal-step", args.internal_step, "must be a positive number of seconds")
     vehicle = dataclasses.replace(C_CLASS, **changes)
-    out = build_dual_track_fmu(Path(args.out), vehicle, tire_preset(str(args.tire).upper()), internal_step=args.internal_step)
+    try:
+        out = build_dual_track_fmu(Path(args.out), vehicle, tire_preset(str(args.tire).upper()), internal_step=args.internal_step)
+    except ValidationError as exc:
+        if exc.field != "internal_step":
+            raise
+        raise ValidationError("--internal-step", exc.value, exc.allowed) from None  # the option's name, not the builder's argument
     print(f"wrote {out} (dual-track, c-class{''.join(f', {k}={v:g}' for k, v in changes.items())}, tyre {str(args.tire).upper()}, RK4 step {args.internal_step:g} s)")
     return 0
 

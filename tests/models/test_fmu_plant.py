@@ -109,3 +109,12 @@ def test_cli_run_with_fmu_plant_matches_native(fmu_file, tmp_path):
     assert metrics["fmu"]["max_abs_lateral_error_m"] == metrics["native"]["max_abs_lateral_error_m"]
     assert metrics["native"]["iwpei"] is not None and metrics["native"]["max_abs_lateral_error_m"] >= 0.1
     assert metrics["fmu"]["iwpei"] == pytest.approx(metrics["native"]["iwpei"], rel=1e-12)
+
+
+@pytest.mark.parametrize("step", [1e-9, 0.05])
+def test_plant_fmu_internal_step_outside_the_plant_step_range_is_exit_2(step, tmp_path, capsys):
+    """Issue 29: --internal-step 1e-9 was accepted and the FMU never got through a step."""
+    from pathfollow.cli import main
+
+    assert main(["plant-fmu", "--internal-step", str(step), "--out", str(tmp_path / "p.fmu")]) == 2
+    assert "--internal-step" in capsys.readouterr().err and not (tmp_path / "p.fmu").exists()

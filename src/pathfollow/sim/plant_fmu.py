@@ -12,6 +12,7 @@ import os
 from pathlib import Path
 
 from pathfollow.errors import ValidationError
+from pathfollow.params.limits import PLANT_DT_RANGE, PLANT_DT_REASON
 
 
 def build_dual_track_fmu(out: str | os.PathLike, vehicle=None, tire=None, *, internal_step: float = 0.001) -> Path:
@@ -31,6 +32,9 @@ def build_dual_track_fmu(out: str | os.PathLike, vehicle=None, tire=None, *, int
 
     if not (isinstance(internal_step, (int, float)) and math.isfinite(internal_step) and internal_step > 0):
         raise ValidationError("internal_step", internal_step, "must be a positive number of seconds")
+    low, high = PLANT_DT_RANGE  # the native plant step's range: 1e-9 s was accepted and the FMU never got through a step
+    if not low <= internal_step <= high:
+        raise ValidationError("internal_step", internal_step, f"must lie in [{low:g}, {high:g}] s: {PLANT_DT_REASON}")
     out = Path(out)
     if out.suffix != ".fmu":
         raise ValidationError("out", str(out), "must end in .fmu")
