@@ -65,3 +65,27 @@ def test_a_path_shorter_than_a_metre_is_refused(tmp_path, capsys):
     path = tmp_path / "tiny.csv"
     path.write_text("x,y,v_kmh\n" + "".join(f"{i * 1e-6},0,50\n" for i in range(100)))
     _refused(capsys, ["run", "--path", str(path), "--controller", "stanley"], "tiny.csv", "9.9e-05 m")
+
+
+@pytest.mark.parametrize("field, value, words", [("wheel_radius", 1e-300, "[0.1, 1.5] m"), ("wheel_radius", 1e300, "[0.1, 1.5] m"),
+                                                  ("wheel_radius", 316.0, "0.316 if you meant 316 mm"), ("cg_to_front_axle", 1015.0, "1.015 if you meant")])
+def test_lengths_in_the_wrong_unit_or_absurd_are_named(field, value, words):
+    """Issue 29: wheel_radius=1e-300 was a ZeroDivisionError and 1e300 an OverflowError, both exit 1."""
+    from pathfollow.errors import ValidationError
+    from pathfollow.params.vehicle import C_CLASS
+
+    with pytest.raises(ValidationError, match=field) as exc:
+        C_CLASS.replace(**{field: value})
+    assert words in str(exc.value)
+
+
+def test_lqr_weights_without_a_riccati_solution_are_a_validation_error():
+    """Issue 29: --gain q_lateral=1e300 (lqr) was a LinAlgError traceback, exit 1."""
+    from pathfollow.controllers.lqr import LQRParams, gain_table
+    from pathfollow.errors import ValidationError
+    from pathfollow.params.vehicle import C_CLASS
+
+    with pytest.raises(ValidationError, match="no LQR gain"):
+        gain_table(LQRParams(q_lateral=1e300), C_CLASS, 0.01)
+    speeds, rows = gain_table(LQRParams(), C_CLASS, 0.01)
+    assert len(rows) == len(speeds) and all(all(map(lambda v: v == v, r)) for r in rows)

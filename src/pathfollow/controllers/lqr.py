@@ -101,6 +101,8 @@ def gain_table(params: LQRParams, vehicle, dt: float) -> tuple[tuple[float, ...]
     import numpy as np
     from scipy.linalg import expm, solve_discrete_are
 
+    from pathfollow.errors import ValidationError
+
     q = np.diag([params.q_lateral, params.q_lateral_rate, params.q_heading, params.q_heading_rate])
     r = np.array([[params.r_steer]])
     speeds = np.linspace(params.min_speed, params.max_speed, params.n_speeds)
@@ -113,8 +115,15 @@ def gain_table(params: LQRParams, vehicle, dt: float) -> tuple[tuple[float, ...]
         phi = expm(big * dt)
         ad = phi[:4, :4]
         bd = phi[:4, 4:]
-        p = solve_discrete_are(ad, bd, q, r)
-        k = np.linalg.solve(r + bd.T @ p @ bd, bd.T @ p @ ad)
+        try:
+            p = solve_discrete_are(ad, bd, q, r)
+            k = np.linalg.solve(r + bd.T @ p @ bd, bd.T @ p @ ad)
+        except (np.linalg.LinAlgError, ValueError) as exc:  # weights that pass their ranges but leave the Riccati equation unsolvable
+            raise ValidationError("lqr.q_lateral, q_lateral_rate, q_heading, q_heading_rate, r_steer",
+                                  (params.q_lateral, params.q_lateral_rate, params.q_heading, params.q_heading_rate, params.r_steer),
+                                  f"no LQR gain at {v:.3g} m/s ({exc}): keep the weights within a few decades of each other") from None
+        if not np.all(np.isfinite(k)):
+            raise ValidationError("lqr weights", (params.q_lateral, params.q_heading, params.r_steer), f"give a non-finite LQR gain at {v:.3g} m/s")
         rows.append(tuple(float(x) for x in k[0]))
     table = (tuple(float(v) for v in speeds), tuple(rows))
     _TABLE_CACHE[key] = table

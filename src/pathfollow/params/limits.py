@@ -55,3 +55,13 @@ def seconds_mixup(value: float) -> str:
     return f"{value:g} s: give seconds ({value / 1000:g} is {value:g} ms)" if value > 0 else ""
 
 MIN_PATH_LENGTH = 1.0  # m: a path file shorter than this "completed" after one sample (100 points 1 um apart)
+
+
+LENGTH_REASON = "a road vehicle's dimension"
+
+
+def metres_mixup(value: float) -> str:
+    """A length given in mm or cm instead of m."""
+    if 100.0 <= value <= 20000.0:  # a car's lengths in mm
+        return f"{value:g} m is no car's: give metres ({value / 1000.0:g} if you meant {value:g} mm)"
+    return ""
