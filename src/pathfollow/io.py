@@ -237,18 +237,46 @@ def trace_units(path: Path) -> dict[str, str]:
 
 
 def read_trace(run_dir: Path) -> dict[str, np.ndarray]:
-    """A run directory's trace: ``trace.parquet`` if there is one, else ``trace.csv``."""
+    """A run directory's trace: ``trace.parquet`` if there is one, else ``trace.csv``; a file that is
+    empty, not Parquet or not numeric is a ValidationError naming it (not the reader's own exception)."""
+    from pathfollow.errors import ValidationError
+
     run_dir = Path(run_dir)
     if (run_dir / "trace.parquet").is_file():
-        return read_trace_parquet(run_dir / "trace.parquet")
-    if not (run_dir / "trace.csv").is_file():
-        from pathfollow.errors import ValidationError
+        try:
+            columns = read_trace_parquet(run_dir / "trace.parquet")
+        except (OSError, ValueError, KeyError, TypeError) as exc:  # pyarrow's ArrowInvalid is a ValueError
+            raise ValidationError(f"{run_dir}/trace.parquet", "unreadable", f"is not a pathfollow trace ({type(exc).__name__}: {exc})") from None
+    elif (run_dir / "trace.csv").is_file():
+        import pandas as pd
 
+        try:
+            frame = pd.read_csv(run_dir / "trace.csv")
+            columns = {name: frame[name].to_numpy(dtype=np.float64) for name in frame.columns}
+        except (OSError, ValueError, pd.errors.EmptyDataError, pd.errors.ParserError) as exc:
+            raise ValidationError(f"{run_dir}/trace.csv", "unreadable", f"is not a pathfollow trace ({type(exc).__name__}: {exc})") from None
+    else:
         raise ValidationError("RUN_DIR", str(run_dir), "has no trace.parquet or trace.csv")
-    import pandas as pd
+    if not columns or "t" not in columns:
+        raise ValidationError(f"{run_dir}/trace", sorted(columns), "has no t column: not a pathfollow trace")
+    return columns
 
-    frame = pd.read_csv(run_dir / "trace.csv")
-    return {name: frame[name].to_numpy(dtype=np.float64) for name in frame.columns}
+
+def read_run_metrics(run_dir: Path) -> dict[str, Any]:
+    """A run directory's ``metrics.json`` as a dict, or a ValidationError saying what it is instead (missing,
+    empty, not JSON, not an object)."""
+    from pathfollow.errors import ValidationError
+
+    path = Path(run_dir) / "metrics.json"
+    if not path.is_file():
+        raise ValidationError("RUN_DIR", str(run_dir), "has no metrics.json: not a finished run (pathfollow run --out DIR)")
+    try:
+        metrics = json.loads(path.read_text())
+    except (OSError, UnicodeDecodeError, ValueError) as exc:
+        raise ValidationError(str(path), "unreadable", f"is not JSON ({type(exc).__name__}: {exc})") from None
+    if not isinstance(metrics, dict):
+        raise ValidationError(str(path), type(metrics).__name__, "must hold a JSON object (a run's metrics)")
+    return metrics
 
 
 def check_input_dir(field: str, name) -> Path:

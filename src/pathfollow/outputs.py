@@ -121,6 +121,8 @@ def check_output_file(option: str, path, suffixes: tuple[str, ...] | None = None
     if suffixes and out.is_file() and out.suffix.lower() not in suffixes:
         raise ValidationError(option, text, f"is a regular file of another kind ({out.suffix or 'no suffix'}); give a {', '.join(suffixes[:3])} file "
                                             "(an earlier output of this command is replaced)")
+    if suffixes and out.suffix and out.suffix.lower() not in suffixes:  # before any work: plot --out x.bmpx was matplotlib's ValueError at the end
+        raise ValidationError(option, text, f"has the suffix {out.suffix}, not a format this command writes ({', '.join(suffixes)})")
     base = _nearest_existing(out.parent if out.parent != Path("") else Path("."))
     if not base.is_dir():
         raise ValidationError(option, text, f"lies under {base}, which is {_kind(base)}, not a directory")

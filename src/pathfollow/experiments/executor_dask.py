@@ -73,9 +73,21 @@ def scheduler_lost(client, exc: BaseException) -> bool:
     return client.status != "running" or "scheduler-connection-lost" in str(exc) or type(exc).__name__ in ("CommClosedError", "FutureCancelledError", "CancelledError")
 
 
+SCHEDULER_SCHEMES = ("tcp", "tls")  # a scheduler other processes reach (inproc is one process's own; ws/ucx need extras)
+
+
 def check_scheduler(address: str) -> str:
+    """``address`` as SCHEME://HOST:PORT with a scheme and a port a worker can reach, or a ValidationError
+    (``tcp://127.0.0.1`` without a port, ``http://...``, ``inproc://x`` were ValueErrors from distributed, exit 1)."""
+    what = "must be a Dask scheduler address such as tcp://HOST:PORT"
     if not isinstance(address, str) or "://" not in address or not address.split("://", 1)[1]:
-        raise ValidationError("--scheduler", address, "must be a Dask scheduler address such as tcp://HOST:PORT")
+        raise ValidationError("--scheduler", address, what)
+    scheme, rest = address.split("://", 1)
+    if scheme not in SCHEDULER_SCHEMES:
+        raise ValidationError("--scheduler", address, f"{what}: scheme {scheme!r} is not one of {', '.join(SCHEDULER_SCHEMES)}")
+    host, sep, port = rest.rstrip("/").rpartition(":")
+    if not sep or not host or not port.isdigit() or not 0 < int(port) < 65536:
+        raise ValidationError("--scheduler", address, f"{what}: give the port (1-65535)")
     return address
 
 

@@ -32,7 +32,6 @@ an error, not a trajectory without its map. Any other run gets an empty network 
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 
@@ -49,11 +48,10 @@ def load_run(run_dir: Path) -> tuple[dict[str, np.ndarray], dict]:
     """Trace columns (trace.csv, or trace.parquet) and metrics.json of a run directory."""
     from pathfollow.io import check_input_dir
 
+    from pathfollow.io import read_run_metrics
+
     run_dir = check_input_dir("RUN_DIR", run_dir)
-    metrics_file = run_dir / "metrics.json"
-    if not metrics_file.is_file():
-        raise ValidationError("RUN_DIR", str(run_dir), "has no metrics.json: not a finished run (pathfollow run --out DIR)")
-    metrics = json.loads(metrics_file.read_text())
+    metrics = read_run_metrics(run_dir)
     from pathfollow.io import read_trace
 
     columns = read_trace(run_dir)  # trace.parquet (either format) or trace.csv

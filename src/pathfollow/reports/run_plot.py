@@ -11,7 +11,6 @@ car's trace alone.
 from __future__ import annotations
 
 import dataclasses
-import json
 import math
 from pathlib import Path
 from typing import Any
@@ -67,11 +66,11 @@ def load_run(run: Any) -> LoadedRun:
 
         from pathfollow.io import check_input_dir
 
+        from pathfollow.io import read_run_metrics
+
         run_dir = check_input_dir("RUN_DIR", run)
-        if not (run_dir / "metrics.json").is_file():
-            raise ValidationError("RUN_DIR", str(run), "has no metrics.json (not a run directory)")
+        metrics = read_run_metrics(run_dir)
         columns = read_trace(run_dir)
-        metrics = json.loads((run_dir / "metrics.json").read_text())
         case = None
     elif isinstance(run, RunOutput):
         columns, metrics, case = _columns(run.result), dict(run.metrics), run.case
