@@ -58,3 +58,45 @@ def test_a_scheduler_address_distributed_cannot_use_is_exit_2(tmp_path, capsys, 
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert "--scheduler" in err and words in err and "internal error" not in err, err
+
+
+def test_a_random_range_too_wide_to_draw_from_is_exit_2(tmp_path, capsys):
+    plan = tmp_path / "wide.toml"
+    plan.write_text('[base]\nscenario = "straight"\ncontroller = "stanley"\n[axes]\n"plant.mass" = {low = -1.7e308, high = 1.7e308}\n'
+                    '[sweep]\nmode = "random"\nsamples = 2\n')  # numpy's uniform: OverflowError before
+    assert main(["sweep", str(plan), "--out", str(tmp_path / "o")]) == 2
+    assert "high - low must be a finite number" in capsys.readouterr().err
+
+
+def test_a_sweep_folder_whose_cases_is_a_file_is_exit_2(tmp_path, capsys):
+    out = tmp_path / "o"
+    out.mkdir()
+    (out / "cases").write_text("x")  # mkdir's FileExistsError before
+    argv = ["sweep", "--scenario", "straight", "--controller", "stanley", "--plant", "linear-single-track", "--param", "plant.mass=1270,1300",
+            "--out", str(out)]
+    assert main(argv) == 2
+    assert "holds a file named cases" in capsys.readouterr().err and (out / "cases").read_text() == "x"
+
+
+def test_a_tuning_budget_beyond_the_bound_is_exit_2(tmp_path, capsys):
+    argv = ["tune", "--controller", "stanley", "--train", "curvy", "--test", "slalom", "--budget", "1000000000", "--out", str(tmp_path / "t")]
+    assert main(argv) == 2  # accepted before, and ran until killed
+    assert "--budget" in capsys.readouterr().err and not (tmp_path / "t").exists()
+
+
+def test_numpy_scalars_are_numbers_and_stored_as_python_floats():
+    """np.int64 was refused as "must be a finite number"; a numpy float kept in a case made its record unwritable as JSON."""
+    import json
+
+    import numpy as np
+
+    from pathfollow.errors import ValidationError
+    from pathfollow.experiments.case import Case
+    from pathfollow.params.vehicle import C_CLASS
+    from pathfollow.sim.config import SimConfig
+
+    a = Case(scenario="straight", controller="stanley", vehicle=C_CLASS.replace(mass=np.int64(1300)), sim=SimConfig(duration=np.float32(2.5)))
+    b = Case(scenario="straight", controller="stanley", vehicle=C_CLASS.replace(mass=1300), sim=SimConfig(duration=2.5))
+    assert type(a.vehicle.mass) is float and a.key() == b.key() and json.dumps(a.to_dict()) == json.dumps(b.to_dict())
+    with pytest.raises(ValidationError, match="finite number"):
+        C_CLASS.replace(mass=np.bool_(True))

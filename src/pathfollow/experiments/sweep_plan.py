@@ -18,6 +18,8 @@ by :func:`load_plan` before anything runs.
 
 from __future__ import annotations
 
+import math
+
 import dataclasses
 import tomllib
 from pathlib import Path
@@ -75,6 +77,8 @@ def _check_range(name: str, value: dict[str, Any], source: str) -> None:
     high = finite(f"{source}: axes.{name}.high", value.get("high"))
     if not high > low:
         raise ValidationError(f"{source}: axes.{name}", value, "needs high > low")
+    if not math.isfinite(high - low):  # numpy's uniform draws low + (high - low) * u: +-1.7e308 was an OverflowError
+        raise ValidationError(f"{source}: axes.{name}", value, "high - low must be a finite number (the range is too wide to draw from)")
     if not isinstance(value.get("integer", False), bool):
         raise ValidationError(f"{source}: axes.{name}.integer", value["integer"], "must be true or false")
 

@@ -24,6 +24,7 @@ import threading
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
+from pathfollow.errors import ValidationError
 from pathfollow.experiments.case import Case, RunOutput, config_key, run_record
 from pathfollow.experiments.executor import INFRASTRUCTURE_ERRORS, iter_cases
 from pathfollow.experiments.sweep_records import record_problem, warn_rejected
@@ -68,7 +69,6 @@ class SweepReport:
 
 def validate_all(cases: Sequence[Case]) -> None:
     """Resolve every case (names, values, scenario, path) before any runs; the first bad one names its case."""
-    from pathfollow.errors import ValidationError
     from pathfollow.experiments.case import validate_case
 
     for case in cases:
@@ -203,6 +203,8 @@ def execute_sweep(out_dir: Path, cases: Sequence[Case], *, values: Sequence[dict
     todo = [unique[k] for k in todo_keys]
     if not validated:
         validate_all(todo)  # nothing is dispatched (or written) unless every case to run is valid
+    if done_dir.exists() and not done_dir.is_dir():  # mkdir's FileExistsError was a traceback
+        raise ValidationError("--out", str(out_dir), f"holds a file named {done_dir.name}, where a sweep keeps its case records: not a sweep folder")
     done_dir.mkdir(parents=True, exist_ok=True)
     _remove_stale_temporaries(done_dir)
     # error records left by earlier runs (one listing, not a failed unlink per finished case)

@@ -119,6 +119,9 @@ class TuneResult:
         return sum(vals) / len(vals)
 
 
+MAX_BUDGET = 100_000  # trials: far beyond any useful TPE study, far below "until killed"
+
+
 def check_tune_args(controller: str, train: Sequence[str], test: Sequence[str], budget: int, seed: int, reading: str, batch_size: int) -> None:
     from pathfollow.experiments.case import validate_case
 
@@ -130,6 +133,8 @@ def check_tune_args(controller: str, train: Sequence[str], test: Sequence[str], 
         raise ValidationError("--test", test, "give at least one test scenario")
     if isinstance(budget, bool) or not isinstance(budget, int) or budget < 1:
         raise ValidationError("--budget", budget, "must be an integer >= 1")
+    if budget > MAX_BUDGET:  # 1e9 was accepted and ran until killed
+        raise ValidationError("--budget", budget, f"must be at most {MAX_BUDGET:,} trials (the fair table uses 32; a resumed study can be extended)")
     if isinstance(seed, bool) or not isinstance(seed, int) or not 0 <= seed < 2**32:
         raise ValidationError("--seed", seed, "must be an integer in [0, 2^32)")
     if isinstance(batch_size, bool) or not isinstance(batch_size, int) or batch_size < 1:

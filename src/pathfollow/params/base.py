@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 from typing import Any, Callable, ClassVar, NamedTuple, TypeVar
 
 from pathfollow.errors import ValidationError, unknown_name
@@ -147,7 +148,9 @@ def boolean(name: str, value: Any) -> bool:
 
 
 def _is_real(value: Any) -> bool:
-    if isinstance(value, bool) or not isinstance(value, (int, float)):
+    """A finite real number: Python's int and float, and numpy's scalars (np.int64 was refused as
+    "must be a finite number"); never a bool (numpy's neither)."""
+    if isinstance(value, bool) or type(value).__name__ == "bool_" or not isinstance(value, numbers.Real):
         return False
     return math.isfinite(value)
 
@@ -180,10 +183,12 @@ class Params:
             check = f.metadata.get("check")
             value = getattr(self, f.name)
             if check is not None:
-                # ints are accepted where floats are expected; store floats
-                if isinstance(value, int) and not isinstance(value, bool) and f.type in ("float", float):
-                    object.__setattr__(self, f.name, float(value))
-                    value = float(value)
+                # ints (and numpy's real scalars) are accepted where floats are expected; store Python floats,
+                # so the parameters stay JSON (a case's key and record) whatever the caller computed them with
+                if _is_real(value) and not isinstance(value, (int, float)) or isinstance(value, int) and not isinstance(value, bool):
+                    if f.type in ("float", float):
+                        object.__setattr__(self, f.name, float(value))
+                        value = float(value)
                 check(f"{self.kind}.{f.name}", value)
         self.validate()
 
