@@ -18,7 +18,7 @@ from typing import Any, Sequence
 
 from pathfollow.experiments.case import Case
 from pathfollow.metrics.registry import METRICS, view
-from pathfollow.metrics.verdict import judge
+from pathfollow.metrics.verdict import VERDICTS, recorded
 
 SCALAR_METRICS = view("sweep")  # the metrics of the tables, declared in metrics/registry.py
 FIXED_COLUMNS = ("case_id", "metric", "value", "status", "controller", "case", "error", "wall_s", "verdict", "verdict_reason")
@@ -92,9 +92,9 @@ def write_tables(out_dir: Path, cases: Sequence[Case], values: Sequence[dict[str
 def _judged(record: dict[str, Any]) -> dict[str, Any]:
     """The record with its verdict: as the worker judged it (a recovery cell judges settling too), or judged
     now from its status and metrics (a record committed before verdicts existed, an error record)."""
-    if "verdict" in record:
+    if record.get("verdict") in VERDICTS:
         return record
-    verdict, reason = judge(record)
+    verdict, reason = recorded(record)
     return {**record, "verdict": verdict, "verdict_reason": reason}
 
 

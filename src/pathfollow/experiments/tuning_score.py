@@ -24,8 +24,7 @@ from __future__ import annotations
 import dataclasses
 from typing import Any, Mapping
 
-from pathfollow.experiments.case import Case, build_path_and_cones
-from pathfollow.metrics import iwpei as iw
+from pathfollow.experiments.case import Case, build_path_and_cones, fixed_norm_of
 from pathfollow.metrics.iwpei import DEFAULT_WEIGHTS
 
 
@@ -44,8 +43,7 @@ class FixedNorm:
 
 def fixed_normalisers(case: Case) -> FixedNorm:
     """E, D and W of the case's scenario (its path, speed profile and design car): see the module docstring."""
-    path, _ = build_path_and_cones(case)
-    norm_error, norm_steer = iw.fixed_normalisers(path.curvature, path.speed, case.nominal_vehicle)
+    norm_error, norm_steer = fixed_norm_of(build_path_and_cones(case)[0], case)  # the E and D of every run's iwpei_pct
     w1, w2, w3 = DEFAULT_WEIGHTS
     e_max = case.sim.max_lateral_error
     worst = w1 * (e_max + norm_error) / norm_error + w2 * (e_max + norm_error) / (2.0 * norm_error) + w3 * case.nominal_vehicle.max_steer_angle / norm_steer

@@ -122,6 +122,7 @@ class StreamingMetrics:
             return iw.iwpei(s["iate"], s["iape"], s["iasa"], duration, ne, nd, self.weights) if (ne > 0 and nd > 0 and duration > 0) else None
 
         n_t = t.size
+        fixed_index = None if self.fixed_norm is None else index(*self.fixed_norm)
 
         def rms(trapz_key: str, plain_key: str) -> float:
             if n_t >= 2 and duration > 0:
@@ -136,7 +137,7 @@ class StreamingMetrics:
             "duration_s": duration, "iate": s["iate"], "iape": s["iape"], "iasa": s["iasa"],
             "iwpei_fixed_norm_error": None if self.fixed_norm is None else float(self.fixed_norm[0]),
             "iwpei_fixed_norm_steer": None if self.fixed_norm is None else float(self.fixed_norm[1]),
-            "iwpei_pct": None if self.fixed_norm is None or index(*self.fixed_norm) is None else 100.0 * index(*self.fixed_norm),
+            "iwpei_pct": None if fixed_index is None else 100.0 * fixed_index,
             "iwpei_norm_error": e_norm, "iwpei_norm_steer": d_norm,
             "iwpei": index(e_norm, d_norm),
             "iwpei_own_norm_error": own_e, "iwpei_own_norm_steer": own_d,

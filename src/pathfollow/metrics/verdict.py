@@ -100,9 +100,17 @@ def with_verdict(metrics: dict[str, Any], *, settled: bool | None = None) -> dic
     return metrics
 
 
+def recorded(metrics: Mapping[str, Any]) -> tuple[str, str | None]:
+    """The verdict a run's metrics, a sweep record or a table row carries (a recovery cell's judged its
+    settling too), or the rules' verdict where it carries none (data written before verdicts existed)."""
+    stored = metrics.get("verdict")
+    if stored not in VERDICTS:
+        return judge(metrics)
+    if stored == PASS:
+        return PASS, None
+    return FAIL, metrics.get("verdict_reason") or str(metrics.get("status") or "error")
+
+
 def passed(metrics: Mapping[str, Any] | None) -> bool:
     """Whether a run's metrics (or a table row) pass: its stored verdict, or the rules where it has none."""
-    if not metrics:
-        return False
-    stored = metrics.get("verdict")
-    return stored == PASS if stored in VERDICTS else judge(metrics)[0] == PASS
+    return bool(metrics) and recorded(metrics)[0] == PASS

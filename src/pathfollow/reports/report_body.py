@@ -94,15 +94,6 @@ def _names(xs: Sequence[str]) -> str:
     return xs[0] if len(xs) == 1 else ", ".join(xs[:-1]) + " and " + xs[-1]
 
 
-def _row_verdict(r: dict[str, Any]) -> tuple[str, str | None]:
-    """A table row's verdict: as stored, or judged from its status, oscillation and cone hits (older data)."""
-    from pathfollow.metrics.verdict import judge
-
-    if r.get("verdict") in ("pass", "fail"):
-        return r["verdict"], r.get("verdict_reason") or (None if r["verdict"] == "pass" else str(r.get("status")))
-    return judge(r)
-
-
 def _primary_iwpei(r: dict[str, Any]) -> float | None:
     """The IWPEI a ranking reads: the fixed-normaliser ``iwpei_pct`` (the shared one in data written before it existed)."""
     v = r.get("iwpei_pct")
@@ -112,7 +103,9 @@ def _primary_iwpei(r: dict[str, Any]) -> float | None:
 def scenario_verdict(reading: str, scenario: str, rows: Sequence[dict[str, Any]]) -> str:
     """One sentence: the best of the controllers that pass (metrics/verdict.py) on one reading and scenario, and who failed and why."""
     head = f"**{reading}, {SCENARIO_NAMES.get(scenario, scenario)}**: "
-    judged = [(r, *_row_verdict(r)) for r in rows]
+    from pathfollow.metrics.verdict import recorded  # stored, or judged from status, oscillation and cone hits (older data)
+
+    judged = [(r, *recorded(r)) for r in rows]
     pool = [r for r, v, _ in judged if v == "pass" and _primary_iwpei(r) is not None]
     failed: dict[str, list[str]] = {}
     for r, v, reason in judged:

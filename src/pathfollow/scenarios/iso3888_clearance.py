@@ -49,6 +49,7 @@ import math
 import numpy as np
 
 from pathfollow.errors import ValidationError
+from pathfollow.scenarios.iso3888_mincurv import kinematic_rows  # the same y, y', y'' integrals as the min-curvature LP
 
 GRID = 0.25  # m, the LP grid (as the min-curvature line)
 PASSES = 3  # sequential-LP passes updating the curvature weights and the body's angle
@@ -73,23 +74,6 @@ def _grid(lanes, rear: float, front: float) -> np.ndarray:
             parts.append(np.linspace(last, v, int(math.ceil((v - last) / GRID - 1e-9)) + 1)[1:])
             last = v
     return np.concatenate(parts)
-
-
-def _kinematics(x: np.ndarray, nv: int):
-    """Equality rows: y, y' exact integrals of the piecewise-linear y''; straight at both ends."""
-    from scipy import sparse
-
-    n, h = x.size, np.diff(x)
-    iy, ip, im = 0, n, 2 * n
-    k = np.arange(n - 1)
-    ones = np.ones(n - 1)
-    rows = np.concatenate([k] * 4 + [n - 1 + k] * 5)
-    cols = np.concatenate([ip + k + 1, ip + k, im + k, im + k + 1, iy + k + 1, iy + k, ip + k, im + k, im + k + 1])
-    vals = np.concatenate([ones, -ones, -h / 2, -h / 2, ones, -ones, -h, -h * h / 3, -h * h / 6])
-    dyn = sparse.coo_matrix((vals, (rows, cols)), shape=(2 * (n - 1), nv))
-    ends = sparse.coo_matrix((np.ones(5), (np.arange(5), [iy, ip, im, ip + n - 1, im + n - 1])), shape=(5, nv))
-    a_eq = sparse.vstack([dyn, ends]).tocsr()
-    return a_eq, np.zeros(a_eq.shape[0])
 
 
 def _footprint_rows(x, lanes, width, rear, front, c_beta, prev, nv):
@@ -166,7 +150,7 @@ def _solve_line(x, lanes, width, length, front, c_beta, slack, kappa_budget, sla
     n = x.size
     nv = 3 * n + 2  # y, y', y'', t (peak |w y''| or peak rate), m (clearance)
     it, i_m = 3 * n, 3 * n + 1
-    a_eq, b_eq = _kinematics(x, nv)
+    a_eq, b_eq = kinematic_rows(x, nv)
     zeros = sparse.csr_matrix((n, 2 * n))
     diff = sparse.diags([-1.0 / np.diff(x), 1.0 / np.diff(x)], [0, 1], shape=(n - 1, n))
     free_y = [(None, None)] * n

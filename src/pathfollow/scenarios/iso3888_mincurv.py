@@ -34,6 +34,25 @@ def _mincurv_grid(lanes: list, h: float, ext: float) -> np.ndarray:
     return np.concatenate(parts)
 
 
+def kinematic_rows(x: np.ndarray, nv: int):
+    """Equality rows A z = 0 over z = [y (n), y' (n), y'' (n), extra...] (nv columns): y, y' the exact integrals of a
+    piecewise-linear y'' on the grid x, straight at both ends (y = y' = y'' = 0 at x_0, y' = y'' = 0 at x_n)."""
+    from scipy import sparse
+
+    n, h = x.size, np.diff(x)
+    iy, ip, im = 0, n, 2 * n
+    k = np.arange(n - 1)
+    ones = np.ones(n - 1)
+    # y'_{k+1} - y'_k - h/2 (y''_k + y''_{k+1}) = 0;  y_{k+1} - y_k - h y'_k - h^2/3 y''_k - h^2/6 y''_{k+1} = 0
+    rows = np.concatenate([k] * 4 + [n - 1 + k] * 5)
+    cols = np.concatenate([ip + k + 1, ip + k, im + k, im + k + 1, iy + k + 1, iy + k, ip + k, im + k, im + k + 1])
+    vals = np.concatenate([ones, -ones, -h / 2, -h / 2, ones, -ones, -h, -h * h / 3, -h * h / 6])
+    a_eq = sparse.coo_matrix((vals, (rows, cols)), shape=(2 * (n - 1), nv)).tocsr()
+    fixed = sparse.coo_matrix((np.ones(5), (np.arange(5), [iy, ip, im, ip + n - 1, im + n - 1])), shape=(5, nv)).tocsr()
+    a_eq = sparse.vstack([a_eq, fixed]).tocsr()
+    return a_eq, np.zeros(a_eq.shape[0])
+
+
 @functools.lru_cache(maxsize=32)
 def min_curvature_offsets(lanes: tuple, vehicle_width: float, margin: float) -> tuple[np.ndarray, np.ndarray]:
     """Grid x and lateral offset y(x) of the min-peak-curvature line (see the module doc).
@@ -57,18 +76,9 @@ def min_curvature_offsets(lanes: tuple, vehicle_width: float, margin: float) -> 
         hi[inside] = np.minimum(hi[inside], lane.left - 0.5 * vehicle_width - margin - MINCURV_GUARD)
     if np.any(lo > hi):
         raise ValidationError("margin_m", margin, f"leaves no room: a lane is narrower than vehicle_width + 2*margin_m + {2 * MINCURV_GUARD:g} m")
-    iy, ip, im, it = 0, n, 2 * n, 3 * n
+    iy, ip, it = 0, n, 3 * n
     nv = 3 * n + 1
-    k = np.arange(n - 1)
-    ones = np.ones(n - 1)
-    # y'_{k+1} - y'_k - h/2 (y''_k + y''_{k+1}) = 0;  y_{k+1} - y_k - h y'_k - h^2/3 y''_k - h^2/6 y''_{k+1} = 0
-    rows = np.concatenate([k] * 4 + [n - 1 + k] * 5)
-    cols = np.concatenate([ip + k + 1, ip + k, im + k, im + k + 1, iy + k + 1, iy + k, ip + k, im + k, im + k + 1])
-    vals = np.concatenate([ones, -ones, -h / 2, -h / 2, ones, -ones, -h, -h * h / 3, -h * h / 6])
-    a_eq = sparse.coo_matrix((vals, (rows, cols)), shape=(2 * (n - 1), nv)).tocsr()
-    fixed = sparse.coo_matrix((np.ones(5), (np.arange(5), [iy, ip, im, ip + n - 1, im + n - 1])), shape=(5, nv)).tocsr()
-    a_eq = sparse.vstack([a_eq, fixed]).tocsr()
-    b_eq = np.zeros(a_eq.shape[0])
+    a_eq, b_eq = kinematic_rows(x, nv)
     free = (None, None)
     slope = [(-MINCURV_MAX_SLOPE, MINCURV_MAX_SLOPE)] * n
     y_bounds = [(None if not np.isfinite(a) else a, None if not np.isfinite(c) else c) for a, c in zip(lo, hi)]
