@@ -68,7 +68,7 @@ class RunResult:
         """``trace.csv`` and ``metrics.json`` in ``out_dir`` (as ``pathfollow run --out``)."""
         from pathfollow.experiments.run_files import write_run
 
-        write_run(Path(out_dir), self.output)
+        write_run(_out_dir(out_dir, "out_dir"), self.output)
         return Path(out_dir)
 
     def plot(self, out: str | Path | None = None) -> Any:
@@ -79,7 +79,9 @@ class RunResult:
 
         if out is None:
             return plot_run(self.output)
-        return save_run_plot(self.output, Path(out))
+        from pathfollow.outputs import IMAGE_SUFFIXES, check_output_file
+
+        return save_run_plot(self.output, check_output_file("out", out, IMAGE_SUFFIXES))
 
     def __repr__(self) -> str:
         m = self.output.metrics
@@ -104,6 +106,13 @@ class CompareResult:
     @property
     def errors(self) -> dict[str, str]:
         return dict(self.comparison.errors)
+
+
+def _out_dir(out: Any, argument: str = "out") -> Path | None:
+    """``out`` checked before any work as the CLI checks ``--out`` (a file above it, a system folder: ValidationError)."""
+    from pathfollow.outputs import check_output_dir
+
+    return None if out is None else check_output_dir(argument, out)
 
 
 def _controller_name(value: Any, argument: str = "controller") -> str:
@@ -270,6 +279,7 @@ def run(scenario: str | None = None, controller: Any = None, *, out: str | Path 
     """Run one case (arguments as :func:`make_case`); ``out`` also writes trace.csv and metrics.json there."""
     from pathfollow.experiments.case import run_case
 
+    _out_dir(out)
     with _classes_in_scope([controller]):
         result = RunResult(run_case(make_case(scenario, controller, **_case_arguments(case, "pf.run"))))
     if out is not None:
@@ -298,6 +308,7 @@ def compare(scenario: str | None = None, controllers: Sequence[Any] = ("stanley"
     from pathfollow.experiments.compare import compare as compare_cases
     from pathfollow.experiments.compare import write_comparison
 
+    _out_dir(out)
     if "controller" in case:
         raise ValidationError("controller", case["controller"], "compare takes controllers=[...] (every one runs the same case)")
     with _classes_in_scope(controllers if isinstance(controllers, (list, tuple)) else [], "controllers"):
@@ -347,6 +358,7 @@ def sweep(axes: Mapping[str, Sequence[Any]], scenario: str | None = None, contro
     from pathfollow.experiments.sweep import BARE_AXES, sweep_cases
     from pathfollow.experiments.sweep_run import run_sweep
 
+    _out_dir(out)
     if not isinstance(axes, Mapping) or not axes:
         raise ValidationError("axes", axes, "must be a non-empty dict dotted.name -> list of values")
     for name, values in axes.items():

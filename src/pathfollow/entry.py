@@ -3,7 +3,8 @@
 Only the import of the CLI and the call, inside one guard: a Ctrl-C at any moment, also while
 the CLI's modules load and its parser is built (the first second of a command, before
 :func:`pathfollow.cli.main` has its own handler), ends in one line and exit 130, never a
-traceback and exit -2.
+traceback and exit -2. SIGTERM is the same stop request (:mod:`pathfollow.interrupts`): one line,
+exit 143, with the cleanup of Ctrl-C.
 """
 
 from __future__ import annotations
@@ -12,17 +13,23 @@ import os
 import signal
 
 INTERRUPTED = b"pathfollow: interrupted\n"
+TERMINATED = b"pathfollow: terminated\n"
 
 
 def main() -> int:
     try:
+        from pathfollow.interrupts import install_sigterm
+
+        install_sigterm()
         from pathfollow.cli import main as cli_main
 
         code = cli_main()
-    except KeyboardInterrupt:
-        os.write(2, INTERRUPTED)  # straight to fd 2: sys.stderr may be half set up, or closed
-        return 130
-    # the command is done and its files are written: a Ctrl-C now, while the interpreter shuts down
-    # (worker pools joined, atexit handlers), would only turn a finished command into exit -2
+    except KeyboardInterrupt as exc:
+        terminated = type(exc).__name__ == "Terminated"  # (Terminated itself may not be imported yet)
+        os.write(2, TERMINATED if terminated else INTERRUPTED)  # straight to fd 2: sys.stderr may be half set up, or closed
+        return 143 if terminated else 130
+    # the command is done and its files are written: a Ctrl-C or SIGTERM now, while the interpreter shuts
+    # down (worker pools joined, atexit handlers), would only turn a finished command into exit -2 or -15
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)
     return code

@@ -8,6 +8,12 @@ after every controller call and raises KeyboardInterrupt itself.
 
 Only in the main thread and only over Python's default handler: pool workers ignore SIGINT
 (their parent decides) and a caller's own handler is left alone.
+
+SIGTERM (a service manager, ``kill``, a batch system's time limit) is a stop request handled as
+Ctrl-C: :func:`install_sigterm` (the console script calls it first) turns it into
+:class:`Terminated`, a KeyboardInterrupt, so the same paths run: finished cases stay committed,
+a run's staging folder is removed, pools and clusters are taken down; the command exits 143.
+Without it the process died at once and left the staging folder with a partial trace.
 """
 
 from __future__ import annotations
@@ -16,19 +22,50 @@ import contextlib
 import signal
 import threading
 
-PENDING: list[bool] = []  # non-empty once SIGINT arrived under guard(); a list so the hot loop tests it cheaply
+PENDING: list[type[KeyboardInterrupt]] = []  # what arrived under guard() (or SIGTERM); a list so the hot loop tests it cheaply
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM arrived: stop as for Ctrl-C, exit 143."""
+
+
+def exit_code(exc: BaseException) -> int:
+    """130 for Ctrl-C, 143 for SIGTERM (128 + the signal's number, as a shell reports it)."""
+    return 128 + (signal.SIGTERM if isinstance(exc, Terminated) else signal.SIGINT)
+
+
+def word(exc: BaseException) -> str:
+    return "terminated" if isinstance(exc, Terminated) else "interrupted"
 
 
 def _on_sigint(signum, frame):
-    PENDING.append(True)
+    PENDING.append(KeyboardInterrupt)
     raise KeyboardInterrupt
 
 
+def _on_sigterm(signum, frame):
+    PENDING.append(Terminated)  # also seen after a C extension swallowed it (CasADi checks signals during a solve)
+    raise Terminated
+
+
 def check() -> None:
-    """Raise KeyboardInterrupt if SIGINT arrived (and was swallowed) since the guard began."""
+    """Raise the KeyboardInterrupt (or Terminated) that arrived, and was swallowed, since the guard began."""
     if PENDING:
+        kind = Terminated if Terminated in PENDING else KeyboardInterrupt
         PENDING.clear()
-        raise KeyboardInterrupt
+        raise kind
+
+
+def install_sigterm() -> None:
+    """SIGTERM raises :class:`Terminated` in the main thread (over the default action only)."""
+    if threading.current_thread() is threading.main_thread() and signal.getsignal(signal.SIGTERM) == signal.SIG_DFL:
+        signal.signal(signal.SIGTERM, _on_sigterm)
+
+
+def default_sigterm() -> None:
+    """A child process (a pool worker forked from the CLI) dies on SIGTERM again, as its parent expects."""
+    if signal.getsignal(signal.SIGTERM) is _on_sigterm:
+        signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
 
 @contextlib.contextmanager

@@ -77,6 +77,10 @@ def _check_creatable(option: str, text: str, directory: Path) -> None:
     os.unlink(probe)
 
 
+# the figure formats matplotlib writes, by suffix (plot --out, RunResult.plot)
+IMAGE_SUFFIXES = (".png", ".svg", ".pdf", ".svgz", ".jpg", ".jpeg", ".tif", ".tiff", ".webp", ".eps", ".ps", ".pgf", ".raw", ".rgba")
+
+
 # system trees where no results belong (a run as root wrote /etc/trace.csv): refused, and everything under them
 SYSTEM_DIRS = ("/bin", "/boot", "/dev", "/etc", "/lib", "/lib32", "/lib64", "/libx32", "/proc", "/sbin", "/sys", "/usr", "/System", "/private/etc")
 SYSTEM_TOP = ("/var", "/run")  # refused themselves; /var/tmp and the like below them are ordinary places

@@ -14,6 +14,7 @@ Public: :func:`main` (the ``pathfollow`` command, also ``python -m pathfollow.cl
 from __future__ import annotations
 
 import argparse
+import errno
 import os
 import sys
 from pathlib import Path
@@ -151,15 +152,22 @@ def main(argv: Sequence[str] | None = None) -> int:
     except OutputError as exc:  # disk full, I/O error while writing results: one line
         print(f"pathfollow: error: {exc}", file=sys.stderr)
         return 1
+    except OSError as exc:
+        if not _write_failure(exc):
+            raise
+        print(f"pathfollow: error: {_write_failure_message(exc, args)}", file=sys.stderr)
+        return 1
     except ControllerError as exc:  # a controller left compute by SystemExit: the run's error, one line
         print(f"pathfollow: error: {exc}", file=sys.stderr)
         return 1
     except MemoryError:  # no traceback: printing one can itself run out of memory
         os.write(2, _OUT_OF_MEMORY)
         return 1
-    except KeyboardInterrupt:
-        print("pathfollow: interrupted", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as exc:  # Ctrl-C, or SIGTERM (pathfollow.interrupts.Terminated)
+        from pathfollow import interrupts
+
+        print(f"pathfollow: {interrupts.word(exc)}", file=sys.stderr)
+        return interrupts.exit_code(exc)
     except ImportError as exc:
         extra = _OPTIONAL_PACKAGES.get((exc.name or "").split(".")[0])
         if extra is None:
@@ -174,6 +182,25 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 1
     finally:
         warnings.showwarning = previous
+
+
+# a write the system refused: disk full, quota, file size limit, read-only or failing medium
+_WRITE_ERRNOS = frozenset({errno.ENOSPC, errno.EDQUOT, errno.EFBIG, errno.EROFS, errno.EIO})
+RESUMABLE = ("certify", "stability", "sweep", "tune")  # commands that keep every finished case and resume
+
+
+def _write_failure(exc: OSError) -> bool:
+    """A write failure of any writer (our atomic files, pyarrow, matplotlib, zipfile); pyarrow's may carry no errno."""
+    return exc.errno in _WRITE_ERRNOS or (exc.errno is None and "No space left on device" in str(exc))
+
+
+def _write_failure_message(exc: OSError, args: argparse.Namespace) -> str:
+    where = exc.filename or getattr(args, "out", None) or "the output"
+    reason = exc.strerror or ("No space left on device" if "No space left on device" in str(exc) else str(exc))
+    message = f"cannot write {where}: {reason}"
+    if getattr(args, "command", None) in RESUMABLE and getattr(args, "out", None):
+        message += f"; the finished cases are kept in {args.out}: free space and run the same command again to resume"
+    return message
 
 
 def _closed_pipe() -> int:

@@ -1,7 +1,7 @@
-"""``python -m pathfollow.cli``: the ``pathfollow`` command."""
+"""``python -m pathfollow.cli``: the ``pathfollow`` command (the console script's guard, :mod:`pathfollow.entry`)."""
 
 import sys
 
-from pathfollow.cli import main
+from pathfollow.entry import main
 
 sys.exit(main())

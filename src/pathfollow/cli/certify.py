@@ -7,6 +7,7 @@ import shlex
 import sys
 from pathlib import Path
 
+from pathfollow import interrupts
 from pathfollow.errors import ValidationError
 from pathfollow.numeric_text import integer
 
@@ -45,10 +46,11 @@ def cmd_certify(args: argparse.Namespace) -> int:
     try:
         result = run_certify(out, battery, names, reading=args.reading, plant=args.plant, gains=gains, on_done=prog, on_start=prog.start,
                              quick=args.quick, cells=cells, **backend)
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:
         prog.stop()
-        print(f"pathfollow: interrupted: {prog.done} cell(s) finished in this run, kept in {out / 'cases'}; resume with the same command", file=sys.stderr)
-        return 130
+        print(f"pathfollow: {interrupts.word(exc)}: {prog.done} cell(s) finished in this run, kept in {out / 'cases'}; resume with the same command",
+              file=sys.stderr)
+        return interrupts.exit_code(exc)
     except SchedulerLost as exc:  # what finished is committed, as in `sweep`
         prog.stop()
         print(f"pathfollow: {exc}: {prog.done} cell(s) finished in this run, kept in {out / 'cases'}; start a scheduler and resume with the same command",

@@ -4,10 +4,9 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
-from pathfollow.numeric_text import number, integer
 
-# matplotlib's formats by suffix (not imported to check an option)
-IMAGE_SUFFIXES = (".png", ".svg", ".pdf", ".svgz", ".jpg", ".jpeg", ".tif", ".tiff", ".webp", ".eps", ".ps", ".pgf", ".raw", ".rgba")
+from pathfollow.numeric_text import integer, number
+from pathfollow.outputs import IMAGE_SUFFIXES  # matplotlib's formats by suffix (not imported to check an option)
 
 
 def cmd_plot(args: argparse.Namespace) -> int:

@@ -11,6 +11,7 @@ from typing import Any
 
 from pathfollow.cli.args import workers_option
 from pathfollow.cli.case import add_case_options, case_from_args, given_options
+from pathfollow import interrupts
 from pathfollow.errors import ValidationError
 from pathfollow.numeric_text import integer
 
@@ -128,10 +129,10 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             else:
                 report = execute_sweep(out, [p.case for p in points], values=[p.values for p in points], on_done=prog, on_start=prog.start,
                                        validated=True, **backend)
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:
         prog.stop()
-        print(f"pathfollow: interrupted: {prog.done} case(s) finished in this run, kept with the earlier ones in {out / 'cases'}; resume with: {resume}", file=sys.stderr)
-        return 130
+        print(f"pathfollow: {interrupts.word(exc)}: {prog.done} case(s) finished in this run, kept with the earlier ones in {out / 'cases'}; resume with: {resume}", file=sys.stderr)
+        return interrupts.exit_code(exc)
     except SchedulerLost as exc:  # what finished is committed
         prog.stop()
         print(f"pathfollow: {exc}: {prog.done} case(s) finished in this run, kept with the earlier ones in {out / 'cases'}; "

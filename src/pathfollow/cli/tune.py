@@ -9,6 +9,7 @@ from pathlib import Path
 from typing import Callable
 
 from pathfollow.cli.args import print_table, workers_option as workers
+from pathfollow import interrupts
 from pathfollow.errors import ValidationError
 from pathfollow.numeric_text import integer
 
@@ -50,9 +51,10 @@ def add_commands(sub) -> None:
         try:
             res = tune(args.controller, train, test, budget=args.budget, seed=args.seed, reading=args.reading, batch_size=args.batch_size,
                        evaluate=evaluate, on_trial=on_trial, storage=storage, study_name=args.study_name)
-        except KeyboardInterrupt:
-            print(f"pathfollow: interrupted: the finished trials are kept in {storage}; the same command resumes (same trials, same gains)", file=sys.stderr)
-            return 130
+        except KeyboardInterrupt as exc:
+            print(f"pathfollow: {interrupts.word(exc)}: the finished trials are kept in {storage}; the same command resumes (same trials, same gains)",
+                  file=sys.stderr)
+            return interrupts.exit_code(exc)
         except SchedulerLost as exc:  # no trial of the lost batch was stored
             print(f"pathfollow: {exc}; the finished trials are kept in {storage}; the same command resumes", file=sys.stderr)
             return 1

@@ -28,6 +28,7 @@ from collections import deque
 from multiprocessing.connection import wait
 from typing import Any, Iterator, Sequence
 
+from pathfollow import interrupts
 from pathfollow.experiments.case import Case
 from pathfollow.experiments.executor_base import Outcome, Reduce, WorkerDied, run_one, transportable
 from pathfollow.experiments.executor_lockstep import LANES, block_size, lockstep_case, run_block
@@ -61,6 +62,7 @@ def _serve(conn, reduce: Reduce | None, registrations: dict, parent_pid: int | N
     lockstep), send back (index, result, wall seconds) per case; None ends it. The worker ends when
     its parent dies (killed included)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent decides when to stop
+    interrupts.default_sigterm()  # the parent's terminate() must end a forked worker, not raise in it
     parent_pid = os.getppid() if parent_pid is None else parent_pid
     _die_with_parent(parent_pid)
     if registrations:  # a spawned worker: the parent's run-time controllers

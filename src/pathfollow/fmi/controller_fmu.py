@@ -106,8 +106,12 @@ def _add_initial_unknowns(src: Path, dest: Path) -> None:
             for unknown in outputs.findall("Unknown"):
                 ElementTree.SubElement(initial, "Unknown", attrib={"index": unknown.get("index", "")})
         tmp = dest.with_name(dest.name + ".part")
-        with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zout:
-            for item in zin.infolist():
-                data = ElementTree.tostring(root, encoding="utf-8", xml_declaration=True) if item.filename == "modelDescription.xml" else zin.read(item.filename)
-                zout.writestr(item, data)
+        try:
+            with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zout:
+                for item in zin.infolist():
+                    data = ElementTree.tostring(root, encoding="utf-8", xml_declaration=True) if item.filename == "modelDescription.xml" else zin.read(item.filename)
+                    zout.writestr(item, data)
+        except BaseException:  # disk full, interrupt: no half-written FMU left beside the old one
+            tmp.unlink(missing_ok=True)
+            raise
     tmp.replace(dest)

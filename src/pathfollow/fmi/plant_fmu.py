@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import shutil
 from pathlib import Path
 
 from pathfollow.errors import ValidationError
@@ -43,6 +44,15 @@ def build_dual_track_fmu(out: str | os.PathLike, vehicle=None, tire=None, *, int
     with tempfile.TemporaryDirectory(prefix="pathfollow_fmu_") as tmp:
         resource = Path(tmp) / "dual_track_plant.json"
         resource.write_text(json.dumps({"p": p.tolist(), "internal_step": float(internal_step)}))
+        built = Path(tmp) / "build"
+        built.mkdir()
+        fmu = FmuBuilder.build_FMU(script, dest=built, project_files=[resource], needsExecutionTool="false", canGetAndSetFMUstate="false")
         out.parent.mkdir(parents=True, exist_ok=True)
-        FmuBuilder.build_FMU(script, dest=out, project_files=[resource], needsExecutionTool="false", canGetAndSetFMUstate="false")
+        part = out.with_name(f".{out.name}.{os.getpid()}.part")
+        try:  # copied beside the target, then renamed: a full disk or an interrupt never leaves a truncated FMU at ``out``
+            shutil.copyfile(fmu, part)
+            os.replace(part, out)
+        except BaseException:
+            part.unlink(missing_ok=True)
+            raise
     return out
