@@ -35,13 +35,19 @@ def _argparse_keywords(f: cf.CaseField) -> dict[str, Any]:
     return {k: v for k, v in keywords.items() if v is not None}
 
 
-def add_case_options(p: argparse.ArgumentParser, *, controller: bool = True, required: bool = True) -> None:
+# the options that make the reference path (run's, for commands that carry a path: fmu export)
+PATH_KEYS = ("scenario", "path_file", "path_smoothing", "speed_profile", "profile_lat_accel", "profile_accel", "profile_decel", "speed_kmh", "lanelets")
+
+
+def add_case_options(p: argparse.ArgumentParser, *, controller: bool = True, required: bool = True, only: tuple[str, ...] | None = None) -> None:
     """Every case option on ``p``; ``controller=False`` leaves out --controller and --gain (compare takes
-    --controllers), ``required=False`` lets the case come from elsewhere (a sweep's plan file)."""
+    --controllers), ``required=False`` lets the case come from elsewhere (a sweep's plan file), ``only``
+    (case-field keys, e.g. :data:`PATH_KEYS`) adds just those, spelt and checked as run's."""
     source = p.add_mutually_exclusive_group(required=required)  # the declaration's rule: scenario, path file or spec
     members = {*cf.SOURCE_RULE.fields, "spec"}
     for f in cf.cli_fields(controller=controller):
-        (source if f.key in members else p).add_argument(str(f.flag), **_argparse_keywords(f))
+        if only is None or f.key in only:
+            (source if f.key in members else p).add_argument(str(f.flag), **_argparse_keywords(f))
 
 
 def _cli_default(f: cf.CaseField) -> Any:
@@ -111,8 +117,8 @@ def _read(f: cf.CaseField, value: Any, given: dict[str, Any]) -> Any:
 
 
 def _cones_beside(args: argparse.Namespace) -> str | None:
-    """``cones.csv`` beside ``--path`` where --cones is not given (said in a line on stderr)."""
-    if args.path_file is not None:
+    """``cones.csv`` beside ``--path`` where --cones is not given (said in a line on stderr); none for a command without --cones."""
+    if hasattr(args, "cones_file") and args.path_file is not None:
         beside = Path(args.path_file).parent / "cones.csv"
         if beside.is_file() and beside.resolve() != Path(args.path_file).resolve():
             print(f"pathfollow: cones from {beside} (beside the path; --cones FILE for others)", file=sys.stderr)

@@ -123,6 +123,15 @@ class ControllerTags:
 
 ParamsT = TypeVar("ParamsT", bound=Params)
 
+# the unit of each diagnostic the built-in controllers write (what an exported FMU declares; "1": a ratio,
+# a flag or a count); a controller whose diagnostic means something else under one of these names, or a
+# plugin's own, says so in its class's ``diagnostic_units`` (which wins over this table)
+DIAGNOSTIC_UNITS: Mapping[str, str] = {
+    "saturated": "1", "sliding_variable": "m/s", "equivalent_term": "rad", "switching_term": "rad", "integral_term": "rad",
+    "heading_term": "rad", "crosstrack_term": "rad", "feedback_term": "rad", "feedforward_term": "rad", "lookahead": "m",
+    "solve_time_us": "us", "solver_iterations": "1", "solver_status": "1", "predicted_cost": "1",
+}
+
 
 class Controller(Generic[ParamsT]):
     """Base class; subclasses set ``name``, ``params_type`` and implement the laws.
@@ -135,6 +144,7 @@ class Controller(Generic[ParamsT]):
     params_type: ClassVar[type[Params]] = Params
     description: ClassVar[str] = ""
     diagnostic_names: ClassVar[tuple[str, ...]] = ()
+    diagnostic_units: ClassVar[Mapping[str, str]] = {}  # diagnostic -> unit where DIAGNOSTIC_UNITS has none or another
     needs_beta: ClassVar[bool] = False
     tags: ClassVar[ControllerTags] = ControllerTags()
 

@@ -9,7 +9,9 @@ Public:
   plant as a plant FMU.
 - :class:`pathfollow.fmi.controller_runtime.ControllerRuntime`: what a controller FMU runs in the host's Python.
 
-``controller_slave.py`` and ``plant_slave.py`` are the FMUs' scripts (copied into each FMU, not
-imported here). This is the export side, layered above the experiments; an FMU used *as* a plant
+``controller_slave.py`` and ``plant_slave.py`` are the FMUs' scripts and ``host_check.py`` the check
+they share that the host's Python imports pathfollow (copied into each FMU, not imported here);
+``pythonfmu_build.py`` builds either with pythonfmu and ``model_description.py`` completes its XML
+(units by their SI exponents, ``si_units.py``; descriptions; default experiment; initial unknowns). This is the export side, layered above the experiments; an FMU used *as* a plant
 (``--plant fmu:FILE.fmu``) is a vehicle model and lives in :mod:`pathfollow.models.fmu_plant`.
 """

@@ -12,9 +12,15 @@ copied or found); pathfollow itself, numpy, numba and the rest are **not** bundl
 host Python that runs the FMU must import ``pathfollow`` (``pip install pathfollow`` into
 the interpreter CarSim/Simulink/OpenModelica are configured to load, or PYTHONPATH).
 
-pythonfmu 0.7 writes no ``ModelStructure/InitialUnknowns``, which FMI 2.0 requires for
-outputs that are calculated during initialisation; :func:`export_controller_fmu` adds
-them, so fmpy's validation reports no problem.
+pythonfmu 0.7 writes no units and no ``ModelStructure/InitialUnknowns``;
+:func:`export_controller_fmu` completes the model description
+(:mod:`pathfollow.fmi.model_description`): every Real variable's unit (inputs and
+``steer_cmd`` SI, each gain's unit as its parameter declares it, each diagnostic's from
+``Controller.diagnostic_units``) defined in ``UnitDefinitions`` by its SI base-unit
+exponents, a description on every variable, and a ``DefaultExperiment`` (start 0, stop the
+case's ``duration`` or else the reference path's travel time at its speeds, step the control
+period). The outputs are initial "exact" with start 0: the FMU outputs 0 until its first
+``doStep`` computes a command (the inputs set during initialisation are read there).
 """
 
 from __future__ import annotations
@@ -22,20 +28,17 @@ from __future__ import annotations
 import dataclasses
 import json
 import re
-import shutil
-import sys
-import tempfile
-import zipfile
 from pathlib import Path
 from typing import Any
-from xml.etree import ElementTree
 
+from pathfollow.controllers.base import DIAGNOSTIC_UNITS
 from pathfollow.errors import ValidationError
 from pathfollow.fmi.controller_runtime import INPUTS, PATH_FILE, SPEC_FILE, save_path
+from pathfollow.fmi.pythonfmu_build import build_python_fmu
 
 SCRIPT_NAME = "pathfollow_controller.py"
 _TYPES = {bool: "boolean", int: "integer", float: "real"}
-INPUT_UNITS = {"x": "m", "y": "m", "yaw": "rad", "vx": "m/s", "vy": "m/s", "yaw_rate": "rad/s", "ay": "m/s2", "beta": "rad", "steer": "rad",
+INPUT_UNITS = {"x": "m", "y": "m", "yaw": "rad", "vx": "m/s", "vy": "m/s", "yaw_rate": "rad/s", "ay": "m/s^2", "beta": "rad", "steer": "rad",
                "s": "m", "lateral_error": "m", "heading_error": "rad", "lateral_error_rate": "m/s", "curvature": "1/m", "speed_ref": "m/s",
                "lateral_error_front": "m", "heading_error_front": "rad", "s_front": "m"}
 
@@ -56,20 +59,41 @@ def fmu_spec(resolved) -> dict[str, Any]:
         if kind is None:
             raise ValidationError(f"controller.{f.name}", value, "only real, integer and boolean gains can be FMU parameters")
         d = described.get(f.name, {})
-        parameters.append({"name": f.name, "type": kind, "doc": f"{d.get('doc', f.name)} ({d.get('unit', '-')})"})
+        parameters.append({"name": f.name, "type": kind, "doc": f"{d.get('doc', f.name)} ({d.get('unit', '-')})", "unit": d.get("unit", "-")})
     case = resolved.case
+    diagnostic_units = {**DIAGNOSTIC_UNITS, **type(controller).diagnostic_units}
+    diagnostics = {name: diagnostic_units.get(name) for name in type(controller).diagnostic_names}
+    output_docs = {"steer_cmd": "front road-wheel steer command (rad, positive left)"}
+    output_docs.update({name: f"{case.controller} diagnostic {name} ({unit or 'unit not declared by the controller'})" for name, unit in diagnostics.items()})
     return {
         "controller": case.controller, "model_name": model_name(case.controller),
         "description": f"pathfollow {case.controller} controller: {type(controller).description}",
         "gains": params.to_dict(), "parameters": parameters, "nominal_vehicle": case.nominal_vehicle.to_dict(), "control_dt": case.sim.control_dt,
         "input_docs": {name: f"measured {name} ({INPUT_UNITS[name]}, ISO 8855)" for name in INPUTS},
-        "output_docs": {"steer_cmd": "front road-wheel steer command (rad, positive left)"},
+        "output_docs": output_docs, "stop_time": stop_time(resolved),
+        "units": {**INPUT_UNITS, "steer_cmd": "rad", **{n: u for n, u in diagnostics.items() if u is not None},
+                  **{p["name"]: p["unit"] for p in parameters if p["type"] == "real"}},
     }
+
+
+def stop_time(resolved) -> float | None:
+    """The default experiment's stop time: the case's ``duration``, else the time the reference path takes at its
+    speeds (a run ends at the path's end, about then); None where a speed is not positive."""
+    if resolved.case.sim.duration > 0:
+        return float(resolved.case.sim.duration)
+    import numpy as np
+
+    path = resolved.path
+    speed = np.asarray(path.speed, dtype=float)
+    if speed.size < 2 or not np.all(np.isfinite(speed)) or np.any(speed <= 0):
+        return None
+    segments = np.hypot(np.diff(path.x), np.diff(path.y))
+    return float(np.sum(segments / (0.5 * (speed[1:] + speed[:-1]))))
 
 
 def export_controller_fmu(case, out: Path) -> Path:
     """Build ``out`` (an ``.fmu``) for the case's controller, gains, reference path, nominal car and control period."""
-    from pythonfmu.builder import FmuBuilder
+    import io
 
     from pathfollow.experiments.case import resolve
 
@@ -78,36 +102,9 @@ def export_controller_fmu(case, out: Path) -> Path:
         raise ValidationError("--out", str(out), "must name a .fmu file")
     resolved = resolve(case)
     spec = fmu_spec(resolved)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(prefix="pathfollow_fmu_") as tmp:
-        tmp_dir = Path(tmp)
-        script = tmp_dir / SCRIPT_NAME
-        shutil.copyfile(Path(__file__).with_name("controller_slave.py"), script)
-        (tmp_dir / SPEC_FILE).write_text(json.dumps(spec, indent=1))
-        save_path(resolved.path, tmp_dir / PATH_FILE)
-        saved_path = list(sys.path)
-        try:
-            FmuBuilder.build_FMU(script, dest=tmp_dir / "build.fmu", project_files=[tmp_dir / SPEC_FILE, tmp_dir / PATH_FILE])
-        finally:
-            sys.path[:] = saved_path  # the builder inserts the script's folder
-            sys.modules.pop(Path(SCRIPT_NAME).stem, None)
-        _add_initial_unknowns(tmp_dir / "build.fmu", out)
-    return out
-
-
-def _add_initial_unknowns(src: Path, dest: Path) -> None:
-    """Copy the FMU, listing its outputs under ModelStructure/InitialUnknowns as well."""
-    with zipfile.ZipFile(src) as zin:
-        root = ElementTree.fromstring(zin.read("modelDescription.xml"))
-        structure = root.find("ModelStructure")
-        outputs = structure.find("Outputs") if structure is not None else None
-        if structure is not None and outputs is not None and structure.find("InitialUnknowns") is None:
-            initial = ElementTree.SubElement(structure, "InitialUnknowns")
-            for unknown in outputs.findall("Unknown"):
-                ElementTree.SubElement(initial, "Unknown", attrib={"index": unknown.get("index", "")})
-        tmp = dest.with_name(dest.name + ".part")
-        with zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zout:
-            for item in zin.infolist():
-                data = ElementTree.tostring(root, encoding="utf-8", xml_declaration=True) if item.filename == "modelDescription.xml" else zin.read(item.filename)
-                zout.writestr(item, data)
-    tmp.replace(dest)
+    path_npz = io.BytesIO()
+    save_path(resolved.path, path_npz)
+    experiment = {"startTime": 0.0, "stopTime": spec["stop_time"], "stepSize": spec["control_dt"]}
+    docs = {**spec["input_docs"], **spec["output_docs"], **{p["name"]: p["doc"] for p in spec["parameters"]}}
+    return build_python_fmu(Path(__file__).with_name("controller_slave.py"), SCRIPT_NAME, {SPEC_FILE: json.dumps(spec, indent=1).encode(),
+                            PATH_FILE: path_npz.getvalue()}, out, spec["units"], docs, experiment)

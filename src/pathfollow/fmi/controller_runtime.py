@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
-from typing import Any
+from typing import Any, BinaryIO
 
 import numpy as np
 
@@ -25,7 +25,7 @@ PATH_FILE = "path.npz"
 INPUTS = Measurement._fields[1:]  # t is the FMU's communication point
 
 
-def save_path(path: ReferencePath, filename: Path) -> None:
+def save_path(path: ReferencePath, filename: Path | BinaryIO) -> None:
     np.savez(filename, x=path.x, y=path.y, heading=path.heading, curvature=path.curvature, speed=path.speed,
              ds=path.ds, closed=path.closed, name=path.name)
 

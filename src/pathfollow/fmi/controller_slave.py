@@ -1,17 +1,21 @@
-"""pythonfmu slave of a pathfollow controller (copied into the FMU; needs pathfollow in the host Python).
+"""pythonfmu slave of a pathfollow controller (copied into the FMU; needs pathfollow in the host Python:
+without it, instantiation fails with "pathfollow is not importable in the host Python (...)", see
+:mod:`pathfollow.fmi.host_check`).
 
 Inputs: the measurement signals (pathfollow's Measurement fields but ``t``, which is the
 communication point). Output: ``steer_cmd`` (rad) and the controller's diagnostics.
 Parameters: the controller's gains, tunable: a change takes effect at the next step, the
 controller being rebuilt with the new gains and reset (its internal state restarts).
 ``doStep(t, h)`` computes the command from the inputs set at ``t``; a master that steps this
-FMU before the plant reproduces pathfollow's sample-and-hold exactly.
+FMU before the plant reproduces pathfollow's sample-and-hold exactly. The outputs are 0 (their
+declared start, initial "exact") until the first ``doStep``.
 """
 
 import json
 import os
 
-from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
+from pathfollow_host_check import require
+from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real
 from pythonfmu.default_experiment import DefaultExperiment
 
 
@@ -20,6 +24,7 @@ class PathfollowController(Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
+        require(["pathfollow.fmi.controller_runtime"], "this controller FMU")
         from pathfollow.fmi.controller_runtime import INPUTS, SPEC_FILE, ControllerRuntime
 
         with open(os.path.join(self.resources, SPEC_FILE)) as f:
@@ -36,7 +41,7 @@ class PathfollowController(Fmi2Slave):
             self.register_variable(Real(name, causality=Fmi2Causality.input, variability=Fmi2Variability.continuous, description=doc,
                                         getter=lambda n=name: self._inputs[n], setter=lambda v, n=name: self._set_input(n, v)))
         for name in self._outputs:
-            self.register_variable(Real(name, causality=Fmi2Causality.output, variability=Fmi2Variability.discrete,
+            self.register_variable(Real(name, causality=Fmi2Causality.output, variability=Fmi2Variability.discrete, initial=Fmi2Initial.exact,
                                         description=spec["output_docs"].get(name, "controller diagnostic"), getter=lambda n=name: self._outputs[n]))
         for entry in spec["parameters"]:
             kind = {"real": Real, "integer": Integer, "boolean": Boolean}[entry["type"]]

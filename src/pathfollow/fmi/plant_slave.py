@@ -3,7 +3,9 @@
 Built by :func:`pathfollow.fmi.plant_fmu.build_dual_track_fmu` (this file is
 the FMU's script; the packed parameter vector travels as the resource
 ``dual_track_plant.json``). The FMU runs the package's compiled right-hand
-side, so it needs ``pathfollow`` importable by the Python that loads it.
+side, so it needs ``pathfollow`` importable by the Python that loads it (without it,
+instantiation fails with "pathfollow is not importable in the host Python (...)", see
+:mod:`pathfollow.fmi.host_check`).
 
 Inputs ``steer`` (applied road-wheel angle, rad) and ``speed_target`` (m/s),
 held over a communication step; parameters ``x0, y0, yaw0, speed0`` (the start,
@@ -11,13 +13,16 @@ rolling straight) and ``internal_step`` (s); outputs the pose and
 ``vx, vy, yaw_rate, beta, ay, ax`` (SI, ISO 8855). ``doStep(h)`` takes
 ``round(h/internal_step)`` classical RK4 steps of the same compiled step the
 simulator uses, so with ``internal_step`` = the communication step = our
-``plant_dt`` the FMU reproduces the native plant step for step.
+``plant_dt`` the FMU reproduces the native plant step for step. The outputs are
+initial "calculated": after initialisation they are the start (``x0, y0, yaw0``, ``vx =
+speed0``, ``vy = yaw_rate = beta = 0``) and its accelerations at the inputs set.
 """
 
 import json
+import math
 import os
 
-import numpy as np
+from pathfollow_host_check import require
 from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Real
 
 OUTPUTS = ("x", "y", "yaw", "vx", "vy", "yaw_rate", "beta", "ay", "ax")
@@ -30,6 +35,9 @@ class DualTrackPlant(Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
+        require(["numpy", "pathfollow.models.dual_track", "pathfollow.sim.integrators"], "this plant FMU")
+        import numpy as np
+
         with open(os.path.join(self.resources, "dual_track_plant.json")) as fh:
             data = json.load(fh)
         self.p = np.array(data["p"], dtype=float)
@@ -42,12 +50,14 @@ class DualTrackPlant(Fmi2Slave):
         self.register_variable(Real("speed_target", causality=Fmi2Causality.input))
         for name in OUTPUTS:
             setattr(self, name, 0.0)
-            # initial "exact" (start 0 until initialisation): pythonfmu writes no InitialUnknowns,
-            # which FMI 2.0 requires for outputs that are "calculated"
-            self.register_variable(Real(name, causality=Fmi2Causality.output, initial=Fmi2Initial.exact))
+            # initial "calculated" (set at exit_initialization_mode from the start parameters and inputs):
+            # build_dual_track_fmu lists them under InitialUnknowns, which pythonfmu does not write
+            self.register_variable(Real(name, causality=Fmi2Causality.output, initial=Fmi2Initial.calculated))
         self.state = None
 
     def exit_initialization_mode(self):
+        import numpy as np
+
         from pathfollow.models import dual_track
         from pathfollow.sim import integrators
 
@@ -78,4 +88,4 @@ class DualTrackPlant(Fmi2Slave):
             self._step(t, self.state, self._u, self.p, dt, *self._buffers)
             t += dt
         self._publish(t)
-        return bool(np.all(np.isfinite(self.state)))
+        return all(math.isfinite(float(v)) for v in self.state)

@@ -300,6 +300,8 @@ class SuperTwistingRateController(Controller):
     description = "super-twisting on sigma = s_dot + c*s with the steer rate as control (eq. 14 inside the design): never clipped by the actuator"
     diagnostic_names = ("sigma", "sliding_variable", "integral_term", "feedforward", "steer_rate", "saturated", "understeer_gradient",
                         "steering_lag_share", "measurement_delay")
+    diagnostic_units = {"sigma": "m/s^2", "integral_term": "rad/s", "feedforward": "rad/s", "steer_rate": "rad/s",
+                        "understeer_gradient": "rad*s^2/m", "steering_lag_share": "1", "measurement_delay": "s"}
     needs_beta = True
 
     def reset(self, context) -> None:
