@@ -26,17 +26,26 @@ def add_commands(sub) -> None:
 
     def cmd_tune(args: argparse.Namespace) -> int:
         from pathfollow.experiments.tuning import check_tune_args, pool_evaluator
+        from pathfollow.experiments.tuning_storage import claim_tuning, default_storage, default_study_name
 
         train, test = scenario_list("--train", args.train), scenario_list("--test", args.test)
         check_tune_args(args.controller, train, test, args.budget, args.seed, args.reading, args.batch_size)
         if args.scheduler is not None or args.dask_local is not None:
-            from pathfollow.experiments.tuning_dask import dask_evaluator
+            from pathfollow.experiments.tuning_dask import check_dask_options
 
-            with dask_evaluator(args.scheduler, args.dask_local) as evaluate:
-                return _tune(args, train, test, evaluate)
-        return _tune(args, train, test, pool_evaluator(workers(args.workers)))
+            check_dask_options(args.scheduler, args.dask_local)
+        storage = args.storage or default_storage(args.out)
+        study_name = args.study_name or default_study_name(args.controller)
+        # one tuning per folder and study: another plan, or a tuning running there now, is exit 2 before any work
+        with claim_tuning(args.out, storage, study_name, args.controller, train, args.reading, args.seed, args.batch_size, args.budget):
+            if args.scheduler is not None or args.dask_local is not None:
+                from pathfollow.experiments.tuning_dask import dask_evaluator
 
-    def _tune(args, train, test, evaluate) -> int:
+                with dask_evaluator(args.scheduler, args.dask_local) as evaluate:
+                    return _tune(args, train, test, evaluate, storage, study_name)
+            return _tune(args, train, test, pool_evaluator(workers(args.workers)), storage, study_name)
+
+    def _tune(args, train, test, evaluate, storage, study_name) -> int:
         t0 = time.perf_counter()
 
         def on_trial(row, best):
@@ -44,12 +53,10 @@ def add_commands(sub) -> None:
 
         from pathfollow.experiments.executor_dask import SchedulerLost
         from pathfollow.experiments.tuning import tune, write_tune
-        from pathfollow.experiments.tuning_storage import default_storage
 
-        storage = args.storage or default_storage(args.out)
         try:
             res = tune(args.controller, train, test, budget=args.budget, seed=args.seed, reading=args.reading, batch_size=args.batch_size,
-                       evaluate=evaluate, on_trial=on_trial, storage=storage, study_name=args.study_name)
+                       evaluate=evaluate, on_trial=on_trial, storage=storage, study_name=study_name)
         except KeyboardInterrupt:
             print(f"pathfollow: interrupted: the finished trials are kept in {storage}; the same command resumes (same trials, same gains)", file=sys.stderr)
             return 130

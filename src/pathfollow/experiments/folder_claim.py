@@ -9,6 +9,11 @@ and left ``results.csv``. :func:`claim_folder` is entered before anything is wri
 - ``DIR/plan.json`` holds the command kind and a digest of its sorted case keys: a folder
   without it is claimed (an older version's folder too: its records are verified on resume),
   the same plan resumes, another plan is refused, naming what the folder belongs to.
+
+``tune`` claims its ``--out`` the same way (kind ``tune``, the plan its study's identity: the
+settings that fix the trials, the storage URL and the study name; the budget left out, since a
+larger one extends the same study), and holds :func:`hold_lock` on ``DB.lock`` beside an SQLite
+``--storage`` outside the folder, so two tunings never write one study at once.
 """
 
 from __future__ import annotations
@@ -33,7 +38,19 @@ def plan_digest(kind: str, keys: Iterable[str]) -> str:
     return hashlib.sha256(blob.encode()).hexdigest()[:16]
 
 
-def _lock(fd: int, out_dir: Path, option: str) -> None:
+@contextlib.contextmanager
+def hold_lock(lock_file: Path, option: str, value: str) -> Iterator[None]:
+    """Hold ``lock_file`` (exclusive, non-blocking: held elsewhere is exit 2 naming ``option`` = ``value``) while the block runs."""
+    Path(lock_file).parent.mkdir(parents=True, exist_ok=True)
+    fd = os.open(lock_file, os.O_RDWR | os.O_CREAT, 0o666)
+    try:
+        _lock(fd, value, option)
+        yield
+    finally:
+        os.close(fd)  # releases the lock
+
+
+def _lock(fd: int, out_dir: Path | str, option: str) -> None:
     try:
         import fcntl
     except ImportError:  # pragma: no cover - not POSIX: no lock, the plan check still holds
@@ -59,9 +76,11 @@ def _owner(out_dir: Path) -> dict | None:
 
 
 @contextlib.contextmanager
-def claim_folder(out_dir: Path, kind: str, keys: Iterable[str], *, option: str = "--out", n_cases: int | None = None) -> Iterator[None]:
+def claim_folder(out_dir: Path, kind: str, keys: Iterable[str], *, option: str = "--out", n_cases: int | None = None,
+                 unit: str = "cases") -> Iterator[None]:
     """Hold ``out_dir`` for the plan ``kind`` x ``keys`` while the block writes it (see the module docstring).
-    ``n_cases``: the plan's size where ``keys`` is not one per case (a streamed sweep claims by its plan's identity)."""
+    ``n_cases``: the plan's size where ``keys`` is not one per case (a streamed sweep claims by its plan's identity,
+    a tuning by its study's), counted in ``unit`` (a tuning's trials)."""
     from pathfollow.io import write_json
 
     out_dir = Path(out_dir)
@@ -74,12 +93,12 @@ def claim_folder(out_dir: Path, kind: str, keys: Iterable[str], *, option: str =
         _lock(fd, out_dir, option)
         owner = _owner(out_dir)
         if owner is not None and owner.get("digest") != digest:
-            what = (f"a {owner.get('kind', '?')} of {owner.get('n_cases', '?')} cases (plan {owner.get('digest', '?')})" if owner
+            what = (f"a {owner.get('kind', '?')} of {owner.get('n_cases', '?')} {owner.get('unit', 'cases')} (plan {owner.get('digest', '?')})" if owner
                     else f"a plan whose {PLAN_FILE} does not read")
-            raise ValidationError(option, str(out_dir), f"belongs to {what}, not to this {kind} of {count} cases (plan {digest}); "
+            raise ValidationError(option, str(out_dir), f"belongs to {what}, not to this {kind} of {count} {unit} (plan {digest}); "
                                                         "give another folder, or remove this one to start over")
         if owner is None:
-            write_json(out_dir / PLAN_FILE, {"kind": kind, "digest": digest, "n_cases": count, "created_unix": time.time()})
+            write_json(out_dir / PLAN_FILE, {"kind": kind, "digest": digest, "n_cases": count, "unit": unit, "created_unix": time.time()})
         yield
     finally:
         os.close(fd)  # releases the lock

@@ -44,18 +44,23 @@ class DaskEvaluator:
         return out
 
 
-@contextlib.contextmanager
-def dask_evaluator(scheduler: str | None = None, local_workers: int | None = None) -> Iterator[DaskEvaluator]:
-    """A client on ``scheduler`` (``tcp://HOST:PORT``) or on a ``LocalCluster`` of ``local_workers`` processes."""
+def check_dask_options(scheduler: str | None, local_workers: int | None) -> None:
+    """What :func:`dask_evaluator` refuses before it connects (``tune`` checks it before it claims its folder)."""
     if (scheduler is None) == (local_workers is None):
         raise ValidationError("--scheduler/--dask-local", (scheduler, local_workers), "give exactly one")
     if local_workers is not None and local_workers < 1:
         raise ValidationError("--dask-local", local_workers, "must be >= 1")
+    if scheduler is not None and "://" not in scheduler:
+        raise ValidationError("--scheduler", scheduler, "must be an address such as tcp://HOST:PORT")
+
+
+@contextlib.contextmanager
+def dask_evaluator(scheduler: str | None = None, local_workers: int | None = None) -> Iterator[DaskEvaluator]:
+    """A client on ``scheduler`` (``tcp://HOST:PORT``) or on a ``LocalCluster`` of ``local_workers`` processes."""
+    check_dask_options(scheduler, local_workers)
     from distributed import Client, LocalCluster
 
     if scheduler is not None:
-        if "://" not in scheduler:
-            raise ValidationError("--scheduler", scheduler, "must be an address such as tcp://HOST:PORT")
         try:
             client = Client(scheduler, timeout="20s")
         except (OSError, TimeoutError) as exc:

@@ -16,12 +16,21 @@ asks and tells in the same order, so a resumed tuning gives the same trials and 
 uninterrupted one (tests: a SIGKILLed ``pathfollow tune`` re-run, and a stop inside a batch).
 A trial's gains depend only on the seed, the batch size and the trials before its batch, not on
 the budget: a re-run with a larger ``--budget`` extends a finished tuning as a longer one would.
+
+One writer per folder and study (:func:`claim_tuning`, the sweep's mechanism of
+:mod:`pathfollow.experiments.folder_claim`): ``tune`` claims ``--out`` for its study's identity (the
+settings above, the storage and the study name), so another tuning into the folder is exit 2 naming
+it and the same one resumes; the folder's ``.lock`` and, for an SQLite storage, ``DB.lock`` beside the
+database are held while it runs, so a second tuning of the folder or of the database is exit 2 at once.
+A server storage (PostgreSQL, MySQL) is not locked: two tunings of one study there must not run at once.
 """
 
 from __future__ import annotations
 
+import contextlib
 import json
-from typing import Any, Sequence
+from pathlib import Path
+from typing import Any, Iterator, Sequence
 
 from pathfollow.errors import ValidationError
 
@@ -33,6 +42,42 @@ def default_storage(out_dir) -> str:
     from pathlib import Path
 
     return f"sqlite:///{(Path(out_dir).resolve() / 'study.db').as_posix()}"
+
+
+def check_storage_url(storage: Any) -> None:
+    if not isinstance(storage, str) or "://" not in storage:
+        raise ValidationError("--storage", storage, "must be a database URL such as sqlite:///DIR/study.db")
+
+
+def sqlite_file(storage: str) -> Path | None:
+    """The database file of an ``sqlite:///`` URL (absolute), None for another storage."""
+    if not storage.startswith("sqlite:///") or storage[len("sqlite:///"):] in ("", ":memory:"):
+        return None
+    return Path(storage[len("sqlite:///"):]).resolve()
+
+
+@contextlib.contextmanager
+def claim_tuning(out_dir, storage: str, study_name: str, controller: str, train: Sequence[str], reading: str, seed: int,
+                 batch_size: int, budget: int) -> Iterator[None]:
+    """Hold ``out_dir`` (and an SQLite storage's ``DB.lock``) for this tuning while the block runs (see the module docstring).
+
+    A database outside the folder is locked first, so a refused second tuning leaves no claim on its own folder."""
+    from pathfollow.experiments.folder_claim import claim_folder, hold_lock
+    from pathfollow.experiments.tuning import search_space
+
+    check_storage_url(storage)
+    out = Path(out_dir).resolve()
+    db = sqlite_file(storage)
+    identity = json.dumps({"settings": settings(controller, train, reading, seed, batch_size, search_space(controller)),
+                           "storage": str(db) if db is not None else storage, "study_name": study_name}, sort_keys=True)
+    folder = claim_folder(out, "tune", [identity], n_cases=budget, unit="trials")
+    with contextlib.ExitStack() as held:
+        if db is not None and db.parent != out:
+            held.enter_context(hold_lock(db.with_name(db.name + ".lock"), "--storage", storage))
+        held.enter_context(folder)
+        if db is not None and db.parent == out:
+            held.enter_context(hold_lock(db.with_name(db.name + ".lock"), "--storage", storage))
+        yield
 
 
 def default_study_name(controller: str) -> str:
@@ -51,8 +96,7 @@ class TrialStore:
     def __init__(self, storage: str, study_name: str, expected: dict[str, Any]) -> None:
         import optuna
 
-        if not isinstance(storage, str) or "://" not in storage:
-            raise ValidationError("--storage", storage, "must be a database URL such as sqlite:///DIR/study.db")
+        check_storage_url(storage)
         if storage.startswith("sqlite:///"):  # the folder of a new database file must exist
             from pathlib import Path
 
