@@ -335,17 +335,26 @@ def sweep(axes: Mapping[str, Sequence[Any]], scenario: str | None = None, contro
     field as ``sweep`` plans take it (``{"controller": ["stanley", "sta-rate"]}``: reading, controller, observer,
     faults, tire, plant, scenario, path_file, speed_profile).
 
-    Returns a DataFrame, one row per case (its axis values, status, the sweep's metrics, ``verdict`` and
-    ``verdict_reason``): ``results.csv``'s long rows pivoted on ``metric``;
+    Returns a DataFrame, one row per case in the plan's order (its axis values, status, the sweep's metrics,
+    ``verdict`` and ``verdict_reason``): ``results.csv``'s long rows pivoted on ``metric``;
     ``out`` keeps every finished case there (resumable, as ``pathfollow sweep``), else a temporary folder.
+
+    Planned as ``pathfollow sweep`` plans: the cases are counted first (more than 1,000,000 is a
+    ValidationError before anything is built); a plan of up to 10,000 cases
+    (:data:`pathfollow.experiments.sweep_stream.STREAM_ABOVE`) is built and every case resolved before the
+    first runs; a larger one is streamed (:mod:`pathfollow.experiments.sweep_stream`): each axis value
+    checked alone, then the cases built, resolved and run batch by batch (64 first, doubling to 8,192), so
+    the first case starts after one batch is built, not after all. What is held in memory grows with the
+    cases finished: a record per finished case (about 2 kB) until the tables are written, and the returned
+    table itself (one row per case).
     """
     import tempfile
 
     import pandas as pd
 
-    from pathfollow.experiments.case import validate_case
-    from pathfollow.experiments.sweep import BARE_AXES, sweep_cases
-    from pathfollow.experiments.sweep_run import run_sweep
+    from pathfollow.experiments.sweep import BARE_AXES, execute_sweep
+    from pathfollow.experiments.sweep_plan import SweepPlan, validated_points
+    from pathfollow.experiments.sweep_stream import STREAM_ABOVE, execute_streamed
 
     if not isinstance(axes, Mapping) or not axes:
         raise ValidationError("axes", axes, "must be a non-empty dict dotted.name -> list of values")
@@ -354,27 +363,30 @@ def sweep(axes: Mapping[str, Sequence[Any]], scenario: str | None = None, contro
         if not named or isinstance(values, str) or not isinstance(values, Sequence) or not values:
             raise ValidationError(f"axes[{name!r}]", values, f"a dotted name (plant.mass, controller.k1...) or one of {', '.join(BARE_AXES)} "
                                                              "-> a non-empty list of values")
+    n_workers = _workers(workers)
     with _classes_in_scope([controller]):
-        cases = sweep_cases(make_case(scenario, controller, **_case_arguments(case, "pf.sweep")), {k: list(v) for k, v in axes.items()}, zip_axes=zip)
-        for c in cases:
-            validate_case(c)
+        plan = SweepPlan(make_case(scenario, controller, **_case_arguments(case, "pf.sweep")), {k: list(v) for k, v in axes.items()},
+                         "zip" if zip else "grid")
+        points = None if plan.n_cases() > STREAM_ABOVE else validated_points(plan.points())  # every case resolved before the first runs
         with tempfile.TemporaryDirectory(prefix="pathfollow-sweep-") as tmp:
-            rows = run_sweep(Path(out) if out is not None else Path(tmp), cases, workers=_workers(workers))
-    tidy = pd.DataFrame(rows)
+            folder = Path(out) if out is not None else Path(tmp)
+            if points is None:
+                rows = execute_streamed(folder, plan, workers=n_workers).rows
+            else:
+                rows = execute_sweep(folder, [p.case for p in points], values=[p.values for p in points], validated=True, workers=n_workers).rows
+    tidy = pd.DataFrame(rows)  # in the plan's order, each case's rows together
     wide = tidy.pivot_table(index=["case", "key"], columns="metric", values="value", aggfunc="first", sort=False).reset_index()
     for name in dict.fromkeys(tidy["metric"]):  # a metric None for every case (verdict_reason when all pass) stays a column
         if name not in wide.columns:
             wide[name] = None
     wide.columns.name = None
-    order = {c.key(): i for i, c in enumerate(cases)}
-    wide = wide.sort_values("key", key=lambda k: k.map(order)).reset_index(drop=True)
     for name in axes:
-        wide.insert(2, name, [_axis_value(c, name) for c in sorted(cases, key=lambda c: order[c.key()]) if c.key() in set(wide["key"])])
+        wide.insert(2, name, [_axis_value(label, name) for label in wide["case"]])
     return wide
 
 
-def _axis_value(case: Case, dotted: str) -> Any:
-    for part in case.label.split(","):
+def _axis_value(label: str, dotted: str) -> Any:
+    for part in label.split(","):
         name, _, value = part.partition("=")
         if name == dotted:
             try:
