@@ -40,14 +40,24 @@ from pathfollow.sim.simulator import simulate  # noqa: E402
 pytestmark = pytest.mark.skipif(shutil.which("gcc") is None and shutil.which("cc") is None, reason="no C compiler")
 INPUTS = Measurement._fields[1:]
 HERE = Path(__file__).parent
-GAINS = {"stanley": {"k": 7.0}, "smc": {"alpha1": 3.0, "boundary_layer": 0.2}, "sta": {"k1": 2.5}, "sta-literal": {"k1": 2.5}, "lqr": {"q_lateral": 2.0}}
-CASES = [("stanley", False), ("smc", False), ("smc", True), ("sta", False), ("sta", True), ("sta-literal", False), ("lqr", False)]
+GAINS = {"stanley": {"k": 7.0}, "smc": {"alpha1": 3.0, "boundary_layer": 0.2}, "sta": {"k1": 2.5}, "sta-literal": {"k1": 2.5}, "lqr": {"q_lateral": 2.0},
+         "sta-rate": {"k1": 3.5}}
+CASES = [("stanley", False), ("smc", False), ("smc", True), ("sta", False), ("sta", True), ("sta-literal", False), ("lqr", False), ("sta-rate", False),
+         ("sta-rate", True)]
+# sta-rate's options and estimators, each branch of its C port against faults that drive it (a delay the estimate finds,
+# a lag, lost samples, noise for the filter and the understeer estimate, the rate-feasible preview)
+STA_RATE_VARIANTS = [
+    ({}, ("delay:latency=0.03", "actuator-lag:time_constant=0.08", "dropout:probability=0.1")),
+    ({"latency": 0.02, "understeer_estimation": True, "filter_time_ay": 0.02, "filter_time_error": 0.05, "rate_feasible_preview": True},
+     ("delay:latency=0.02", "sensor-noise")),
+    ({"latency_compensation": False, "prediction_gain_ratio": 2.0, "low_speed_horizon": False}, ("actuator-lag", "dropout")),
+]
 
 
-def export(tmp: Path, controller: str, observer: bool = False, extra=()) -> Path:
+def export(tmp: Path, controller: str, observer: bool = False, extra=(), gains=None) -> Path:
     out = tmp / f"{controller}{'_sto' if observer else ''}.fmu"
     args = ["fmu", "export", "--controller", controller, "--out", str(out), "--reading", "no-rate-limit", "--runtime", "c"]
-    args += [a for name, value in GAINS[controller].items() for a in ("--gain", f"{name}={value}")]
+    args += [a for name, value in (GAINS[controller] if gains is None else gains).items() for a in ("--gain", f"{name}={value}")]
     assert main(args + (["--observer", "sto"] if observer else []) + list(extra)) == 0
     return out
 
@@ -58,19 +68,29 @@ def fmus(tmp_path_factory):
     return {(name, obs): export(tmp, name, obs) for name, obs in CASES}
 
 
-def case_of(controller: str) -> Case:
+def case_of(controller: str, gains=None, faults=()) -> Case:
     """The case the exported FMU was built from (the CLI's: iso3888-1, the no-rate-limit reading)."""
-    return apply_reading(Case(scenario="iso3888-1", controller=controller, gains=GAINS[controller]), "no-rate-limit")
+    gains = GAINS[controller] if gains is None else gains
+    return apply_reading(Case(scenario="iso3888-1", controller=controller, gains=gains, faults=tuple(faults)), "no-rate-limit")
 
 
-def recorded_native_run(controller: str):
-    """A native run and every Measurement its controller saw (beta: the observer's estimate)."""
-    r = resolve(case_of(controller))
+def recorded_native_run(controller: str, gains=None, faults=()):
+    """A native run, every Measurement its controller saw (beta: the observer's estimate; after the
+    sensor faults) and every command it gave (before the actuator faults)."""
+    r = resolve(case_of(controller, gains, faults))
     seen: list[Measurement] = []
+    given: list[float] = []
     compute = r.controller.compute
-    r.controller.compute = lambda m: (seen.append(m), compute(m))[1]
-    res = simulate(r.path, r.controller, r.plant, r.case.sim, observer=r.observer, nominal_vehicle=r.case.nominal_vehicle)
-    return res, seen
+
+    def recording(m):
+        seen.append(m)
+        given.append(float(compute(m)))
+        return given[-1]
+
+    r.controller.compute = recording
+    res = simulate(r.path, r.controller, r.plant, r.case.sim, observer=r.observer, nominal_vehicle=r.case.nominal_vehicle, faults=list(r.faults))
+    assert np.array_equal(np.array(given), res["steer_cmd"]) or faults
+    return res, seen, np.array(given)
 
 
 class Slave:
@@ -113,7 +133,7 @@ def test_standalone_fmus_pass_fmpy_validation_and_need_no_python(fmus):
         assert {u.name for u in md.unitDefinitions} >= {"m", "rad", "m/s", "rad/s", "1/m"}
         assert float(md.defaultExperiment.stepSize) == 0.01 and md.defaultExperiment.startTime == "0.0"
         assert float({v.name: v for v in md.modelVariables}["nominal_mass"].start) == 1270.0
-        params = {v.name: v for v in by["parameter"]}
+        params = {v.name: v for v in by.get("parameter", [])}
         for gain, value in GAINS[name].items():
             assert float(params[gain].start if gain in params else {v.name: v for v in md.modelVariables}[gain].start) == value
         with zipfile.ZipFile(fmu) as z:
@@ -124,12 +144,15 @@ def test_standalone_fmus_pass_fmpy_validation_and_need_no_python(fmus):
     lqr = {v.name: v for v in read_model_description(str(fmus["lqr", False])).modelVariables}
     assert lqr["q_lateral"].causality == "local" and lqr["q_lateral"].variability == "constant"  # in the Riccati table, not tunable
     assert lqr["feedforward"].causality == "parameter" and lqr["feedforward"].type == "Boolean"
+    sta_rate = read_model_description(str(fmus["sta-rate", False])).modelVariables
+    assert not [v for v in sta_rate if v.causality == "parameter"]  # its packed vector is baked at export: every gain a constant
+    assert {v.name for v in sta_rate if v.variability == "constant"} >= {"k1", "lam", "latency_compensation"}
 
 
 @pytest.mark.parametrize("name,observer", CASES)
 def test_standalone_fmu_repeats_the_native_steer_trace(fmus, name, observer):
     """Every Measurement of a native run through the FMU: the native commands within 1e-9 rad (0.0 measured)."""
-    res, seen = recorded_native_run(name)
+    res, seen, _ = recorded_native_run(name)
     assert res.status == "completed" and len(seen) == len(res["steer_cmd"]) > 1000
     slave = Slave(fmus[name, observer])
     names = ("steer_cmd", "beta_est") if observer else ("steer_cmd",)
@@ -141,8 +164,23 @@ def test_standalone_fmu_repeats_the_native_steer_trace(fmus, name, observer):
     assert np.max(np.abs(res["steer_cmd"])) > 0.05
 
 
+@pytest.mark.parametrize("gains,faults", STA_RATE_VARIANTS, ids=["delay-lag-dropout", "filter-estimator-preview", "no-latency-lag-dropout"])
+def test_sta_rate_options_repeat_the_native_commands(tmp_path, gains, faults):
+    """sta-rate's estimators and options (every parameter is a constant of its FMU, baked at export)."""
+    res, seen, given = recorded_native_run("sta-rate", gains, faults)
+    slave = Slave(export(tmp_path, "sta-rate", gains=gains))
+    got = np.array([slave.step(m, ("steer_cmd", "steering_lag_share", "measurement_delay", "understeer_gradient")) for m in seen])
+    slave.close()
+    assert np.max(np.abs(got[:, 0] - given)) <= 1e-9 and np.max(np.abs(given)) > 0.05
+    assert np.max(np.abs(got[:, 1:] - np.column_stack([res[n] for n in ("steering_lag_share", "measurement_delay", "understeer_gradient")]))) <= 1e-9
+    if any(f.startswith("actuator-lag") for f in faults):
+        assert np.min(res["steering_lag_share"]) < 0.9  # the lag estimate moved
+    if gains.get("latency", 0.0) == 0.0 and "delay:latency=0.03" in faults:
+        assert np.max(res["measurement_delay"]) > 0.0  # the delay estimate found it
+
+
 def test_tunable_gain_and_bad_gain(fmus):
-    res, seen = recorded_native_run("sta")
+    res, seen, _ = recorded_native_run("sta")
     ctrl = make_controller("sta", {"k1": 4.0, "k2": 3.0})
     r = resolve(case_of("sta"))
     ctrl.reset(ControlContext(r.path, r.case.nominal_vehicle, r.case.sim.control_dt))
@@ -247,8 +285,9 @@ def test_c_master_cosimulates_the_fmu_as_the_native_controller(fmus, master, tmp
     assert np.max(np.abs(want[:, 1])) > 0.01 and abs(want[-1, 1]) < np.max(np.abs(want[:, 1]))  # steers back to the path
 
 
-def test_twenty_load_unload_cycles_exit_0(fmus, master, tmp_path):
-    so, guid, vr_file = unpack(fmus["sta", True], tmp_path)
+@pytest.mark.parametrize("name,observer", [("sta", True), ("sta-rate", False)])
+def test_twenty_load_unload_cycles_exit_0(fmus, master, tmp_path, name, observer):
+    so, guid, vr_file = unpack(fmus[name, observer], tmp_path)
     cmd = [str(master), so, guid, str(vr_file), "cycles", "20"]
     if shutil.which("valgrind"):
         cmd = ["valgrind", "-q", "--error-exitcode=99", "--leak-check=full", "--errors-for-leak-kinds=definite", *cmd]
@@ -257,9 +296,10 @@ def test_twenty_load_unload_cycles_exit_0(fmus, master, tmp_path):
     assert "20 cycles ok" in done.stdout
 
 
-def test_sources_in_the_fmu_rebuild_the_binary(fmus, tmp_path):
-    """sources/ is enough to build the FMU again (as its modelDescription's SourceFiles say)."""
-    folder = Path(extract(str(fmus["lqr", False]), str(tmp_path / "lqr")))
+@pytest.mark.parametrize("name,observer", [("lqr", False), ("sta", True), ("sta-rate", False)])
+def test_sources_in_the_fmu_rebuild_the_binary(fmus, tmp_path, name, observer):
+    """sources/ is enough to build the FMU again (as its modelDescription's SourceFiles say), warning-free."""
+    folder = Path(extract(str(fmus[name, observer]), str(tmp_path / "unpacked")))
     cc = shutil.which("gcc") or shutil.which("cc")
     subprocess.run([cc, "-shared", "-fPIC", "-O2", "-std=c99", "-Wall", "-Wextra", "-Werror", "-ffp-contract=off", "-o", str(tmp_path / "again.so"),
                     "pathfollow_fmu.c", "-lm"], cwd=folder / "sources", check=True)
@@ -304,7 +344,7 @@ def test_python_hosted_and_standalone_fmus_swap(tmp_path, fmus):
     c_md, py_md = read_model_description(str(fmus["sta", False])), read_model_description(str(py))
     for causality in ("input", "output", "parameter"):
         assert [v.name for v in c_md.modelVariables if v.causality == causality] == [v.name for v in py_md.modelVariables if v.causality == causality]
-    _, seen = recorded_native_run("sta")
+    _, seen, _ = recorded_native_run("sta")
     a, b = Slave(fmus["sta", False]), Slave(py)
     got = np.array([(a.step(m)[0], b.step(m)[0]) for m in seen[:300]])
     a.close()

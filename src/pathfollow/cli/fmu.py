@@ -23,8 +23,8 @@ def add_commands(sub) -> None:
     q.add_argument("--control-dt", type=number, default=0.01, help="controller sample period (s): the FMU's default step size")
     q.add_argument("--reading", default="eq14", help="reading of the paper's set-up for the nominal car (eq14, no-rate-limit, matched-tyres)")
     q.add_argument("--runtime", choices=("auto", "c", "python"), default="auto",
-                   help="c: standalone FMU, C compiled here with the system compiler, no Python at run time (stanley, smc, sta, sta-literal, lqr); "
-                        "python: pythonfmu, needs pathfollow in the host Python (every controller, the MPCs and plugins); auto (default): c where the law has a C port")
+                   help="c: standalone FMU, C compiled here with the system compiler, no Python at run time (stanley, smc, sta, sta-literal, lqr, sta-rate); "
+                        "python: pythonfmu, needs pathfollow in the host Python (every controller: pure pursuit, the MPCs, plugins); auto (default): c where the law has a C port")
     q.add_argument("--observer", choices=("none", "sto"), default="none",
                    help="with --runtime c, for laws that use beta: build the sto sideslip observer into the FMU (the beta input is then unused)")
     q.set_defaults(func=cmd_fmu_export, out_kind="file", out_suffixes=(".fmu",))

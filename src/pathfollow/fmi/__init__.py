@@ -6,7 +6,7 @@ Public:
   controller, gains, path and nominal car as a controller FMU; :func:`~pathfollow.fmi.controller_fmu.fmu_spec`
   the JSON it carries.
 - :func:`pathfollow.fmi.c_fmu.export_c_controller_fmu` (``pathfollow fmu export --runtime c``, the default
-  for ``stanley``, ``smc``, ``sta``, ``sta-literal``, ``lqr``): a standalone controller FMU in C, compiled
+  for ``stanley``, ``smc``, ``sta``, ``sta-literal``, ``lqr``, ``sta-rate``): a standalone controller FMU in C, compiled
   at export, no Python at run time (``c_laws.py``: what each C port takes from pathfollow; ``c_model.py``:
   its variables and modelDescription.xml; the C templates in ``c/``).
 - :func:`pathfollow.fmi.plant_fmu.build_dual_track_fmu` (``pathfollow plant-fmu``): our ``dual-track``

@@ -1,7 +1,7 @@
 """``pathfollow fmu export --runtime c``: a standalone FMI 2.0 co-simulation controller FMU, no Python at run time.
 
 For the laws with a C port (:data:`pathfollow.fmi.c_laws.C_LAWS`: ``stanley``, ``smc``,
-``sta``, ``sta-literal``, ``lqr``) the export writes C source from the package's templates
+``sta``, ``sta-literal``, ``lqr``, ``sta-rate``) the export writes C source from the package's templates
 (``pathfollow/fmi/c``: the FMI 2.0 functions in ``pathfollow_fmu.c``, the law in ``law_*.c``,
 optionally the ``sto`` sideslip observer in ``observer_sto.c``) plus one generated header,
 ``pathfollow_model.h``, with the variables, their start values (the case's gains) and the
@@ -13,7 +13,9 @@ it compiles them with the system C compiler (``$CC``, else ``cc``, else ``gcc``)
 The interface is the Python-hosted FMU's (:mod:`pathfollow.fmi.controller_fmu`), so a master
 can swap them: inputs the :class:`Measurement` fields but ``t`` (the communication point),
 output ``steer_cmd`` (rad) then the controller's diagnostics, the gains as tunable parameters
-(a change restarts the law's state at the next step). Beyond it: ``UnitDefinitions``, units
+(a change restarts the law's state at the next step) but those baked into tables at export (the
+LQR's weights, behind its Riccati gains; every sta-rate parameter, behind its packed vector and the
+feed-forward tables of the FMU's reference path, ``--scenario``/``--path``), which are constants. Beyond it: ``UnitDefinitions``, units
 and descriptions on every variable, a ``DefaultExperiment`` (step = the control period),
 outputs declared ``initial="exact"`` with start 0 (what they read before the first step), the
 nominal car and control period as ``local`` constants, and, with ``observer=True`` (laws that
@@ -112,7 +114,7 @@ def export_c_controller_fmu(case, out: Path, *, observer: bool = False) -> Path:
     with tempfile.TemporaryDirectory(prefix="pathfollow_cfmu_") as tmp:
         src = Path(tmp) / "sources"
         src.mkdir()
-        for f in (*TEMPLATE_FILES, law.source, *(["observer_sto.c"] if obs is not None else [])):
+        for f in (*TEMPLATE_FILES, law.source, *law.extra_sources, *(["observer_sto.c"] if obs is not None else [])):
             shutil.copyfile(TEMPLATES / f, src / f)
         (src / "pathfollow_model.h").write_text(header)
         binary = Path(tmp) / f"{name}.so"

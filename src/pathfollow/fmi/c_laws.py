@@ -30,10 +30,11 @@ OBSERVER_PREFIX = "sto_"
 class CLaw(NamedTuple):
     source: str
     n_state: int
-    fixed: tuple[str, ...]
+    fixed: tuple[str, ...]  # ("*",): every parameter
     diag_units: tuple[str, ...]
     constants: Callable[[Any], dict[str, float]]
     tables: Callable[[Any], dict[str, list[float]]] = lambda controller: {}
+    extra_sources: tuple[str, ...] = ()  # C files the law's source includes
 
 
 def _stanley(controller) -> dict[str, float]:
@@ -65,6 +66,31 @@ def _lqr_tables(controller) -> dict[str, list[float]]:
     return {"PF_LQR_TABLE": [float(x) for x in controller.compiled().tables[0]]}
 
 
+def _sta_rate(controller) -> dict[str, float]:
+    """The slot offsets of the packed vectors (the Python modules' constants: the C reads the same slots)."""
+    from pathfollow.controllers.sta_rate import delay, filter, gain_ratio, lag, latency, law, understeer
+
+    out: dict[str, float] = {"PF_SR_N_TABLE": len(controller.compiled().tables[0])}
+    for module in (law, understeer, filter, lag, latency, delay, gain_ratio):
+        prefix = "SR_" + module.__name__.rsplit(".", 1)[-1].upper() + "_"
+        for name, value in vars(module).items():
+            if name.isupper() and not name.startswith("_") and isinstance(value, (int, float)) and not isinstance(value, bool):
+                out[prefix + name] = value
+    return out
+
+
+def _sta_rate_tables(controller) -> dict[str, list[float]]:
+    law = controller.compiled()  # after reset: the packed parameters, the initial state, the feed-forward tables of the FMU's path
+    return {"PF_SR_PACKED": [float(x) for x in law.params], "PF_SR_STATE0": [float(x) for x in law.state],
+            "PF_SR_TAB": [float(x) for x in law.tables[0]], "PF_SR_TAY": [float(x) for x in law.tables[1]]}
+
+
+def _sta_rate_n_state() -> int:
+    from pathfollow.controllers.sta_rate.law import N_STATE
+
+    return N_STATE
+
+
 _SMC_UNITS = ("m/s", "rad", "rad", "-")
 C_LAWS: dict[str, CLaw] = {
     "stanley": CLaw("law_stanley.c", 0, (), ("rad", "rad", "-"), _stanley),
@@ -73,6 +99,9 @@ C_LAWS: dict[str, CLaw] = {
     "sta-literal": CLaw("law_sta.c", 1, (), ("m/s", "rad", "rad", "rad", "-"), _sta),
     "lqr": CLaw("law_lqr.c", 0, ("q_lateral", "q_lateral_rate", "q_heading", "q_heading_rate", "r_steer", "min_speed", "max_speed", "n_speeds"),
                 ("rad", "rad", "-"), _lqr, _lqr_tables),
+    "sta-rate": CLaw("law_sta_rate.c", _sta_rate_n_state(), ("*",),
+                     ("m/s^2", "m/s", "rad/s", "rad/s", "rad/s", "-", "rad s^2/m", "-", "s"), _sta_rate, _sta_rate_tables,
+                     ("sta_rate_estimators.c", "sta_rate_latency.c", "sta_rate_preview.c")),
 }
 
 
@@ -84,10 +113,13 @@ def observer_constants(observer) -> dict[str, float]:
 
 
 def c_literal(value: float) -> str:
-    """An exact C literal of a Python number (hexadecimal for floats: every bit kept; ints as ints)."""
+    """An exact C literal of a Python number (hexadecimal for floats: every bit kept; ints as ints;
+    math.h's INFINITY and NAN for the non-finite, e.g. sta-rate's 'no sample yet' time)."""
     if isinstance(value, int):
         return str(int(value))
     value = float(value)
-    if not math.isfinite(value):
-        raise ValueError(f"a constant of the C law is not finite: {value!r}")
+    if math.isnan(value):
+        return "(NAN)"
+    if math.isinf(value):
+        return "(INFINITY)" if value > 0 else "(-INFINITY)"
     return f"({value.hex()})"

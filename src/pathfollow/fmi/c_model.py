@@ -80,7 +80,7 @@ def _params(params, prefix: str, fixed, doc_prefix: str = "") -> list[Var]:
         value = getattr(params, f.name)
         kind = "Boolean" if isinstance(value, bool) else ("Integer" if isinstance(value, int) else "Real")
         d = docs[f.name]
-        if f.name in fixed:
+        if f.name in fixed or "*" in fixed:
             out.append(Var(prefix + f.name, kind, "local", "constant", value, d["unit"], f"{doc_prefix}{d['doc']} (fixed at export: built into the law's tables)"))
         else:
             out.append(Var(prefix + f.name, kind, "parameter", "tunable", value, d["unit"], f"{doc_prefix}{d['doc']}", _CHECKS.get(f.metadata.get("check"), "finite")))

@@ -16,13 +16,13 @@
 
 static void pf_law_reset(double *state) { (void)state; }
 
-static double pf_law_step(const double *r, const int *ints, const int *bools, double beta, double *state, double *diag) {
+static double pf_law_step(const double *r, const int *ints, const int *bools, double t, double beta, double *state, double *diag) {
     const double *table = PF_LQR_TABLE;
     const int n = PF_LQR_N;
     const double vx = r[VR_vx], curvature = r[VR_curvature];
     double f = (fabs(vx) - PF_LQR_V0) / PF_LQR_DV, w, u, k1, k2, k3, k4, fb, ff, delta, side;
     int i, lo, hi;
-    (void)ints; (void)beta; (void)state;
+    (void)ints; (void)t; (void)beta; (void)state;
     if (!(f > 0.0)) {
         i = 0;
         w = 0.0;

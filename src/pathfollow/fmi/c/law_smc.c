@@ -14,10 +14,10 @@
 
 static void pf_law_reset(double *state) { (void)state; }
 
-static double pf_law_step(const double *r, const int *ints, const int *bools, double beta, double *state, double *diag) {
+static double pf_law_step(const double *r, const int *ints, const int *bools, double t, double beta, double *state, double *diag) {
     double s, eq, sw, q, sw_unit, delta, side;
     const double k = PF_M_OVER_MU_CF, alpha1 = r[VR_alpha1], boundary_layer = r[VR_boundary_layer];
-    (void)ints; (void)bools; (void)state;
+    (void)ints; (void)bools; (void)t; (void)state;
     pf_sliding_and_equivalent(r[VR_vx], r[VR_lateral_error_rate], r[VR_lateral_error], beta, r[VR_yaw_rate], r[VR_curvature], r[VR_lam],
                               r[VR_min_speed], PF_G_BETA, PF_G_YAW_RATE, k, &s, &eq);
     if (boundary_layer > 0.0) {

@@ -16,10 +16,10 @@
 
 static void pf_law_reset(double *state) { state[0] = 0.0; }
 
-static double pf_law_step(const double *r, const int *ints, const int *bools, double beta, double *state, double *diag) {
+static double pf_law_step(const double *r, const int *ints, const int *bools, double t, double beta, double *state, double *diag) {
     double s, eq, sgn, sw, integral, raw, delta, side;
     const double g = PF_TWIST_SCALE, w = state[0];
-    (void)ints; (void)bools;
+    (void)ints; (void)bools; (void)t;
     pf_sliding_and_equivalent(r[VR_vx], r[VR_lateral_error_rate], r[VR_lateral_error], beta, r[VR_yaw_rate], r[VR_curvature], r[VR_lam],
                               r[VR_min_speed], PF_G_BETA, PF_G_YAW_RATE, PF_M_OVER_MU_CF, &s, &eq);
     sgn = pf_sign(s);

@@ -11,11 +11,11 @@
 
 static void pf_law_reset(double *state) { (void)state; }
 
-static double pf_law_step(const double *r, const int *ints, const int *bools, double beta, double *state, double *diag) {
+static double pf_law_step(const double *r, const int *ints, const int *bools, double t, double beta, double *state, double *diag) {
     double heading_term = -r[VR_heading_error_front];
     double crosstrack_term = -atan(r[VR_k] * r[VR_lateral_error_front] / (r[VR_softening_speed] + fabs(r[VR_vx])));
     double delta = heading_term + crosstrack_term, side;
-    (void)ints; (void)bools; (void)beta; (void)state;
+    (void)ints; (void)bools; (void)t; (void)beta; (void)state;
     if (r[VR_yaw_rate_gain] > 0.0) delta -= r[VR_yaw_rate_gain] * (r[VR_yaw_rate] - r[VR_vx] * r[VR_curvature]);
     delta = pf_clip_steer(delta, PF_MAX_STEER_ANGLE, &side);
     diag[0] = heading_term;

@@ -334,7 +334,7 @@ fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real currentCommunicationPoint, fm
 #else
     beta = c->r[PF_VR_BETA];
 #endif
-    c->r[PF_VR_STEER_CMD] = pf_law_step(c->r, c->i, c->b, beta, c->state, c->diag);
+    c->r[PF_VR_STEER_CMD] = pf_law_step(c->r, c->i, c->b, currentCommunicationPoint, beta, c->state, c->diag);
     for (k = 0; k < PF_N_DIAG; k++) c->r[PF_VR_DIAG0 + k] = c->diag[k];
     c->time = currentCommunicationPoint + communicationStepSize;
     return fmi2OK;
