@@ -54,9 +54,9 @@ STA_RATE_VARIANTS = [
 ]
 
 
-def export(tmp: Path, controller: str, observer: bool = False, extra=(), gains=None) -> Path:
+def export(tmp: Path, controller: str, observer: bool = False, extra=(), gains=None, scenario="iso3888-1") -> Path:
     out = tmp / f"{controller}{'_sto' if observer else ''}.fmu"
-    args = ["fmu", "export", "--controller", controller, "--out", str(out), "--reading", "no-rate-limit", "--runtime", "c"]
+    args = ["fmu", "export", "--controller", controller, "--out", str(out), "--reading", "no-rate-limit", "--runtime", "c", "--scenario", scenario]
     args += [a for name, value in (GAINS[controller] if gains is None else gains).items() for a in ("--gain", f"{name}={value}")]
     assert main(args + (["--observer", "sto"] if observer else []) + list(extra)) == 0
     return out
@@ -68,16 +68,16 @@ def fmus(tmp_path_factory):
     return {(name, obs): export(tmp, name, obs) for name, obs in CASES}
 
 
-def case_of(controller: str, gains=None, faults=()) -> Case:
-    """The case the exported FMU was built from (the CLI's: iso3888-1, the no-rate-limit reading)."""
+def case_of(controller: str, gains=None, faults=(), scenario="iso3888-1") -> Case:
+    """The case the exported FMU was built from (the CLI's: the no-rate-limit reading)."""
     gains = GAINS[controller] if gains is None else gains
-    return apply_reading(Case(scenario="iso3888-1", controller=controller, gains=gains, faults=tuple(faults)), "no-rate-limit")
+    return apply_reading(Case(scenario=scenario, controller=controller, gains=gains, faults=tuple(faults)), "no-rate-limit")
 
 
-def recorded_native_run(controller: str, gains=None, faults=()):
+def recorded_native_run(controller: str, gains=None, faults=(), scenario="iso3888-1"):
     """A native run, every Measurement its controller saw (beta: the observer's estimate; after the
     sensor faults) and every command it gave (before the actuator faults)."""
-    r = resolve(case_of(controller, gains, faults))
+    r = resolve(case_of(controller, gains, faults, scenario))
     seen: list[Measurement] = []
     given: list[float] = []
     compute = r.controller.compute
@@ -177,6 +177,18 @@ def test_sta_rate_options_repeat_the_native_commands(tmp_path, gains, faults):
         assert np.min(res["steering_lag_share"]) < 0.9  # the lag estimate moved
     if gains.get("latency", 0.0) == 0.0 and "delay:latency=0.03" in faults:
         assert np.max(res["measurement_delay"]) > 0.0  # the delay estimate found it
+
+
+@pytest.mark.parametrize("gains", [{}, {"rate_feasible_preview": True}], ids=["eq8-rate", "preview"])
+def test_sta_rate_on_a_closed_path(tmp_path, gains):
+    """The feed-forward tables wrap on a closed path (Python's float modulo, ported): the handling track, 2.3 km."""
+    res, seen, given = recorded_native_run("sta-rate", gains, scenario="handling")
+    slave = Slave(export(tmp_path, "sta-rate", gains=gains, scenario="handling"))
+    got = np.array([slave.step(m)[0] for m in seen])
+    slave.close()
+    path = resolve(case_of("sta-rate", gains, scenario="handling")).path
+    assert res.status == "completed" and path.closed and max(m.s for m in seen) + 0.2 * 10.0 > path.length  # the preview looks past the seam
+    assert np.max(np.abs(got - given)) <= 1e-9 and np.max(np.abs(res["feedforward"])) > 0.01
 
 
 def test_tunable_gain_and_bad_gain(fmus):
