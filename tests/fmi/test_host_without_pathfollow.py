@@ -41,7 +41,7 @@ print(json.dumps({"error": error, "logged": logged}))
 @pytest.fixture(scope="module")
 def fmus(tmp_path_factory):
     root = tmp_path_factory.mktemp("host")
-    assert main(["fmu", "export", "--controller", "stanley", "--out", str(root / "stanley.fmu")]) == 0
+    assert main(["fmu", "export", "--controller", "stanley", "--runtime", "python", "--out", str(root / "stanley.fmu")]) == 0
     assert main(["plant-fmu", "--out", str(root / "plant.fmu")]) == 0
     return root
 

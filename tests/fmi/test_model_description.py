@@ -148,7 +148,7 @@ def test_fmu_export_takes_runs_path_options(tmp_path):
     from pathfollow.experiments.case import resolve
 
     out = tmp_path / "lanes.fmu"
-    assert main(["fmu", "export", "--controller", "stanley", "--out", str(out), "--path", ROAD, "--lanelet", "100,101,102",
+    assert main(["fmu", "export", "--controller", "stanley", "--runtime", "python", "--out", str(out), "--path", ROAD, "--lanelet", "100,101,102",
                  "--speed-profile", "auto", "--profile-lat-accel", "2.5", "--smooth-path", "0.2"]) == 0
     carried = _carried_path(out)
     native = resolve(make_case(path=ROAD, lanelets=[100, 101, 102], speed_profile="auto", profile_lat_accel=2.5, smooth_path=0.2,
