@@ -46,6 +46,7 @@ COMPILED = ("sta-rate", "sta", "sta-literal", "smc", "stanley", "lqr")  # the re
     ("sta-rate", "dlc-120", {"gains": {"understeer_estimation": True}}),  # the estimator's state goes through the loop too
     ("sta-rate", "slalom", {"gains": {"understeer_estimation": True, "estimator_min_ay": 0.5}, "tire": "B"}),
     ("sta-rate", "curvy", {"gains": {"filter_time_ay": 0.02, "filter_time_error": 0.05}}),  # the measurement filter's state too
+    ("sta-rate", "iso3888-1", {"gains": {"horizon_curvature": True}}),  # the curvature read at the horizon point
     ("sta-rate", "dlc-120", {"vehicle": C_CLASS.replace(steering_time_constant=0.1)}),  # the lag estimate and its compensation
     ("sta", "dlc-120", {}),  # spins
     ("sta-literal", "iso3888-1", {}),

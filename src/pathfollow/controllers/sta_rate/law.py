@@ -49,7 +49,9 @@ estimated online (:mod:`pathfollow.controllers.sta_rate.understeer`; it finds th
 tracks worse than the design K), and ``filter_time_ay`` / ``filter_time_error``, a complementary
 filter of the measured a_y, e_dot and e against sensor noise (:mod:`pathfollow.controllers.sta_rate.filter`), and
 ``rate_feasible_preview``, the feed-forward from the best sup-norm rate-feasible plan of eq. 8's steer with sigma
-taken from the plan (:mod:`pathfollow.controllers.sta_rate.preview`; off: it tracked worse, paper-notes 5.10).
+taken from the plan (:mod:`pathfollow.controllers.sta_rate.preview`; off: it tracked worse, paper-notes 5.10);
+``horizon_curvature``, sigma's curvature read at the implicit step's horizon point s + V*H
+(:mod:`pathfollow.controllers.sta_rate.horizon_path`, paper-notes 5.11).
 
 Code: :func:`sample_step` (estimators, filter, :func:`law_step`, compensation) on a packed parameter vector
 and a state vector, plain arithmetic. ``compute`` calls it compiled by numba (2.7 us where the
@@ -85,6 +87,7 @@ from pathfollow.models.design_model import eq1_rates
 from pathfollow.controllers.sta_rate.params import SuperTwistingRateParams
 from pathfollow.controllers.sta_rate import preview as preview_plan
 from pathfollow.controllers.sta_rate.preview import ff_slope_at, plan_rate
+from pathfollow.controllers.sta_rate.horizon_path import curvature_at_horizon
 
 
 def implicit_twist(sigma: float, w: float, k1: float, k2: float, horizon: float, dt: float) -> tuple[float, float]:
@@ -177,7 +180,8 @@ P_LAG = P_FILTER + measurement_filter.N_CONSTANTS
 P_LATENCY = P_LAG + lag_slots.N_CONSTANTS  # switch, fixed delay (periods), forgetting, excitation, switch ratio
 P_LOW_SPEED = P_LATENCY + 12  # the low-speed horizon's switch
 P_PREVIEW = P_LOW_SPEED + 1  # the preview plan: switch, samples N, step r*T (sta_rate/preview.py)
-N_PACKED = P_PREVIEW + 3  # then the gain ratio: fixed (0: estimated), largest |a_y| used, Km, KM, excitation; the horizon's growth; R*T
+P_HORIZON_PATH = P_PREVIEW + 3  # sigma's curvature at the horizon point (sta_rate/horizon_path.py)
+N_PACKED = P_HORIZON_PATH + 1  # then the gain ratio: fixed (0: estimated), largest |a_y| used, Km, KM, excitation; the horizon's growth; R*T
 # state: the integral w, then the slots of the estimator, the measurement filter and the lag estimate
 # (named in their modules), then the held-sample pair
 S_W, S_EST = 0, 1
@@ -257,6 +261,8 @@ def sample_step(p, tab, tay, st, t, vx, steer, ay, yaw_rate, e_dot, e, curvature
         step, plan_offset = plan_rate(tay, n_table, 2 * n_table, n_table, p[P_FF], p[P_FF + 1], p[P_FF + 2] > 0.5, s_ahead, v * p[P_LIMITS + 2],
                                       int(p[P_PREVIEW + 1]), k_us, p[P_PREVIEW + 2], p[P_LIMITS])
         u_plan = step / p[P_LIMITS + 2]
+    if p[P_HORIZON_PATH] > 0.5 and math.isfinite(s_path):  # the path term over the implicit step's horizon
+        curvature = curvature_at_horizon(tay, len(tab), ff[0], ff[1], ff[2], s_path, v, horizon, p[P_MODEL + 7] / p[P_MODEL + 6])
     cmd, w_new, sigma, s, integral, u_ff, u, sat = law_step(law, model, limits, ff, tab, tay, k_us, v, held, ay, yaw_rate, e_dot, e,
                                                          curvature, beta, s_path, st[S_W], u_plan, plan_offset)
     st[S_W] = w_new
@@ -331,7 +337,7 @@ class SuperTwistingRateController(Controller):
         k_max = self._k_design * (p.understeer_ratio_max if p.understeer_estimation else 1.0)  # the largest K the feed-forward may use
         plan = preview_plan.preview_constants(p.rate_feasible_preview, self._ff_slope_ay, len(self._ff_slope), k_max, limits[0], limits[1] * dt)
         packed = (*law, *coef, g, g * wheelbase, *limits, *ff, self._k_design, 1.0 if p.understeer_estimation else 0.0, *estimator, *filters, *lag,
-                  *latency, *plan)
+                  *latency, *plan, 1.0 if p.horizon_curvature else 0.0)
         assert len(packed) == N_PACKED
         self._packed = np.array(packed, dtype=float)
         self._state = np.zeros(N_STATE)
