@@ -8,7 +8,8 @@ table must equal the uninterrupted run's.
 Per cell it prints: how many of the resumed tables equal the reference, the exit codes the
 interrupted commands gave (130 SIGINT, 143 SIGTERM, -9 kill; 0 when the command had already
 finished), the slowest stop (signal to exit, over the commands the signal found running) and what was left in the folder. The moments are drawn
-uniformly over the reference's own duration with a fixed seed. ``run`` is not resumable: its promise
+uniformly over the first 90 % of the reference's own (warm) duration with a fixed seed; "landed"
+counts the signals that found the command still running (the others came after it had finished). ``run`` is not resumable: its promise
 is that ``--out`` holds the old complete pair or nothing, and that the re-run leaves no staging folder.
 """
 
@@ -79,10 +80,16 @@ def leftovers(out: Path) -> list[str]:
     return sorted(str(p.relative_to(out)) for p in out.rglob("*") if p.name.endswith((".tmp", ".part")) or p.name.startswith(".run-"))
 
 
+def _default_signals() -> None:
+    """A job started in the background (``nohup``, ``&``) inherits SIGINT ignored; the commands must see it as a user's Ctrl-C."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+
+
 def run_command(argv: list[str], out: Path, after_s: float | None = None, sig: int | None = None):
     """(return code, seconds from the signal to the exit or the whole run's seconds, stderr)."""
     proc = subprocess.Popen([*CONSOLE, *argv, "--out", str(out)], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
-                            start_new_session=True)
+                            start_new_session=True, preexec_fn=_default_signals)
     t0 = time.monotonic()
     if after_s is not None:
         try:
@@ -122,7 +129,7 @@ def main() -> int:
                 equal, codes, stops, left = 0, [], [], []
                 for i in range(args.repeats):
                     out = work / f"{command}-{sig}-{i}"
-                    after = rng.uniform(0.1, duration)
+                    after = rng.uniform(0.1, 0.9 * duration)
                     if command == "run" and i % 2:  # half of the runs interrupt a re-run over an earlier complete pair
                         shutil.copytree(work / f"{command}-reference", out)
                     code, stop, err = run_command(argv, out, after, sig)
@@ -141,11 +148,12 @@ def main() -> int:
                         print(f"  MISMATCH {command} {name} at {after:.2f} s: resume exit {again}: {err[-500:]}", file=sys.stderr)
                     shutil.rmtree(out, ignore_errors=True)
                 failures += args.repeats - equal + len(left)
-                row = {"command": command, "signal": name, "resumed_equal": equal, "repeats": args.repeats,
+                landed = sum(c != 0 for c in codes)
+                row = {"command": command, "signal": name, "resumed_equal": equal, "repeats": args.repeats, "landed": landed,
                        "exit_codes": sorted(set(codes)), "slowest_stop_s": round(max(stops, default=0.0), 2), "reference_s": round(duration, 1),
                        "left": left}
                 rows.append(row)
-                print(f"{command:11s} {name:8s} {equal:2d}/{args.repeats} resumed equal   exit codes {row['exit_codes']}   "
+                print(f"{command:11s} {name:8s} {equal:2d}/{args.repeats} resumed equal   landed mid-command {landed:2d}   exit codes {row['exit_codes']}   "
                       f"slowest stop {row['slowest_stop_s']:.2f} s (run {duration:.1f} s)   left: {left or 'nothing'}", flush=True)
     finally:
         shutil.rmtree(work, ignore_errors=True)
