@@ -51,6 +51,7 @@ STA_RATE_VARIANTS = [
     ({"latency": 0.02, "understeer_estimation": True, "filter_time_ay": 0.02, "filter_time_error": 0.05, "rate_feasible_preview": True},
      ("delay:latency=0.02", "sensor-noise")),
     ({"latency_compensation": False, "prediction_gain_ratio": 2.0, "low_speed_horizon": False}, ("actuator-lag", "dropout")),
+    ({"horizon_curvature": True}, ("delay:latency=0.02",)),
 ]
 
 
@@ -164,7 +165,7 @@ def test_standalone_fmu_repeats_the_native_steer_trace(fmus, name, observer):
     assert np.max(np.abs(res["steer_cmd"])) > 0.05
 
 
-@pytest.mark.parametrize("gains,faults", STA_RATE_VARIANTS, ids=["delay-lag-dropout", "filter-estimator-preview", "no-latency-lag-dropout"])
+@pytest.mark.parametrize("gains,faults", STA_RATE_VARIANTS, ids=["delay-lag-dropout", "filter-estimator-preview", "no-latency-lag-dropout", "horizon-curvature-delay"])
 def test_sta_rate_options_repeat_the_native_commands(tmp_path, gains, faults):
     """sta-rate's estimators and options (every parameter is a constant of its FMU, baked at export)."""
     res, seen, given = recorded_native_run("sta-rate", gains, faults)
@@ -179,7 +180,7 @@ def test_sta_rate_options_repeat_the_native_commands(tmp_path, gains, faults):
         assert np.max(res["measurement_delay"]) > 0.0  # the delay estimate found it
 
 
-@pytest.mark.parametrize("gains", [{}, {"rate_feasible_preview": True}], ids=["eq8-rate", "preview"])
+@pytest.mark.parametrize("gains", [{}, {"rate_feasible_preview": True}, {"horizon_curvature": True}], ids=["eq8-rate", "preview", "horizon"])
 def test_sta_rate_on_a_closed_path(tmp_path, gains):
     """The feed-forward tables wrap on a closed path (Python's float modulo, ported): the handling track, 2.3 km."""
     res, seen, given = recorded_native_run("sta-rate", gains, scenario="handling")

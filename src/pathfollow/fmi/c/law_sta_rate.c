@@ -161,6 +161,10 @@ static double pf_law_step(const double *r, const int *ints, const int *bools, do
                                    v * p[SR_LAW_P_LIMITS + 2], (int)p[SR_LAW_P_PREVIEW + 1], k_us, p[SR_LAW_P_PREVIEW + 2], p[SR_LAW_P_LIMITS], &plan_offset);
         u_plan = step / p[SR_LAW_P_LIMITS + 2];
     }
+    if (p[SR_LAW_P_HORIZON_PATH] > 0.5 && isfinite(s_path)) { /* horizon_path.curvature_at_horizon: sigma's curvature at s + V*H */
+        curvature = sr_table_at(tay, n_table, tay, 0, n_table, p[SR_LAW_P_FF], p[SR_LAW_P_FF + 1], p[SR_LAW_P_FF + 2] > 0.5, s_path + v * horizon, 0.0) /
+                    (p[SR_LAW_P_MODEL + 7] / p[SR_LAW_P_MODEL + 6]);
+    }
     sr_law_step(law, p + 9, p + 17, p + 20, p[22] > 0.5, tab, tay, n_table, k_us, v, held, ay, yaw_rate, e_dot, e, curvature, beta, s_path, st[SR_LAW_S_W],
                 u_plan, plan_offset, out);
     cmd = out[0];
