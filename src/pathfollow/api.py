@@ -68,7 +68,8 @@ class RunResult:
         """``trace.csv`` and ``metrics.json`` in ``out_dir`` (as ``pathfollow run --out``)."""
         from pathfollow.experiments.run_files import write_run
 
-        write_run(_out_dir(out_dir, "out_dir"), self.output)
+        _out_dir(out_dir, "out_dir")
+        write_run(Path(out_dir), self.output)
         return Path(out_dir)
 
     def plot(self, out: str | Path | None = None) -> Any:

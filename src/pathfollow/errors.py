@@ -80,5 +80,25 @@ class ControllerError(RuntimeError):
 
     @classmethod
     def raised(cls, controller: str, exc: BaseException) -> "ControllerError":
-        return cls(f"controller {controller!r} raised {type(exc).__name__}({', '.join(map(repr, exc.args))}) in compute; "
-                   "a controller must return a steer command (or raise an Exception)")
+        where = ""
+        if exc.__traceback__ is not None:
+            import traceback
+
+            last = traceback.extract_tb(exc.__traceback__)[-1]
+            where = f" at {last.filename}:{last.lineno}"
+        return cls(f"controller {controller!r} raised {type(exc).__name__}({', '.join(map(repr, exc.args))}) in compute{where}; "
+                   "a controller must return a steer command")
+
+
+def steer_command(value: Any, controller: str) -> float:
+    """``compute``'s return as the steer command (rad): a real number (int, numpy scalar, 0-d array), else the
+    run's ControllerError naming the controller and what it returned (a string, list, None, complex, array, bool)."""
+    import numbers
+
+    real = value.item() if getattr(value, "shape", None) == () and hasattr(value, "item") else value
+    if isinstance(real, numbers.Real) and not isinstance(real, bool):
+        return float(real)
+    shown = repr(value)
+    shown = shown if len(shown) <= 80 else shown[:77] + "..."
+    raise ControllerError(f"controller {controller!r} returned {shown} ({type(value).__name__}) from compute; "
+                          "a controller must return the steer command in rad, a real number")

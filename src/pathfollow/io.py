@@ -273,7 +273,7 @@ def read_run_metrics(run_dir: Path) -> dict[str, Any]:
         raise ValidationError("RUN_DIR", str(run_dir), "has no metrics.json: not a finished run (pathfollow run --out DIR)")
     try:
         metrics = json.loads(path.read_text())
-    except (OSError, UnicodeDecodeError, ValueError) as exc:
+    except (OSError, UnicodeDecodeError, ValueError, RecursionError) as exc:
         raise ValidationError(str(path), "unreadable", f"is not JSON ({type(exc).__name__}: {exc})") from None
     if not isinstance(metrics, dict):
         raise ValidationError(str(path), type(metrics).__name__, "must hold a JSON object (a run's metrics)")

@@ -29,11 +29,26 @@ def load_plugin(spec: str) -> ModuleType:
             raise ValidationError("--plugin", spec, "cannot be imported as a Python file")
         module = importlib.util.module_from_spec(module_spec)
         sys.modules[name] = module  # picklable by reference in this process and forked workers
-        module_spec.loader.exec_module(module)
+        try:
+            module_spec.loader.exec_module(module)
+        except Exception as exc:  # the plugin's own failure: exit 2 naming it, the error and where
+            sys.modules.pop(name, None)
+            raise _failed(spec, exc) from exc
         return module
     try:
         return importlib.import_module(spec)
     except ModuleNotFoundError as exc:
         if exc.name != spec.split(".")[0] and exc.name != spec:
-            raise  # the plugin itself failed to import something: a real error, shown as such
+            raise _failed(spec, exc) from exc  # the plugin itself failed to import something
         raise ValidationError("--plugin", spec, "no such module (give a .py file or an importable module name)") from None
+    except Exception as exc:
+        raise _failed(spec, exc) from exc
+
+
+def _failed(spec: str, exc: Exception) -> ValidationError:
+    """The plugin's import failed: its error and the line it came from (the innermost frame)."""
+    import traceback
+
+    frames = traceback.extract_tb(exc.__traceback__)
+    where = f" at {frames[-1].filename}:{frames[-1].lineno}" if frames else ""
+    return ValidationError("--plugin", spec, f"failed to import: {type(exc).__name__}: {exc}{where}")

@@ -70,7 +70,7 @@ def _owner(out_dir: Path) -> dict | None:
         plan = json.loads((out_dir / PLAN_FILE).read_text(encoding="utf-8"))
     except FileNotFoundError:
         return None
-    except (OSError, ValueError):
+    except (OSError, ValueError, RecursionError):
         return {}  # unreadable: not this plan's
     return plan if isinstance(plan, dict) else {}
 

@@ -75,7 +75,7 @@ def load_gains_file(path: str | Path) -> GainsTable:
     text = p.read_text(encoding="utf-8-sig")
     try:
         data = json.loads(text) if p.suffix.lower() == ".json" else tomllib.loads(text)
-    except (ValueError, tomllib.TOMLDecodeError) as exc:
+    except (ValueError, RecursionError, tomllib.TOMLDecodeError) as exc:  # RecursionError: nested thousands deep
         raise ValidationError("--gains", str(path), f"not valid {'JSON' if p.suffix.lower() == '.json' else 'TOML'}: {exc}") from None
     return check_gains(data, p.name)
 

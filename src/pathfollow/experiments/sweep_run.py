@@ -139,7 +139,7 @@ def _read(path: Path) -> Any:
     """What ``path`` holds as JSON (None: absent, or cut short by a crash: not done); verified by the caller."""
     try:
         return json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError):
+    except (OSError, ValueError, RecursionError):  # (nested thousands deep: not a record of ours)
         return None
 
 
@@ -150,7 +150,7 @@ def _read_pack(out_dir: Path) -> dict[str, dict[str, Any]]:
     try:
         with gzip.open(out_dir / PACK_NAME, "rt", encoding="utf-8") as fh:
             records = [json.loads(line) for line in fh if line.strip()]
-    except (OSError, ValueError, EOFError):
+    except (OSError, ValueError, EOFError, RecursionError):
         return {}
     return {r["key"]: r for r in records if isinstance(r, dict) and isinstance(r.get("key"), str)}  # verified by the caller
 

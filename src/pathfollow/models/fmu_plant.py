@@ -52,7 +52,7 @@ def _read_mapping_file(fmu: Path) -> dict[str, Any]:
 
                     return tomllib.loads(path.read_text(encoding="utf-8-sig"))
                 return json.loads(path.read_text(encoding="utf-8-sig"))
-            except ValueError as exc:
+            except (ValueError, RecursionError) as exc:
                 raise ValidationError("fmu mapping", str(path), f"cannot be read: {exc}") from None
     return {}
 

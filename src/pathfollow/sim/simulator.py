@@ -26,7 +26,7 @@ import numpy as np
 
 from pathfollow import interrupts
 from pathfollow.controllers.base import Controller, Measurement
-from pathfollow.errors import ControllerError
+from pathfollow.errors import ControllerError, steer_command
 from pathfollow.params.vehicle import C_CLASS, VehicleParams
 from pathfollow.sim import kernel as K
 from pathfollow.sim import loop as L
@@ -172,6 +172,8 @@ def _loop(run: L.Run, controller: Controller[Any], observer: Any, use_true_beta:
     compute, diagnostics, has_diag = controller.compute, controller.diagnostics, len(controller.diagnostic_names) > 0
     end_code, step, command_code, plant_code = L.end_code, L.step, L.COMMAND, L.PLANT
     pending = interrupts.PENDING
+    name = getattr(controller, "name", type(controller).__name__)
+    plugin = not type(controller).__module__.startswith("pathfollow.")
     wall0 = time.perf_counter()
     while True:
         o = obs.tolist()
@@ -187,11 +189,17 @@ def _loop(run: L.Run, controller: Controller[Any], observer: Any, use_true_beta:
         t0 = perf()
         try:
             cmd = compute(m)
-        except (Exception, KeyboardInterrupt):
+        except KeyboardInterrupt:
             raise
+        except Exception as exc:
+            if not plugin:  # ours: a bug, shown with its traceback
+                raise
+            raise ControllerError.raised(name, exc) from exc  # a plugin's own error: the run's named error, one line
         except BaseException as exc:  # a plugin's SystemExit: the run's named error, never a silent exit 0
-            raise ControllerError.raised(getattr(controller, "name", type(controller).__name__), exc) from exc
+            raise ControllerError.raised(name, exc) from exc
         step_us = (perf() - t0) * 1e-3
+        if not isinstance(cmd, float):  # (numpy's float64 is a float: the fast path)
+            cmd = steer_command(cmd, name)
         if pending:  # SIGINT arrived and a C extension swallowed the KeyboardInterrupt
             interrupts.check()
         if faults:
