@@ -362,11 +362,10 @@ def sweep(axes: Mapping[str, Sequence[Any]], scenario: str | None = None, contro
     """
     import tempfile
 
-    import pandas as pd
-
     from pathfollow.experiments.sweep import BARE_AXES, execute_sweep
     from pathfollow.experiments.sweep_plan import SweepPlan, validated_points
     from pathfollow.experiments.sweep_stream import STREAM_ABOVE, execute_streamed
+    from pathfollow.experiments.sweep_tables import wide_table
 
     _out_dir(out)
     if not isinstance(axes, Mapping) or not axes:
@@ -387,26 +386,7 @@ def sweep(axes: Mapping[str, Sequence[Any]], scenario: str | None = None, contro
                 rows = execute_streamed(folder, plan, workers=n_workers).rows
             else:
                 rows = execute_sweep(folder, [p.case for p in points], values=[p.values for p in points], validated=True, workers=n_workers).rows
-    tidy = pd.DataFrame(rows)  # in the plan's order, each case's rows together
-    wide = tidy.pivot_table(index=["case", "key"], columns="metric", values="value", aggfunc="first", sort=False).reset_index()
-    for name in dict.fromkeys(tidy["metric"]):  # a metric None for every case (verdict_reason when all pass) stays a column
-        if name not in wide.columns:
-            wide[name] = None
-    wide.columns.name = None
-    for name in axes:
-        wide.insert(2, name, [_axis_value(label, name) for label in wide["case"]])
-    return wide
-
-
-def _axis_value(label: str, dotted: str) -> Any:
-    for part in label.split(","):
-        name, _, value = part.partition("=")
-        if name == dotted:
-            try:
-                return float(value)
-            except ValueError:
-                return value
-    return None
+    return wide_table(rows, list(axes))
 
 
 def _workers(workers: Any) -> int:

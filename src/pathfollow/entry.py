@@ -10,7 +10,6 @@ exit 143, with the cleanup of Ctrl-C.
 from __future__ import annotations
 
 import os
-import signal
 
 INTERRUPTED = b"pathfollow: interrupted\n"
 TERMINATED = b"pathfollow: terminated\n"
@@ -18,9 +17,9 @@ TERMINATED = b"pathfollow: terminated\n"
 
 def main() -> int:
     try:
-        from pathfollow.interrupts import install_sigterm
+        from pathfollow import interrupts
 
-        install_sigterm()
+        interrupts.install_sigterm()
         from pathfollow.cli import main as cli_main
 
         code = cli_main()
@@ -28,8 +27,5 @@ def main() -> int:
         terminated = type(exc).__name__ == "Terminated"  # (Terminated itself may not be imported yet)
         os.write(2, TERMINATED if terminated else INTERRUPTED)  # straight to fd 2: sys.stderr may be half set up, or closed
         return 143 if terminated else 130
-    # the command is done and its files are written: a Ctrl-C or SIGTERM now, while the interpreter shuts
-    # down (worker pools joined, atexit handlers), would only turn a finished command into exit -2 or -15
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, signal.SIG_IGN)
+    interrupts.finished()
     return code

@@ -81,3 +81,10 @@ def guard():
     finally:
         signal.signal(signal.SIGINT, signal.default_int_handler)
         PENDING.clear()
+
+
+def finished() -> None:
+    """The command is done and its files are written: a Ctrl-C or SIGTERM now, while the interpreter shuts
+    down (worker pools joined, atexit handlers), would only turn a finished command into exit -2 or -15."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_IGN)

@@ -26,7 +26,7 @@ def add_commands(sub) -> None:
     from pathfollow.experiments.tuning import DEFAULT_BATCH
 
     def cmd_tune(args: argparse.Namespace) -> int:
-        from pathfollow.experiments.tuning import check_tune_args, pool_evaluator
+        from pathfollow.experiments.tuning import check_tune_args, pool_evaluator, search_space
         from pathfollow.experiments.tuning_storage import claim_tuning, default_storage, default_study_name
 
         train, test = scenario_list("--train", args.train), scenario_list("--test", args.test)
@@ -38,7 +38,8 @@ def add_commands(sub) -> None:
         storage = args.storage or default_storage(args.out)
         study_name = args.study_name or default_study_name(args.controller)
         # one tuning per folder and study: another plan, or a tuning running there now, is exit 2 before any work
-        with claim_tuning(args.out, storage, study_name, args.controller, train, args.reading, args.seed, args.batch_size, args.budget):
+        with claim_tuning(args.out, storage, study_name, args.controller, train, args.reading, args.seed, args.batch_size, args.budget,
+                          search_space(args.controller)):
             if args.scheduler is not None or args.dask_local is not None:
                 from pathfollow.experiments.tuning_dask import dask_evaluator
 

@@ -195,3 +195,30 @@ def _write_rows_csv(path: Path, rows: list[dict[str, Any]]) -> None:
             text = cells("", value)[1:]  # ",value" as the module writes a second field
         lines.append(f"{prefix}{name}{text}\n")
     write_text(path, "".join(lines), durable=False)
+
+
+def wide_table(rows: list[dict[str, Any]], axes: Sequence[str]):
+    """``results.csv``'s long rows (in the plan's order, each case's rows together) as one row per case:
+    case, key, the axis values (read back from each case's label), then a column per metric (``pf.sweep``'s table)."""
+    import pandas as pd
+
+    tidy = pd.DataFrame(rows)
+    wide = tidy.pivot_table(index=["case", "key"], columns="metric", values="value", aggfunc="first", sort=False).reset_index()
+    for name in dict.fromkeys(tidy["metric"]):  # a metric None for every case (verdict_reason when all pass) stays a column
+        if name not in wide.columns:
+            wide[name] = None
+    wide.columns.name = None
+    for name in axes:
+        wide.insert(2, name, [_axis_value(label, name) for label in wide["case"]])
+    return wide
+
+
+def _axis_value(label: str, dotted: str) -> Any:
+    for part in label.split(","):
+        name, _, value = part.partition("=")
+        if name == dotted:
+            try:
+                return float(value)
+            except ValueError:
+                return value
+    return None

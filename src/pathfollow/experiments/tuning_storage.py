@@ -58,17 +58,17 @@ def sqlite_file(storage: str) -> Path | None:
 
 @contextlib.contextmanager
 def claim_tuning(out_dir, storage: str, study_name: str, controller: str, train: Sequence[str], reading: str, seed: int,
-                 batch_size: int, budget: int) -> Iterator[None]:
-    """Hold ``out_dir`` (and an SQLite storage's ``DB.lock``) for this tuning while the block runs (see the module docstring).
+                 batch_size: int, budget: int, space: Sequence[Any]) -> Iterator[None]:
+    """Hold ``out_dir`` (and an SQLite storage's ``DB.lock``) for this tuning while the block runs (see the module docstring);
+    ``space``: the controller's search space (:func:`pathfollow.experiments.tuning.search_space`), part of the study's identity.
 
     A database outside the folder is locked first, so a refused second tuning leaves no claim on its own folder."""
     from pathfollow.experiments.folder_claim import claim_folder, hold_lock
-    from pathfollow.experiments.tuning import search_space
 
     check_storage_url(storage)
     out = Path(out_dir).resolve()
     db = sqlite_file(storage)
-    identity = json.dumps({"settings": settings(controller, train, reading, seed, batch_size, search_space(controller)),
+    identity = json.dumps({"settings": settings(controller, train, reading, seed, batch_size, space),
                            "storage": str(db) if db is not None else storage, "study_name": study_name}, sort_keys=True)
     folder = claim_folder(out, "tune", [identity], n_cases=budget, unit="trials")
     with contextlib.ExitStack() as held:
