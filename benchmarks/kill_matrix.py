@@ -9,7 +9,8 @@ Per cell it prints: how many of the resumed tables equal the reference, the exit
 interrupted commands gave (130 SIGINT, 143 SIGTERM, -9 kill; 0 when the command had already
 finished), the slowest stop (signal to exit, over the commands the signal found running) and what was left in the folder. The moments are drawn
 uniformly over the first 90 % of the reference's own (warm) duration with a fixed seed; "landed"
-counts the signals that found the command still running (the others came after it had finished). ``run`` is not resumable: its promise
+counts the signals that found the command still running (the others came after it had finished);
+an exit 0 more than 1 s after the signal counts as a swallowed signal, a failure. ``run`` is not resumable: its promise
 is that ``--out`` holds the old complete pair or nothing, and that the re-run leaves no staging folder.
 """
 
@@ -40,6 +41,7 @@ COMMANDS: dict[str, list[str]] = {
     "dask-local": ["sweep", "--scenario", "dlc-120", "--controller", "stanley", "--param", MASSES, "--dask-local", "2"],
 }
 SIGNALS = {"kill -9": signal.SIGKILL, "SIGINT": signal.SIGINT, "SIGTERM": signal.SIGTERM}
+SWALLOWED_S = 1.0  # a command that had finished exits within this after a late signal (its shutdown)
 RUN_TIMING = {"wall_time_s", "real_time_factor", "step_time_median_us", "step_time_p99_us", "step_time_max_us", "step_time_total_ms", "created_unix"}
 
 
@@ -136,6 +138,8 @@ def main() -> int:
                     codes.append(code)
                     if code != 0:  # (0: it had finished before the signal)
                         stops.append(stop)
+                    elif stop > SWALLOWED_S:  # exit 0 long after the signal: it was swallowed and the command ran on
+                        left.append(f"{name} at {after:.2f} s swallowed: exit 0 {stop:.2f} s later")
                     if command == "run" and (out / "metrics.json").exists():
                         equal_pair = same(table(command, out), reference)  # nothing half-new beside the old
                         if not equal_pair:
