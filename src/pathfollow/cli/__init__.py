@@ -5,7 +5,8 @@ and sweep are generated from the case fields' declaration in :mod:`pathfollow.cl
 
 Exit status: 0 whenever a command produced its result (whatever a run's status),
 2 for bad input (one line naming the field, the value and what is allowed),
-1 only for an internal error.
+1 for a result that could not be written (disk full), a plugin controller's failure, or an internal
+error; 130 after Ctrl-C, 143 after SIGTERM (:mod:`pathfollow.interrupts`).
 
 Public: :func:`main` (the ``pathfollow`` command, also ``python -m pathfollow.cli``) and
 :func:`build_parser`; the modules are the commands' argument parsing, not an API.
