@@ -22,6 +22,7 @@ from pathfollow.experiments.case import Case, run_case
 from pathfollow.params.vehicle import C_CLASS
 from pathfollow.paths.reference_path import ReferencePath
 from pathfollow.testing.measurements import context, measurement
+from tests.helpers import assert_sta_rate_steps_as_its_python_law
 
 T = 0.01
 R = C_CLASS.max_steer_rate
@@ -156,16 +157,7 @@ def test_compiled_equals_python_with_the_plan_on():
     # command beyond R*T of the reading by design, sta_rate/lag.py)
     ctl = make_controller("sta-rate", {"rate_feasible_preview": True, "lag_compensation": False, "latency_compensation": False})
     ctl.reset(context(path, control_dt=T))
-    state = ctl._state.copy()
-    rng = np.random.default_rng(3)
-    for i in range(200):
-        m = measurement(t=T * i, vx=20.0, s=40.0 + 0.2 * i, s_front=41.0 + 0.2 * i, speed_ref=20.0, steer=float(rng.normal(0.0, 0.05)),
-                        lateral_error=float(rng.normal(0.0, 0.1)), ay=float(rng.normal(0.0, 2.0)))
-        cmd = ctl.compute(m)
-        py = sta_rate.sample_step(ctl._packed, ctl._ff_slope, ctl._ff_slope_ay, state, m.t, m.vx, m.steer, m.ay, m.yaw_rate,
-                                  m.lateral_error_rate, m.lateral_error, m.curvature, m.beta, m.s)
-        assert py[0] == cmd
-        assert abs(cmd - m.steer) <= R * T * (1 + 1e-9) and abs(cmd) <= A
+    assert_sta_rate_steps_as_its_python_law(ctl, 20.0, seed=3)
 
 
 def test_closed_loop_keeps_eq14_with_the_plan():
