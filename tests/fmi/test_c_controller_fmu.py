@@ -211,11 +211,20 @@ def test_export_errors_exit_2(tmp_path, capsys, monkeypatch):
     assert main(["fmu", "export", "--controller", "lqr", "--observer", "sto", "--out", str(tmp_path / "b.fmu")]) == 2
     assert main(["fmu", "export", "--controller", "pure-pursuit", "--observer", "sto", "--out", str(tmp_path / "c.fmu")]) == 2
     monkeypatch.setenv("CC", "no-such-cc")
-    assert main(["fmu", "export", "--controller", "sta", "--out", str(tmp_path / "d.fmu")]) == 2
+    assert main(["fmu", "export", "--controller", "sta", "--runtime", "c", "--out", str(tmp_path / "d.fmu")]) == 2
     err = capsys.readouterr().err
     assert "'mpc' has no C port" in err and "'lqr' does not use the sideslip" in err and "--runtime python" in err
     assert "C compiler='no-such-cc'" in err and "not found" in err
     assert not list(tmp_path.iterdir())
+
+
+def test_auto_falls_back_to_the_python_hosted_fmu_without_a_compiler(tmp_path, capsys, monkeypatch):
+    pytest.importorskip("pythonfmu")
+    monkeypatch.setenv("CC", "no-such-cc")
+    assert main(["fmu", "export", "--controller", "sta", "--out", str(tmp_path / "auto.fmu")]) == 0
+    assert "run it where `import pathfollow` works" in capsys.readouterr().out
+    with zipfile.ZipFile(tmp_path / "auto.fmu") as z:
+        assert "resources/pathfollow_fmu.json" in z.namelist() and not any(n.startswith("sources/") for n in z.namelist())
 
 
 # ------------------------------------------------------------------------------------ C master

@@ -29,7 +29,8 @@ def add_commands(sub) -> None:
     q.add_argument("--reading", default="eq14", help="reading of the paper's set-up for the nominal car (eq14, no-rate-limit, matched-tyres)")
     q.add_argument("--runtime", choices=("auto", "c", "python"), default="auto",
                    help="c: standalone FMU, C compiled here with the system compiler, no Python at run time (stanley, smc, sta, sta-literal, lqr, sta-rate); "
-                        "python: pythonfmu, needs pathfollow in the host Python (every controller: pure pursuit, the MPCs, plugins); auto (default): c where the law has a C port")
+                        "python: pythonfmu, needs pathfollow in the host Python (every controller: pure pursuit, the MPCs, plugins); auto (default): c where the law has a C port "
+                         "and a C compiler is found, else python")
     q.add_argument("--observer", choices=("none", "sto"), default="none",
                    help="with --runtime c, for laws that use beta: build the sto sideslip observer into the FMU (the beta input is then unused)")
     q.set_defaults(func=cmd_fmu_export, out_kind="file", out_suffixes=(".fmu",))
@@ -45,9 +46,11 @@ def cmd_fmu_export(args: argparse.Namespace) -> int:
         args.scenario = "iso3888-1"
     case = case_from_args(args)
     case = dataclasses.replace(case, sim=case.sim.replace(control_dt=dt, plant_dt=_plant_dt(dt)))
-    from pathfollow.fmi.c_fmu import c_controllers, export_c_controller_fmu
+    from pathfollow.fmi.c_fmu import c_available, c_controllers, export_c_controller_fmu
 
-    runtime = args.runtime if args.runtime != "auto" else ("c" if case.controller in c_controllers() else "python")
+    runtime = args.runtime
+    if runtime == "auto":  # c where the law has a C port and this machine can build it (a compiler, linux64)
+        runtime = "c" if case.controller in c_controllers() and c_available() else "python"
     if args.observer != "none" and runtime != "c":
         from pathfollow.errors import ValidationError
 

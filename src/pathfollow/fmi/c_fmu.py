@@ -60,6 +60,17 @@ def find_compiler() -> str:
                           "(or set CC), or export the Python-hosted FMU with --runtime python")
 
 
+def c_available() -> bool:
+    """A standalone FMU can be built here: a linux64 machine with a C compiler (``--runtime auto`` falls back to python otherwise)."""
+    import platform
+
+    try:
+        find_compiler()
+    except ValidationError:
+        return False
+    return sys.platform.startswith("linux") and platform.machine() in ("x86_64", "AMD64")
+
+
 def _check_platform() -> None:
     import platform
 
