@@ -36,7 +36,7 @@ def test_conformance(name, check):
 
 
 def test_all_models_registered_and_complete():
-    assert set(NAMES) == {"linear-single-track", "nonlinear-single-track", "dual-track"}
+    assert set(NAMES) == {"linear-single-track", "nonlinear-single-track", "dual-track", "kinematic-single-track"}
     for name in NAMES:
         assert get_model(name).name == name
         check_model(name)

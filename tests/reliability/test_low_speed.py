@@ -37,8 +37,10 @@ CONTROLLERS = controller_names()
 MODELS = model_names()
 # known failures of the standing start, exactly (a pair that starts to pass fails the strict xfail):
 # eq. 14's rate limit destabilises the paper's STA gains at any speed (docs/paper-notes.md 5.5); the
-# literal STA survives on the nonlinear single-track and SMC on every plant
-STANDING_START_KNOWN_BAD = {("sta", m) for m in MODELS} | {("sta-literal", "linear-single-track"), ("sta-literal", "dual-track")}
+# literal STA survives on the nonlinear single-track and SMC on every plant; the kinematic plant, with no
+# lateral dynamics for the rate limit to destabilise, takes the paper's STA from standstill too
+STANDING_START_KNOWN_BAD = ({("sta", m) for m in MODELS if m != "kinematic-single-track"}
+                            | {("sta-literal", "linear-single-track"), ("sta-literal", "dual-track")})
 
 
 def stop_go_path() -> ReferencePath:

@@ -140,7 +140,10 @@ def test_exact_actuator_matches_rk4_on_every_native_model_when_the_actuator_rest
         model = get_model(name)
         p = PlantSetup(model=name).pack()
         x0 = model.initial_state(0.0, 0.0, 0.0, SPEED, p)
-        x0[4] = 0.3  # vy: a transient, so the state moves
+        if model.tags.kinematic:  # no lateral state: a speed transient instead
+            x0[model.state_index("vx")] = 0.5 * SPEED
+        else:
+            x0[4] = 0.3  # vy: a transient, so the state moves
         results = []
         for integrator in ("rk4", "rk4-exact-actuator"):
             x = x0.copy()

@@ -127,7 +127,7 @@ FIELDS: tuple[CaseField, ...] = (
     F("controller", "--controller", "controller", "controller name (see `pathfollow controllers`); required unless --spec", kind=CONTROLLER,
       per_controller=True, with_spec=("api",)),
     F("gains", "--gain", "gains", "change a controller parameter (repeatable)", kind=TEXTS, per_controller=True, cli={"metavar": "NAME=VALUE"}),
-    F("plant", "--plant", "plant", f"plant: {DEFAULT_PLANT} (default), nonlinear-single-track, linear-single-track, commonroad-mb[-vehicle1|2|3], "
+    F("plant", "--plant", "plant", f"plant: {DEFAULT_PLANT} (default), nonlinear-single-track, linear-single-track, kinematic-single-track, commonroad-mb[-vehicle1|2|3], "
       "fmu:FILE.fmu (see `pathfollow plants`)", default=DEFAULT_PLANT, nullable=False),
     F("vehicle", "--vehicle", "vehicle", "change a true (plant) vehicle parameter, SI units, e.g. mass=1470, max_steer_rate=17.45 (repeatable; "
       "names as in the spec's [vehicle])", kind=NUMBERS, cli={"metavar": "NAME=VALUE"}),

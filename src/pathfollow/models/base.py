@@ -44,10 +44,13 @@ class ModelTags:
 
     ``speed_equilibrium_exact``: rolling straight at the target speed gives vx' == 0 exactly
     (False where wheel spin-up and drag make a short longitudinal transient).
+    ``kinematic``: no lateral dynamics (a kinematic model): yaw rate and sideslip follow from the
+    steer angle, outputs and not states, and no force acts (no external-load slots in ``param_index``).
     ``known_failures``: check name -> reason; such a check must fail (strict).
     """
 
     speed_equilibrium_exact: bool = True
+    kinematic: bool = False
     known_failures: Any = dataclasses.field(default_factory=dict)
 
 

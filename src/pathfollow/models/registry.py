@@ -24,6 +24,7 @@ MODELS: Registry[VehicleModel] = Registry("plant", {
     "linear-single-track": "pathfollow.models.linear_single_track:MODEL",
     "nonlinear-single-track": "pathfollow.models.nonlinear_single_track:MODEL",
     "dual-track": "pathfollow.models.dual_track:MODEL",
+    "kinematic-single-track": "pathfollow.models.kinematic_single_track:MODEL",
 }, kind="model")
 
 EXTERNAL_MODELS: Registry[Any] = Registry("plant", {

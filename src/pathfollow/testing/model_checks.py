@@ -14,7 +14,7 @@ import math
 
 import numpy as np
 
-from pathfollow.models.base import INPUT_NAMES, OUTPUT_NAMES, STATE_X, STATE_Y, STATE_YAW, VehicleModel
+from pathfollow.models.base import INPUT_NAMES, OUT_YAW_RATE, OUTPUT_NAMES, STATE_X, STATE_Y, STATE_YAW, VehicleModel
 from pathfollow.params.tyres import TIRE_A, TIRE_B
 from pathfollow.params.vehicle import C_CLASS
 from pathfollow.testing.runner import Check, probe_import
@@ -36,7 +36,8 @@ def state_grid(model: VehicleModel, p: np.ndarray):
             x[names.index("beta")] = lat
         if "vy" in names:
             x[names.index("vy")] = lat * max(vx, 1.0)
-        x[names.index("yaw_rate")] = r
+        if "yaw_rate" in names:  # (a kinematic model's yaw rate is no state: the steer angle sets it)
+            x[names.index("yaw_rate")] = r
         yield x, np.array([steer, target])
 
 
@@ -55,8 +56,12 @@ def check_state_layout_declared(model: VehicleModel) -> None:
     names = model.state_names
     assert len(set(names)) == len(names), f"state names must be unique: {names}"
     assert names[:3] == ("x", "y", "yaw") and (STATE_X, STATE_Y, STATE_YAW) == (0, 1, 2), f"the pose comes first: {names[:3]}"
-    assert "yaw_rate" in names and "vx" in names, f"yaw_rate and vx must be states: {names}"
-    assert "beta" in names or "vy" in names, f"a lateral state (beta or vy) must be declared: {names}"
+    assert "vx" in names, f"vx must be a state: {names}"
+    if model.tags.kinematic:  # yaw rate and sideslip follow the steer angle: outputs, not states
+        assert not {"yaw_rate", "beta", "vy"} & set(names), f"a kinematic model declares no lateral dynamics: {names}"
+    else:
+        assert "yaw_rate" in names, f"yaw_rate must be a state: {names}"
+        assert "beta" in names or "vy" in names, f"a lateral state (beta or vy) must be declared: {names}"
     assert model.input_names == INPUT_NAMES, f"inputs {model.input_names} != {INPUT_NAMES}"
     assert model.n_states == len(names)
     p = pack(model)
@@ -83,7 +88,8 @@ def check_pack(model: VehicleModel) -> None:
         nominal = 1.0 if key.startswith("friction_scale") else 0.0
         assert a[i] == nominal, f"fault slot {key} starts at {a[i]}, not neutral {nominal}"
     assert len(set(model.param_index.values())) == len(model.param_index), "two named slots share an index"
-    assert set(EXTERNAL_SLOTS) <= set(model.param_index), f"{EXTERNAL_SLOTS} slots are needed by the crosswind fault"
+    if not model.tags.kinematic:  # (a kinematic model has no forces: the crosswind fault logs that it is ignored)
+        assert set(EXTERNAL_SLOTS) <= set(model.param_index), f"{EXTERNAL_SLOTS} slots are needed by the crosswind fault"
 
 
 def check_rhs_pure(model: VehicleModel) -> None:
@@ -156,20 +162,29 @@ def check_rolling_straight_is_an_equilibrium(model: VehicleModel) -> None:
             assert abs(d[ivx]) < 0.5, f"vx' = {d[ivx]} rolling straight at {speed} m/s"
 
 
+def _yaw_rate(model: VehicleModel, x, u, p) -> float:
+    """The yaw rate: the state, or (a kinematic model) the output at the steer angle ``u``."""
+    if "yaw_rate" in model.state_names:
+        return float(x[model.state_index("yaw_rate")])
+    return float(model.outputs(0.0, x, u, p)[OUT_YAW_RATE])
+
+
 def check_steer_left_turns_left(model: VehicleModel) -> None:
     p = pack(model)
     for speed in (5.0, 20.0):
         x0 = model.initial_state(0.0, 0.0, 0.0, speed, p)
-        x = rk4(model, x0, np.array([0.03, speed]), p, 1e-3, 500)
-        r = x[model.state_index("yaw_rate")]
+        left, right = np.array([0.03, speed]), np.array([-0.03, speed])
+        x = rk4(model, x0, left, p, 1e-3, 500)
+        r = _yaw_rate(model, x, left, p)
         assert r > 0.0 and x[STATE_YAW] > 0.0 and x[STATE_Y] > 0.0, f"steering left at {speed} m/s gives yaw rate {r}"
-        xr = rk4(model, x0, np.array([-0.03, speed]), p, 1e-3, 500)
-        assert math.isclose(xr[model.state_index("yaw_rate")], -r, rel_tol=1e-6), "left and right turns are not symmetric"
+        xr = rk4(model, x0, right, p, 1e-3, 500)
+        assert math.isclose(_yaw_rate(model, xr, right, p), -r, rel_tol=1e-6), "left and right turns are not symmetric"
 
 
 def check_reference_derivative_under_external_load(model: VehicleModel) -> None:
     """Rolling straight, a force F at the CG and a moment M: v_y' = F/m (beta' = F/(m vx)), r' = M/Iz."""
     force, moment, speed = 900.0, -1500.0, 20.0
+    assert set(EXTERNAL_SLOTS) <= set(model.param_index), f"the model takes no external load (no {EXTERNAL_SLOTS} slots)"
     p = pack(model)
     p[model.param_index["external_lateral_force"]] = force
     p[model.param_index["external_yaw_moment"]] = moment
