@@ -10,7 +10,8 @@ interrupted commands gave (130 SIGINT, 143 SIGTERM, -9 kill; 0 when the command 
 finished), the slowest stop (signal to exit, over the commands the signal found running) and what was left in the folder. The moments are drawn
 uniformly over the first 90 % of the reference's own (warm) duration with a fixed seed; "landed"
 counts the signals that found the command still running (the others came after it had finished);
-an exit 0 more than 1 s after the signal counts as a swallowed signal, a failure. ``run`` is not resumable: its promise
+an exit 0 more than 1 s after the signal counts as a swallowed signal, and a stop slower than 3 s as a
+slow one: both are failures. ``run`` is not resumable: its promise
 is that ``--out`` holds the old complete pair or nothing, and that the re-run leaves no staging folder.
 """
 
@@ -41,6 +42,7 @@ COMMANDS: dict[str, list[str]] = {
     "dask-local": ["sweep", "--scenario", "dlc-120", "--controller", "stanley", "--param", MASSES, "--dask-local", "2"],
 }
 SIGNALS = {"kill -9": signal.SIGKILL, "SIGINT": signal.SIGINT, "SIGTERM": signal.SIGTERM}
+SLOW_STOP_S = 3.0  # the promise: within 2 s, plus a Dask cluster's own process teardown (tests/reliability/test_interrupts.py)
 SWALLOWED_S = 1.0  # a command that had finished exits within this after a late signal (its shutdown)
 RUN_TIMING = {"wall_time_s", "real_time_factor", "step_time_median_us", "step_time_p99_us", "step_time_max_us", "step_time_total_ms", "created_unix"}
 
@@ -138,6 +140,8 @@ def main() -> int:
                     codes.append(code)
                     if code != 0:  # (0: it had finished before the signal)
                         stops.append(stop)
+                        if sig != signal.SIGKILL and stop > SLOW_STOP_S:
+                            left.append(f"{name} at {after:.2f} s took {stop:.2f} s to stop")
                     elif stop > SWALLOWED_S:  # exit 0 long after the signal: it was swallowed and the command ran on
                         left.append(f"{name} at {after:.2f} s swallowed: exit 0 {stop:.2f} s later")
                     if command == "run" and (out / "metrics.json").exists():

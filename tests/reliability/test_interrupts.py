@@ -149,3 +149,30 @@ def test_sigint_stops_a_dask_local_sweep_at_once_and_leaves_no_process(tmp_path,
     time.sleep(1.0)
     left = [c.pid for c in children if c.is_running() and c.status() != psutil.STATUS_ZOMBIE]
     assert left == [], f"processes left behind: {left}"
+
+
+def test_an_interrupt_during_the_clusters_graceful_close_kills_it_at_once(monkeypatch):
+    """Issue 29: Ctrl-C or SIGTERM after every case of a `--dask-local` sweep was done, while the cluster closed
+    gracefully, took 10.2-10.4 s to stop (Dask's own close at exit waited out its timeout); the kill matrix
+    found it. Now the interrupted close kills the cluster's processes as an interrupt mid-sweep does."""
+    pytest.importorskip("distributed")
+    from pathfollow.experiments import executor_dask
+
+    killed, closes = [], []
+
+    class Client:
+        def close(self, timeout):
+            closes.append(("client", timeout))
+
+    class Cluster:
+        pathfollow_children = {1}
+
+        def close(self, timeout):
+            closes.append(("cluster", timeout))
+            if len(closes) == 2:  # the graceful close is interrupted
+                raise KeyboardInterrupt
+
+    monkeypatch.setattr(executor_dask, "_kill_children_since", lambda before: killed.append(before))
+    with pytest.raises(KeyboardInterrupt):
+        executor_dask._stop(Client(), Cluster(), interrupted=False)
+    assert killed == [{1}] and closes[:2] == [("client", 2), ("cluster", 5)] and ("cluster", 0.5) in closes

@@ -167,9 +167,19 @@ def _stop(client, cluster, interrupted: bool) -> None:
         with contextlib.suppress(Exception):
             cluster.close(timeout=0.5)
         return
-    client.close(timeout=2)
-    if cluster is not None:
-        cluster.close(timeout=5)
+    try:
+        client.close(timeout=2)
+        if cluster is not None:
+            cluster.close(timeout=5)
+    except KeyboardInterrupt:  # during the graceful close (every case done): it waited out Dask's 10 s close at exit
+        if cluster is not None:
+            _stop(client, cluster, True)
+            import atexit
+
+            from distributed.deploy import spec
+
+            atexit.unregister(spec.close_clusters)
+        raise
 
 
 def iter_dask(cases: Sequence[Case], *, reduce: Reduce | None = None, scheduler: str | None = None,
