@@ -91,18 +91,19 @@ def _default_signals() -> None:
 
 
 def run_command(argv: list[str], out: Path, after_s: float | None = None, sig: int | None = None):
-    """(return code, seconds from the signal to the exit or the whole run's seconds, stderr)."""
+    """(return code, seconds from the signal to the exit (None: it had finished before the moment, no signal sent), stderr)."""
     proc = subprocess.Popen([*CONSOLE, *argv, "--out", str(out)], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True,
                             start_new_session=True, preexec_fn=_default_signals)
-    t0 = time.monotonic()
+    t0, sent = time.monotonic(), after_s is None
     if after_s is not None:
         try:
             proc.wait(timeout=after_s)
         except subprocess.TimeoutExpired:
-            t0 = time.monotonic()
+            t0, sent = time.monotonic(), True
             proc.send_signal(sig)
+    proc.wait(timeout=600)  # the command's own exit (a Dask cluster's processes may hold stderr a moment longer)
+    took = time.monotonic() - t0 if sent else None
     _, err = proc.communicate(timeout=600)
-    took = time.monotonic() - t0
     if sig == signal.SIGKILL:  # kill -9 spares nobody: its pool workers die with their parent, a Dask cluster's processes are reaped here
         subprocess.run(["pkill", "-9", "-s", str(proc.pid)], check=False)
     return proc.returncode, took, err
@@ -138,7 +139,9 @@ def main() -> int:
                         shutil.copytree(work / f"{command}-reference", out)
                     code, stop, err = run_command(argv, out, after, sig)
                     codes.append(code)
-                    if code != 0:  # (0: it had finished before the signal)
+                    if stop is None:  # it had finished before the moment: nothing was sent
+                        pass
+                    elif code != 0:
                         stops.append(stop)
                         if sig != signal.SIGKILL and stop > SLOW_STOP_S:
                             left.append(f"{name} at {after:.2f} s took {stop:.2f} s to stop")
@@ -156,7 +159,7 @@ def main() -> int:
                         print(f"  MISMATCH {command} {name} at {after:.2f} s: resume exit {again}: {err[-500:]}", file=sys.stderr)
                     shutil.rmtree(out, ignore_errors=True)
                 failures += args.repeats - equal + len(left)
-                landed = sum(c != 0 for c in codes)
+                landed = len(stops)
                 row = {"command": command, "signal": name, "resumed_equal": equal, "repeats": args.repeats, "landed": landed,
                        "exit_codes": sorted(set(codes)), "slowest_stop_s": round(max(stops, default=0.0), 2), "reference_s": round(duration, 1),
                        "left": left}
