@@ -78,7 +78,7 @@ def test_the_fmu_export_is_one_package_above_the_experiments():
     """fmi/ builds FMUs of a resolved case (experiments) and of our plant; nothing at or below the
     experiments imports it, so the plant side (an FMU *as* a plant) stays a model in models/fmu_plant.py."""
     assert sorted(p.name for p in (PACKAGE / "fmi").glob("*.py")) == [
-        "__init__.py", "c_fmu.py", "c_laws.py", "c_model.py", "controller_fmu.py", "controller_runtime.py", "controller_slave.py", "host_check.py",
+        "__init__.py", "c_fmu.py", "c_laws.py", "c_model.py", "c_plant_fmu.py", "controller_fmu.py", "controller_runtime.py", "controller_slave.py", "host_check.py",
         "model_description.py", "plant_fmu.py", "plant_slave.py", "pythonfmu_build.py", "si_units.py"]
     below = ("params", "paths", "models", "controllers", "observers", "scenarios", "sim", "metrics", "experiments")
     importers = [str(p.relative_to(PACKAGE)) for folder in below for p in (PACKAGE / folder).rglob("*.py")

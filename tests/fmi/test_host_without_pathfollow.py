@@ -42,7 +42,7 @@ print(json.dumps({"error": error, "logged": logged}))
 def fmus(tmp_path_factory):
     root = tmp_path_factory.mktemp("host")
     assert main(["fmu", "export", "--controller", "stanley", "--runtime", "python", "--out", str(root / "stanley.fmu")]) == 0
-    assert main(["plant-fmu", "--out", str(root / "plant.fmu")]) == 0
+    assert main(["plant-fmu", "--runtime", "python", "--out", str(root / "plant.fmu")]) == 0  # the pythonfmu one (the default is standalone C)
     return root
 
 

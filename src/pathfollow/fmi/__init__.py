@@ -9,8 +9,9 @@ Public:
   for ``stanley``, ``smc``, ``sta``, ``sta-literal``, ``lqr``, ``sta-rate``): a standalone controller FMU in C, compiled
   at export, no Python at run time (``c_laws.py``: what each C port takes from pathfollow; ``c_model.py``:
   its variables and modelDescription.xml; the C templates in ``c/``).
-- :func:`pathfollow.fmi.plant_fmu.build_dual_track_fmu` (``pathfollow plant-fmu``): our ``dual-track``
-  plant as a plant FMU.
+- :func:`pathfollow.fmi.plant_fmu.build_dual_track_fmu` (``pathfollow plant-fmu --runtime python``): our ``dual-track``
+  plant as a plant FMU (pythonfmu); :func:`pathfollow.fmi.c_plant_fmu.build_dual_track_c_fmu` (``--runtime c``, what
+  ``auto`` picks where a C compiler is found): the same plant, standalone C (``c/dual_track.c``, ``c/plant_fmu.c``).
 - :class:`pathfollow.fmi.controller_runtime.ControllerRuntime`: what a controller FMU runs in the host's Python.
 
 ``controller_slave.py`` and ``plant_slave.py`` are the FMUs' scripts and ``host_check.py`` the check

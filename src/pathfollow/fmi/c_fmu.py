@@ -60,6 +60,16 @@ def find_compiler() -> str:
                           "(or set CC), or export the Python-hosted FMU with --runtime python")
 
 
+def c_toolchain() -> bool:
+    """Whether a standalone FMU can be built here (linux64 and a C compiler found)."""
+    try:
+        _check_platform()
+        find_compiler()
+    except ValidationError:
+        return False
+    return True
+
+
 def _check_platform() -> None:
     import platform
 
@@ -129,8 +139,9 @@ def export_c_controller_fmu(case, out: Path, *, observer: bool = False) -> Path:
     return out
 
 
-def _compile(compiler: str, src: Path, binary: Path) -> None:
-    cmd = [compiler, "-shared", "-fPIC", "-O2", "-std=c99", "-ffp-contract=off", "-fvisibility=hidden", "-o", str(binary), "pathfollow_fmu.c", "-lm"]
+def _compile(compiler: str, src: Path, binary: Path, main: str = "pathfollow_fmu.c") -> None:
+    """Build ``binary`` from the one translation unit ``main`` in ``src`` (it includes the rest)."""
+    cmd = [compiler, "-shared", "-fPIC", "-O2", "-std=c99", "-ffp-contract=off", "-fvisibility=hidden", "-o", str(binary), main, "-lm"]
     try:
         done = subprocess.run(cmd, cwd=src, capture_output=True, text=True, timeout=120)
     except (OSError, subprocess.TimeoutExpired) as exc:

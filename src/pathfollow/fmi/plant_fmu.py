@@ -40,6 +40,15 @@ VARIABLES = {
 }
 
 
+def check_internal_step(internal_step) -> None:
+    """The FMU's RK4 step: a positive number of seconds in the native plant step's range (both runtimes)."""
+    if not (isinstance(internal_step, (int, float)) and math.isfinite(internal_step) and internal_step > 0):
+        raise ValidationError("internal_step", internal_step, "must be a positive number of seconds")
+    low, high = PLANT_DT_RANGE  # the native plant step's range: 1e-9 s was accepted and the FMU never got through a step
+    if not low <= internal_step <= high:
+        raise ValidationError("internal_step", internal_step, f"must lie in [{low:g}, {high:g}] s: {PLANT_DT_REASON}")
+
+
 def build_dual_track_fmu(out: str | os.PathLike, vehicle=None, tire=None, *, internal_step: float = 0.001) -> Path:
     """Build a co-simulation FMU of our ``dual-track`` plant (pythonfmu) at ``out``; returns its path.
 
@@ -51,11 +60,7 @@ def build_dual_track_fmu(out: str | os.PathLike, vehicle=None, tire=None, *, int
     from pathfollow.params.tyres import TIRE_A
     from pathfollow.params.vehicle import C_CLASS
 
-    if not (isinstance(internal_step, (int, float)) and math.isfinite(internal_step) and internal_step > 0):
-        raise ValidationError("internal_step", internal_step, "must be a positive number of seconds")
-    low, high = PLANT_DT_RANGE  # the native plant step's range: 1e-9 s was accepted and the FMU never got through a step
-    if not low <= internal_step <= high:
-        raise ValidationError("internal_step", internal_step, f"must lie in [{low:g}, {high:g}] s: {PLANT_DT_REASON}")
+    check_internal_step(internal_step)
     out = Path(out)
     if out.suffix != ".fmu":
         raise ValidationError("out", str(out), "must end in .fmu")
