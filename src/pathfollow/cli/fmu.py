@@ -46,11 +46,11 @@ def cmd_fmu_export(args: argparse.Namespace) -> int:
         args.scenario = "iso3888-1"
     case = case_from_args(args)
     case = dataclasses.replace(case, sim=case.sim.replace(control_dt=dt, plant_dt=_plant_dt(dt)))
-    from pathfollow.fmi.c_fmu import c_available, c_controllers, export_c_controller_fmu
+    from pathfollow.fmi.c_fmu import c_controllers, c_toolchain, export_c_controller_fmu
 
     runtime = args.runtime
     if runtime == "auto":  # c where the law has a C port and this machine can build it (a compiler, linux64)
-        runtime = "c" if case.controller in c_controllers() and c_available() else "python"
+        runtime = "c" if case.controller in c_controllers() and c_toolchain() else "python"
     if args.observer != "none" and runtime != "c":
         from pathfollow.errors import ValidationError
 
