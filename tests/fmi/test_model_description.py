@@ -52,10 +52,12 @@ def fmus(tmp_path_factory):
     straight = root / "straight.csv"
     straight.write_text("x,y\n" + "".join(f"{x},0\n" for x in range(101)))
     controller = root / "sta_rate.fmu"
-    assert main(["fmu", "export", "--controller", "sta-rate", "--out", str(controller), "--path", str(straight), "--speed-kmh", "36",
-                 "--control-dt", "0.02"]) == 0
+    # the Python-hosted FMUs (pythonfmu's description completed by ours); the standalone C FMUs write their own
+    # (tests/fmi/test_c_controller_fmu.py, test_c_plant_fmu.py)
+    assert main(["fmu", "export", "--controller", "sta-rate", "--runtime", "python", "--out", str(controller), "--path", str(straight),
+                 "--speed-kmh", "36", "--control-dt", "0.02"]) == 0
     plant = root / "plant.fmu"
-    assert main(["plant-fmu", "--out", str(plant)]) == 0
+    assert main(["plant-fmu", "--runtime", "python", "--out", str(plant)]) == 0
     return {"controller": controller, "plant": plant}
 
 
