@@ -14,7 +14,7 @@ declared start, initial "exact") until the first ``doStep``.
 import json
 import os
 
-from pathfollow_host_check import require
+from pathfollow_host_check import guard_wrapper_exit, require
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real
 from pythonfmu.default_experiment import DefaultExperiment
 
@@ -24,6 +24,7 @@ class PathfollowController(Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
+        guard_wrapper_exit(self.resources)  # pythonfmu 0.7 frees its interpreter guard twice at exit (host_check.py)
         require(["pathfollow.fmi.controller_runtime"], "this controller FMU")
         from pathfollow.fmi.controller_runtime import INPUTS, SPEC_FILE, ControllerRuntime
 

@@ -12,10 +12,25 @@ while the master has debug logging on (``loggingOn`` / fmpy ``debug_logging=True
 ``Fmi2Slave.log`` is not delivered either when the constructor fails), hence the line on stderr, which a
 host shows without it.
 
+:func:`guard_wrapper_exit` works around a use-after-free at process exit in pythonfmu 0.7's linux64
+wrapper (the cause of the issue-26 "one run in a few ends in a heap-corruption abort, rc 134, after correct
+results"; valgrind: an invalid read in the wrapper's ``finalizePythonInterpreter``, called from ``_dl_fini``,
+of the 128-byte block of its global ``std::shared_ptr<PyState>`` that the C++ static destructors had freed
+just before, in ``__run_exit_handlers``; glibc then aborts on a later ``free``). The wrapper's library is still
+mapped at exit although the master unloaded it, so the static destructor and the library destructor both
+release that pointer. The guard resets it first, from a Python ``atexit`` handler (the interpreter's
+finalisation runs before the C exit handlers), through the wrapper's exported ``finalizePythonInterpreter``;
+the handle it opens keeps the library mapped until then. It acts only in a Python that was started as a
+program (``sys.orig_argv`` not empty: not an interpreter the wrapper itself started and will finalise).
+
 This file imports nothing of pathfollow's, nor anything outside the standard library.
 """
 
+import atexit
+import ctypes
+import glob
 import importlib
+import os
 import platform
 import sys
 
@@ -33,3 +48,20 @@ def require(modules, what="this FMU"):
             message = MESSAGE.format(where=where, error=exc, what=what)
             print(f"[FATAL] {message}", file=sys.stderr, flush=True)
             raise ImportError(message) from exc
+
+
+def guard_wrapper_exit(resources):
+    """Reset pythonfmu's interpreter guard at Python exit (module docstring); returns how many wrapper libraries it guards."""
+    if not sys.platform.startswith("linux") or not getattr(sys, "orig_argv", None):
+        return 0
+    guarded = 0
+    for path in sorted(glob.glob(os.path.join(os.path.dirname(os.path.abspath(resources)), "binaries", "linux64", "*.so"))):
+        try:
+            release = ctypes.CDLL(path, mode=os.RTLD_NOW | os.RTLD_NOLOAD).finalizePythonInterpreter
+        except (OSError, AttributeError):  # not loaded (another copy runs us), or not pythonfmu 0.7's wrapper
+            continue
+        release.restype = None
+        release.argtypes = []
+        atexit.register(release)
+        guarded += 1
+    return guarded

@@ -22,7 +22,7 @@ import json
 import math
 import os
 
-from pathfollow_host_check import require
+from pathfollow_host_check import guard_wrapper_exit, require
 from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Real
 
 OUTPUTS = ("x", "y", "yaw", "vx", "vy", "yaw_rate", "beta", "ay", "ax")
@@ -35,6 +35,7 @@ class DualTrackPlant(Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
+        guard_wrapper_exit(self.resources)  # pythonfmu 0.7 frees its interpreter guard twice at exit (host_check.py)
         require(["numpy", "pathfollow.models.dual_track", "pathfollow.sim.integrators"], "this plant FMU")
         import numpy as np
 
