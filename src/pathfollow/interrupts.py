@@ -57,9 +57,16 @@ def check() -> None:
 
 
 def install_sigterm() -> None:
-    """SIGTERM raises :class:`Terminated` in the main thread (over the default action only)."""
-    if threading.current_thread() is threading.main_thread() and signal.getsignal(signal.SIGTERM) == signal.SIG_DFL:
+    """SIGTERM raises :class:`Terminated` in the main thread (over the default action only), and SIGINT is
+    recorded as it raises (over Python's default handler only): a KeyboardInterrupt that lands where it is
+    swallowed (an ``Exception ignored in ...`` callback, a library's broad except) is raised again by the
+    next :func:`check` (the CLI checks before its command runs, a sweep after each case, a run every sample)."""
+    if threading.current_thread() is not threading.main_thread():
+        return
+    if signal.getsignal(signal.SIGTERM) == signal.SIG_DFL:
         signal.signal(signal.SIGTERM, _on_sigterm)
+    if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+        signal.signal(signal.SIGINT, _on_sigint)
 
 
 def default_sigterm() -> None:
@@ -72,7 +79,7 @@ def default_sigterm() -> None:
 def guard():
     """Record SIGINT while the block runs (nested guards share the outer one)."""
     if threading.current_thread() is not threading.main_thread() or signal.getsignal(signal.SIGINT) is not signal.default_int_handler:
-        yield
+        yield  # (under install_sigterm's recording handler: the outer rule holds)
         return
     PENDING.clear()
     signal.signal(signal.SIGINT, _on_sigint)

@@ -53,3 +53,38 @@ def test_the_kill_matrix_resumes_every_interrupted_command_to_the_uninterrupted_
                           capture_output=True, text=True, timeout=1200)
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
     assert "15/15 interrupted commands resumed" in done.stdout, done.stdout
+
+
+def test_an_interrupt_swallowed_while_the_cli_loads_is_raised_before_the_command_runs(tmp_path, capsys):
+    """A signal whose KeyboardInterrupt lands where it is swallowed (an ``Exception ignored in ...`` callback:
+    one sweep in the kill matrix exited 0 after a SIGTERM at 0.4 s) is recorded by the handler and raised
+    again by the CLI before the command runs, and by a sweep after its next finished case."""
+    from pathfollow import interrupts
+    from pathfollow.cli import main
+
+    interrupts.PENDING.append(interrupts.Terminated)  # as _on_sigterm records it
+    assert main(["run", "--scenario", "straight", "--speed-kmh", "60", "--controller", "stanley", "--out", str(tmp_path / "run")]) == 143
+    assert capsys.readouterr().err.strip() == "pathfollow: terminated"
+    assert not (tmp_path / "run" / "metrics.json").exists() and interrupts.PENDING == []
+    assert main(["run", "--scenario", "straight", "--speed-kmh", "60", "--controller", "stanley", "--out", str(tmp_path / "run")]) == 0
+
+
+def test_a_sweep_stops_at_the_next_finished_case_after_a_swallowed_interrupt(tmp_path, capsys, monkeypatch):
+    from pathfollow import interrupts
+    from pathfollow.cli import main
+    from pathfollow.cli import sweep as cli_sweep
+
+    real = cli_sweep.SweepProgress.__call__
+
+    def swallowed_during_the_first_case(self, i, case, result):
+        if self.done == 0:
+            interrupts.PENDING.append(KeyboardInterrupt)  # arrived during the first case, its raise swallowed somewhere
+        return real(self, i, case, result)
+
+    monkeypatch.setattr(cli_sweep.SweepProgress, "__call__", swallowed_during_the_first_case)
+    out = tmp_path / "sweep"
+    code = main(["sweep", "--scenario", "straight", "--speed-kmh", "60", "--controller", "stanley", "--param", "controller.k=1,2,3,4",
+                 "--workers", "1", "--out", str(out)])
+    assert code == 130, capsys.readouterr().err
+    assert len(list((out / "cases").glob("*.json"))) == 1  # the first case is committed; none after it ran
+    assert interrupts.PENDING == []

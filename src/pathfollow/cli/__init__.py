@@ -21,7 +21,7 @@ import sys
 from pathlib import Path
 from typing import NoReturn, Sequence
 
-from pathfollow import __version__
+from pathfollow import __version__, interrupts
 from pathfollow.cli import docs, plots
 from pathfollow.cli.args import print_table
 from pathfollow.cli.case import add_case_options, case_from_args
@@ -142,6 +142,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
             for spec in args.plugin:
                 load_plugin(spec)
+        interrupts.check()  # an interrupt swallowed while the CLI loaded (recorded by pathfollow.interrupts)
         code = int(args.func(args) or 0)
         sys.stdout.flush()  # here, not at exit: a closed pipe is caught below
         return code
@@ -165,8 +166,6 @@ def main(argv: Sequence[str] | None = None) -> int:
         os.write(2, _OUT_OF_MEMORY)
         return 1
     except KeyboardInterrupt as exc:  # Ctrl-C, or SIGTERM (pathfollow.interrupts.Terminated)
-        from pathfollow import interrupts
-
         print(f"pathfollow: {interrupts.word(exc)}", file=sys.stderr)
         return interrupts.exit_code(exc)
     except ImportError as exc:
@@ -183,6 +182,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 1
     finally:
         warnings.showwarning = previous
+        interrupts.PENDING.clear()  # an interrupt handled here: a later command in this process starts afresh
 
 
 # a write the system refused: disk full, quota, file size limit, read-only or failing medium
