@@ -65,6 +65,9 @@ def test_the_guard_finds_the_loaded_wrapper_and_nothing_else(plant, tmp_path):
 
 def test_twenty_fresh_processes_of_the_python_hosted_plant_fmu_exit_0(plant):
     """Before the guard about half of these runs here ended with rc 134 after correct results."""
-    codes = [subprocess.run([sys.executable, "-c", RUN, str(plant)], capture_output=True, text=True, timeout=300, env=dict(os.environ)).returncode
-             for _ in range(20)]
+    codes: list[int] = []
+    for _ in range(10):  # two at a time (two cores): each is a fresh interpreter that loads and unloads the FMU
+        procs = [subprocess.Popen([sys.executable, "-c", RUN, str(plant)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, env=dict(os.environ))
+                 for _ in range(2)]
+        codes += [p.wait(timeout=300) for p in procs]
     assert codes == [0] * 20

@@ -44,15 +44,16 @@ def test_sigterm_mid_run_removes_the_staging_folder_and_keeps_the_old_pair(tmp_p
 
 @pytest.mark.slow
 def test_the_kill_matrix_resumes_every_interrupted_command_to_the_uninterrupted_table(tmp_path):
-    """One random moment per signal (kill -9, SIGINT, SIGTERM) and command (run, sweep, stability, tune,
-    --dask-local); `python benchmarks/kill_matrix.py` runs 20 of each."""
+    """One random SIGTERM per command (run, sweep, stability, tune, --dask-local), each resumed; `python
+    benchmarks/kill_matrix.py` runs 20 moments of each of kill -9, SIGINT and SIGTERM (SIGINT at random
+    moments is also in test_interrupts.py; kill -9 in tests/cli/test_cli_sweep.py and tests/experiments/test_tuning_resume.py)."""
     pytest.importorskip("distributed")
     pytest.importorskip("optuna")
     report = tmp_path / "matrix.json"
-    done = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "kill_matrix.py"), "--repeats", "1", "--json", str(report)],
+    done = subprocess.run([sys.executable, str(ROOT / "benchmarks" / "kill_matrix.py"), "--repeats", "1", "--signals", "SIGTERM", "--json", str(report)],
                           capture_output=True, text=True, timeout=1200)
     assert done.returncode == 0, done.stdout[-3000:] + done.stderr[-3000:]
-    assert "15/15 interrupted commands resumed" in done.stdout, done.stdout
+    assert "5/5 interrupted commands resumed" in done.stdout, done.stdout
 
 
 def test_an_interrupt_swallowed_while_the_cli_loads_is_raised_before_the_command_runs(tmp_path, capsys):
