@@ -20,16 +20,17 @@ from pathfollow.paths.reference_path import ReferencePath
 
 # median compute-time targets (issue 10: sta-rate <= 5 us, its options included; issue 24: the preview plan
 # <= 10 us median, <= 25 us p99)
-TARGETS_US = {"sta-rate": 5.0, "sta-rate+est": 5.0, "sta-rate+filter": 5.0, "sta-rate+preview": 10.0, "sta-rate+horizon": 10.0}
-TARGETS_P99_US = {"sta-rate+preview": 25.0, "sta-rate+horizon": 25.0}
+TARGETS_US = {"sta-rate": 5.0, "sta-rate+est": 5.0, "sta-rate+filter": 5.0, "sta-rate+preview": 10.0, "sta-rate+horizon": 10.0, "sta-rate+reference": 10.0}
+TARGETS_P99_US = {"sta-rate+preview": 25.0, "sta-rate+horizon": 25.0, "sta-rate+reference": 25.0}
 # non-default variants timed beside the registered defaults: label -> (controller, parameters)
 VARIANTS = {"sta-rate+est": ("sta-rate", {"understeer_estimation": True}),
             "sta-rate+filter": ("sta-rate", {"filter_time_ay": 0.02, "filter_time_error": 0.05}),
             "sta-rate+preview": ("sta-rate", {"rate_feasible_preview": True}),
-            "sta-rate+horizon": ("sta-rate", {"horizon_curvature": True})}
+            "sta-rate+horizon": ("sta-rate", {"horizon_curvature": True}),
+            "sta-rate+reference": ("sta-rate", {"feasible_reference": True})}
 # variants timed on their own path: the preview's cost grows with its horizon, which grows with the range of
 # eq. 8's steer over the path; on curves of +-1/20 m that range is the whole angle range (the horizon cap)
-WORST_CASE_PATH = {"sta-rate+preview"}
+WORST_CASE_PATH = {"sta-rate+preview", "sta-rate+reference"}  # (the reference is planned where the swerve's steps ask more than J)
 
 
 def measurements(n: int) -> list[Measurement]:

@@ -52,6 +52,7 @@ STA_RATE_VARIANTS = [
      ("delay:latency=0.02", "sensor-noise")),
     ({"latency_compensation": False, "prediction_gain_ratio": 2.0, "low_speed_horizon": False}, ("actuator-lag", "dropout")),
     ({"horizon_curvature": True}, ("delay:latency=0.02",)),
+    ({"feasible_reference": True}, ("delay:latency=0.02",)),
 ]
 
 
@@ -165,7 +166,8 @@ def test_standalone_fmu_repeats_the_native_steer_trace(fmus, name, observer):
     assert np.max(np.abs(res["steer_cmd"])) > 0.05
 
 
-@pytest.mark.parametrize("gains,faults", STA_RATE_VARIANTS, ids=["delay-lag-dropout", "filter-estimator-preview", "no-latency-lag-dropout", "horizon-curvature-delay"])
+@pytest.mark.parametrize("gains,faults", STA_RATE_VARIANTS, ids=["delay-lag-dropout", "filter-estimator-preview", "no-latency-lag-dropout", "horizon-curvature-delay",
+                                                             "feasible-reference-delay"])
 def test_sta_rate_options_repeat_the_native_commands(tmp_path, gains, faults):
     """sta-rate's estimators and options (every parameter is a constant of its FMU, baked at export)."""
     res, seen, given = recorded_native_run("sta-rate", gains, faults)

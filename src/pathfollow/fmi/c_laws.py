@@ -68,10 +68,10 @@ def _lqr_tables(controller) -> dict[str, list[float]]:
 
 def _sta_rate(controller) -> dict[str, float]:
     """The slot offsets of the packed vectors (the Python modules' constants: the C reads the same slots)."""
-    from pathfollow.controllers.sta_rate import delay, filter, gain_ratio, lag, latency, law, understeer
+    from pathfollow.controllers.sta_rate import delay, filter, gain_ratio, lag, latency, law, tables, understeer
 
     out: dict[str, float] = {"PF_SR_N_TABLE": len(controller.compiled().tables[0])}
-    for module in (law, understeer, filter, lag, latency, delay, gain_ratio):
+    for module in (law, understeer, filter, lag, latency, delay, gain_ratio, tables):
         prefix = "SR_" + module.__name__.rsplit(".", 1)[-1].upper() + "_"
         for name, value in vars(module).items():
             if name.isupper() and not name.startswith("_") and isinstance(value, (int, float)) and not isinstance(value, bool):

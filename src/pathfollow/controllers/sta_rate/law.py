@@ -51,7 +51,9 @@ filter of the measured a_y, e_dot and e against sensor noise (:mod:`pathfollow.c
 ``rate_feasible_preview``, the feed-forward from the best sup-norm rate-feasible plan of eq. 8's steer with sigma
 taken from the plan (:mod:`pathfollow.controllers.sta_rate.preview`; off: it tracked worse, paper-notes 5.10);
 ``horizon_curvature``, sigma's curvature read at the implicit step's horizon point s + V*H
-(:mod:`pathfollow.controllers.sta_rate.horizon_path`, paper-notes 5.11).
+(:mod:`pathfollow.controllers.sta_rate.horizon_path`, paper-notes 5.11); ``feasible_reference``, the law on the
+deviation from a reference planned at reset within the a_y rate Km*g*R (:mod:`pathfollow.controllers.sta_rate.reference_plan`,
+paper-notes 5.12).
 
 Code: :func:`sample_step` (estimators, filter, :func:`law_step`, compensation) on a packed parameter vector
 and a state vector, plain arithmetic. ``compute`` calls it compiled by numba (2.7 us where the
@@ -88,6 +90,8 @@ from pathfollow.controllers.sta_rate.params import SuperTwistingRateParams
 from pathfollow.controllers.sta_rate import preview as preview_plan
 from pathfollow.controllers.sta_rate.preview import ff_slope_at, plan_rate
 from pathfollow.controllers.sta_rate.horizon_path import curvature_at_horizon
+from pathfollow.controllers.sta_rate import reference_plan, tables
+from pathfollow.controllers.sta_rate.reference_plan import deviation
 
 
 def implicit_twist(sigma: float, w: float, k1: float, k2: float, horizon: float, dt: float) -> tuple[float, float]:
@@ -181,7 +185,8 @@ P_LATENCY = P_LAG + lag_slots.N_CONSTANTS  # switch, fixed delay (periods), forg
 P_LOW_SPEED = P_LATENCY + 12  # the low-speed horizon's switch
 P_PREVIEW = P_LOW_SPEED + 1  # the preview plan: switch, samples N, step r*T (sta_rate/preview.py)
 P_HORIZON_PATH = P_PREVIEW + 3  # sigma's curvature at the horizon point (sta_rate/horizon_path.py)
-N_PACKED = P_HORIZON_PATH + 1  # then the gain ratio: fixed (0: estimated), largest |a_y| used, Km, KM, excitation; the horizon's growth; R*T
+P_REFERENCE = P_HORIZON_PATH + 1  # the law on the deviation from the feasible reference (sta_rate/reference_plan.py)
+N_PACKED = P_REFERENCE + 1  # then the gain ratio: fixed (0: estimated), largest |a_y| used, Km, KM, excitation; the horizon's growth; R*T
 # state: the integral w, then the slots of the estimator, the measurement filter and the lag estimate
 # (named in their modules), then the held-sample pair
 S_W, S_EST = 0, 1
@@ -218,6 +223,8 @@ def sample_step(p, tab, tay, st, t, vx, steer, ay, yaw_rate, e_dot, e, curvature
     held = steer
     if not -amax <= held <= amax:  # NaN lands here too
         held = amax if held > amax else (-amax if held < -amax else 0.0)
+    if p[P_REFERENCE] > 0.5 and math.isfinite(s_path):
+        curvature, e, e_dot = deviation(tay, len(tab), p[P_FF], p[P_FF + 1], p[P_FF + 2] > 0.5, s_path, v, curvature, e, e_dot)
     if p[P_ESTIMATING] > 0.5:
         k_us = estimate_step(p, P_EST, st, S_EST, v, held, ay, yaw_rate)
     if p[P_FILTER] < 1.0 or p[P_FILTER + 1] < 1.0:
@@ -319,8 +326,11 @@ class SuperTwistingRateController(Controller):
         dt = float(context.control_dt)
         law = (p.lam, p.c, p.k1, p.k2, dt * p.gain_ratio_max, p.min_speed, p.model_drift, p.feedforward_gain, p.preview_time)
         limits = (float(v.max_steer_angle), float(v.max_steer_rate) * p.rate_budget, dt)
-        self._build_feedforward_table(context.path)
-        ff = (self._ff_ds, self._ff_length, 1.0 if self._ff_closed else 0.0)
+        path = context.path
+        jerk = p.reference_jerk_share * p.gain_ratio_min * g * limits[1]  # the softest car of the gain band at the full rate
+        plan = reference_plan.plan(path.curvature, np.maximum(path.speed, p.min_speed), path.ds, path.closed, jerk) if p.feasible_reference else None
+        self._ff_slope, self._ff_slope_ay = tables.path_tables(path, float(v.wheelbase), p.min_speed, plan)
+        ff = (float(path.ds), float(path.length), 1.0 if path.closed else 0.0)
         # the estimator starts at the design model (Table I): K of eq. 8 and
         # D = Iz/L*(1/(mu Cf) + 1/(mu Cr)), the r_dot coefficient of the same relation
         wheelbase = float(v.wheelbase)
@@ -337,9 +347,9 @@ class SuperTwistingRateController(Controller):
                    p.lag_min_step**2 * delay_memory, p.delay_switch_ratio, p.prediction_gain_ratio,
                    0.5 * float(v.friction) * 9.81, p.gain_ratio_min, p.gain_ratio_max, (g * p.lag_min_step) ** 2 * delay_memory, p.horizon_per_delay, float(v.max_steer_rate) * dt, 1.0 if p.low_speed_horizon else 0.0)
         k_max = self._k_design * (p.understeer_ratio_max if p.understeer_estimation else 1.0)  # the largest K the feed-forward may use
-        plan = preview_plan.preview_constants(p.rate_feasible_preview, self._ff_slope_ay, len(self._ff_slope), k_max, limits[0], limits[1] * dt)
+        preview = preview_plan.preview_constants(p.rate_feasible_preview, self._ff_slope_ay, len(self._ff_slope), k_max, limits[0], limits[1] * dt)
         packed = (*law, *coef, g, g * wheelbase, *limits, *ff, self._k_design, 1.0 if p.understeer_estimation else 0.0, *estimator, *filters, *lag,
-                  *latency, *plan, 1.0 if p.horizon_curvature else 0.0)
+                  *latency, *preview, 1.0 if p.horizon_curvature else 0.0, 1.0 if p.feasible_reference else 0.0)
         assert len(packed) == N_PACKED
         self._packed = np.array(packed, dtype=float)
         self._state = np.zeros(N_STATE)
@@ -350,30 +360,6 @@ class SuperTwistingRateController(Controller):
         self._state[S_HOLD] = -math.inf
         self._diag: tuple[float, ...] = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0, self._k_design, 1.0, 0.0)
         _compiled_sample_step()
-
-    def _build_feedforward_table(self, path) -> None:
-        """Eq. 8 split as delta_ref = L*rho + K*(V^2 rho): the slopes d(L rho)/ds and d(V^2 rho)/ds
-        at every path sample (path speed profile), two tables, so K can change online."""
-        kappa = np.asarray(path.curvature, dtype=float)
-        speed = np.maximum(np.asarray(path.speed, dtype=float), self.params.min_speed)
-        wheelbase = float(self.context.vehicle.wheelbase)
-        self._ff_slope = self._slope_table(wheelbase * kappa, path)
-        # the slope of V^2*rho, then the steer tables L*rho and V^2*rho of the preview plan, in one array
-        self._ff_slope_ay = np.ascontiguousarray(np.concatenate((self._slope_table(speed**2 * kappa, path), wheelbase * kappa, speed**2 * kappa)))
-        ds = float(path.ds)
-        closed = bool(path.closed)
-        self._ff_ds = ds
-        self._ff_closed = closed
-        self._ff_length = float(path.length)
-
-    @staticmethod
-    def _slope_table(ref: np.ndarray, path) -> np.ndarray:
-        """d(ref)/ds at every path sample (central differences, wrapped on closed paths)."""
-        ref = np.asarray(ref, dtype=float)
-        ds = float(path.ds)
-        if path.closed:
-            return np.ascontiguousarray((np.roll(ref, -1) - np.roll(ref, 1)) / (2.0 * ds))
-        return np.ascontiguousarray(np.gradient(ref, ds))
 
     def compute(self, m: Measurement) -> float:
         self.context  # raises RuntimeError before reset()

@@ -113,6 +113,13 @@ static double pf_law_step(const double *r, const int *ints, const int *bools, do
     amax = p[SR_LAW_P_LIMITS];
     held = steer;
     if (!(-amax <= held && held <= amax)) held = held > amax ? amax : (held < -amax ? -amax : 0.0);
+    if (p[SR_LAW_P_REFERENCE] > 0.5 && isfinite(s_path)) { /* reference_plan.deviation: the reading as the deviation from the feasible reference */
+        int at = SR_TABLES_AT_REFERENCE * n_table, closed = p[SR_LAW_P_FF + 2] > 0.5;
+        double ds = p[SR_LAW_P_FF], length = p[SR_LAW_P_FF + 1];
+        curvature = curvature + sr_table_at(tay, at, tay, 0, n_table, ds, length, closed, s_path, 0.0);
+        e = e - sr_table_at(tay, at + n_table, tay, 0, n_table, ds, length, closed, s_path, 0.0);
+        e_dot = e_dot - v * sr_table_at(tay, at + 2 * n_table, tay, 0, n_table, ds, length, closed, s_path, 0.0);
+    }
     if (p[SR_LAW_P_ESTIMATING] > 0.5) k_us = sr_estimate_step(p, SR_LAW_P_EST, st, SR_LAW_S_EST, v, held, ay, yaw_rate);
     if (p[SR_LAW_P_FILTER] < 1.0 || p[SR_LAW_P_FILTER + 1] < 1.0) {
         double gain = p[SR_LAW_P_MODEL + 6] * v * v / (v * v + p[SR_LAW_P_MODEL + 7]);
