@@ -176,3 +176,31 @@ def test_an_interrupt_during_the_clusters_graceful_close_kills_it_at_once(monkey
     with pytest.raises(KeyboardInterrupt):
         executor_dask._stop(Client(), Cluster(), interrupted=False)
     assert killed == [{1}] and closes[:2] == [("client", 2), ("cluster", 5)] and ("cluster", 0.5) in closes
+
+
+@pytest.mark.slow
+def test_the_killed_workers_of_an_interrupted_local_cluster_are_not_restarted():
+    """The dask-local interrupt above was flaky (2 in 16 under load, 1 in 20 idle: 10.9-11.7 s to stop, or a
+    resource_tracker warning as the last line): a nanny that saw its killed worker exit before the cluster's
+    close reached it started a new one, the 0.5 s close timed out and Dask's close at exit waited 10 s. The
+    interrupted stop now marks the nannies closing first; left alone (no close), a nanny restarts within a second."""
+    pytest.importorskip("distributed")
+    psutil = pytest.importorskip("psutil")
+    import logging
+
+    from pathfollow.experiments import executor_dask
+
+    levels = {name: logging.getLogger(name).level for name in ("distributed", "tornado", "asyncio")}
+    client, cluster = executor_dask._connect(None, 1)
+    try:
+        executor_dask._no_restarts(cluster)
+        executor_dask._kill_children_since(cluster.pathfollow_children)
+        time.sleep(2.0)
+        started = [p.pid for p in psutil.Process().children(recursive=True)
+                   if p.pid not in cluster.pathfollow_children and p.status() != psutil.STATUS_ZOMBIE
+                   and not any("resource_tracker" in part for part in p.cmdline())]
+    finally:
+        executor_dask._stop(client, cluster, True)
+        for name, level in levels.items():
+            logging.getLogger(name).setLevel(level)
+    assert started == [], f"worker processes started again after the kill: {started}"

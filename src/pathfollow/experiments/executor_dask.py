@@ -123,6 +123,7 @@ def _connect(scheduler: str | None, n_workers: int | None):
     # worker-saturation 1.0: a worker holds only the case it runs, so a dying worker takes only that
     # case's retry with it (at the default 1.1 a queued case is counted as killed too)
     before = _child_pids()
+    cluster = None
     try:
         with dask.config.set({"distributed.scheduler.allowed-failures": RETRIES_ON_DEATH, "distributed.worker.daemon": False,
                               "distributed.scheduler.worker-saturation": 1.0}):
@@ -130,6 +131,8 @@ def _connect(scheduler: str | None, n_workers: int | None):
             cluster.pathfollow_children = before  # type: ignore[attr-defined]  # what _stop_local spares
             return Client(cluster), cluster
     except KeyboardInterrupt:  # while the cluster starts: its workers die with it, and so does Dask's
+        if cluster is not None:  # (started, the client still connecting)
+            _no_restarts(cluster)
         _kill_children_since(before)  # exit-time close of a cluster that never started (an AssertionError traceback)
         import atexit
 
@@ -145,12 +148,29 @@ def _child_pids() -> set[int]:
     return {p.pid for p in psutil.Process().children(recursive=True)}
 
 
+def _silence_dask() -> None:
+    for name in ("distributed", "tornado", "asyncio"):
+        logging.getLogger(name).setLevel(logging.CRITICAL + 1)
+
+
+def _no_restarts(cluster) -> None:
+    """Tell a LocalCluster's nannies that their workers are about to die for good. A nanny whose worker
+    process exits starts a new one unless it is closing (its ``_on_worker_exit``): killed on an interrupt,
+    the workers were restarted whenever the nanny saw the exit before ``cluster.close`` reached it (1 in
+    10-20 interrupts here, more under load); the 0.5 s close then timed out on the new workers and Dask's
+    close at exit waited out its 10 s, and their semaphores were reported leaked after our last line.
+    ``close_gracefully`` is Dask's own "do not restart" mark (a plain status change, safe from this thread)."""
+    _silence_dask()  # (close_gracefully logs at INFO)
+    for nanny in list(getattr(cluster, "workers", {}).values()):
+        with contextlib.suppress(Exception):
+            nanny.close_gracefully()
+
+
 def _kill_children_since(before: set[int]) -> None:
     """Kill this process's children that were not there before (the LocalCluster's), silencing Dask first."""
     import psutil
 
-    for name in ("distributed", "tornado", "asyncio"):
-        logging.getLogger(name).setLevel(logging.CRITICAL + 1)
+    _silence_dask()
     for child in psutil.Process().children(recursive=True):
         with contextlib.suppress(psutil.Error):
             # multiprocessing's resource tracker stays: it frees the workers' semaphores once they are gone
@@ -161,6 +181,7 @@ def _kill_children_since(before: set[int]) -> None:
 def _stop(client, cluster, interrupted: bool) -> None:
     """Close the client and a LocalCluster started here: at once, killing its workers, when interrupted."""
     if interrupted and cluster is not None:
+        _no_restarts(cluster)  # before the kill: a nanny that sees its worker die must not start another
         _kill_children_since(getattr(cluster, "pathfollow_children", set()))
         with contextlib.suppress(Exception):
             client.close(timeout=0.5)
