@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import contextlib
 import signal
+import sys
 import threading
 
 PENDING: list[type[KeyboardInterrupt]] = []  # what arrived under guard() (or SIGTERM); a list so the hot loop tests it cheaply
@@ -56,6 +57,20 @@ def check() -> None:
         raise kind
 
 
+def _unraisable(unraisable) -> None:
+    """A KeyboardInterrupt raised where Python cannot propagate it (a ctypes callback, e.g. numba's object
+    cache, an importlib callback) is printed by Python as 'Exception ignored ... Traceback ...': under the
+    recording handlers it is already in PENDING and the next check() raises it, so nothing is printed;
+    anything else goes to the hook that was there."""
+    if isinstance(unraisable.exc_value, KeyboardInterrupt):
+        PENDING.append(type(unraisable.exc_value) if isinstance(unraisable.exc_value, Terminated) else KeyboardInterrupt)
+        return
+    _PREVIOUS_HOOK[0](unraisable)
+
+
+_PREVIOUS_HOOK = [sys.unraisablehook]
+
+
 def install_sigterm() -> None:
     """SIGTERM raises :class:`Terminated` in the main thread (over the default action only), and SIGINT is
     recorded as it raises (over Python's default handler only): a KeyboardInterrupt that lands where it is
@@ -67,6 +82,9 @@ def install_sigterm() -> None:
         signal.signal(signal.SIGTERM, _on_sigterm)
     if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
         signal.signal(signal.SIGINT, _on_sigint)
+    if sys.unraisablehook is not _unraisable:
+        _PREVIOUS_HOOK[0] = sys.unraisablehook
+        sys.unraisablehook = _unraisable
 
 
 def default_sigterm() -> None:

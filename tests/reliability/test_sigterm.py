@@ -89,3 +89,34 @@ def test_a_sweep_stops_at_the_next_finished_case_after_a_swallowed_interrupt(tmp
     assert code == 130, capsys.readouterr().err
     assert len(list((out / "cases").glob("*.json"))) == 1  # the first case is committed; none after it ran
     assert interrupts.PENDING == []
+
+
+def test_an_interrupt_python_cannot_propagate_is_recorded_not_printed(monkeypatch, capsys):
+    """Issue 29: SIGINT inside a ctypes callback (numba's object cache) or an importlib callback was printed by
+    Python as 'Exception ignored ... Traceback ... KeyboardInterrupt' (1 in about 56 tries at 0.9 s into a sweep):
+    under install_sigterm it is recorded for the next check() instead, and other unraisable errors still print."""
+    import sys
+
+    from pathfollow import interrupts
+
+    monkeypatch.setattr(sys, "unraisablehook", sys.__unraisablehook__)
+    monkeypatch.setattr(interrupts, "PENDING", [])
+    import signal
+
+    monkeypatch.setattr(signal, "signal", lambda *a: None)  # leave this process's handlers as they are
+    interrupts.install_sigterm()
+    assert sys.unraisablehook is interrupts._unraisable
+
+    class Boom:  # an exception in __del__ is unraisable: Python hands it to sys.unraisablehook
+        def __init__(self, exc):
+            self.exc = exc
+
+        def __del__(self):
+            raise self.exc
+
+    Boom(KeyboardInterrupt())
+    assert interrupts.PENDING == [KeyboardInterrupt] and capsys.readouterr().err == ""
+    with pytest.raises(KeyboardInterrupt):
+        interrupts.check()
+    Boom(ValueError("other"))
+    assert "ValueError" in capsys.readouterr().err
