@@ -73,16 +73,18 @@ def test_an_interrupt_swallowed_while_the_cli_loads_is_raised_before_the_command
 def test_a_sweep_stops_at_the_next_finished_case_after_a_swallowed_interrupt(tmp_path, capsys, monkeypatch):
     from pathfollow import interrupts
     from pathfollow.cli import main
-    from pathfollow.cli import sweep as cli_sweep
+    from pathfollow.experiments import sweep_run
 
-    real = cli_sweep.SweepProgress.__call__
+    real = sweep_run._commit_record
+    seen = []
 
-    def swallowed_during_the_first_case(self, i, case, result):
-        if self.done == 0:
+    def swallowed_during_the_first_case(*args):
+        if not seen:
             interrupts.PENDING.append(KeyboardInterrupt)  # arrived during the first case, its raise swallowed somewhere
-        return real(self, i, case, result)
+        seen.append(args)
+        return real(*args)
 
-    monkeypatch.setattr(cli_sweep.SweepProgress, "__call__", swallowed_during_the_first_case)
+    monkeypatch.setattr(sweep_run, "_commit_record", swallowed_during_the_first_case)
     out = tmp_path / "sweep"
     code = main(["sweep", "--scenario", "straight", "--speed-kmh", "60", "--controller", "stanley", "--param", "controller.k=1,2,3,4",
                  "--workers", "1", "--out", str(out)])

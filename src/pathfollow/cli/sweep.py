@@ -39,7 +39,6 @@ class SweepProgress:
             self._task = self._progress.add_task("sweep", total=todo, rate="")
 
     def __call__(self, i: int, case, result) -> None:
-        interrupts.check()  # a swallowed interrupt stops the sweep at the next finished case
         self.done += 1
         elapsed = time.perf_counter() - self.t0
         rate = self.done / elapsed if elapsed > 0 else 0.0

@@ -24,6 +24,7 @@ import threading
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
+from pathfollow import interrupts
 from pathfollow.errors import ValidationError
 from pathfollow.experiments.case import Case, RunOutput, config_key, run_record
 from pathfollow.experiments.executor import INFRASTRUCTURE_ERRORS, iter_cases
@@ -88,7 +89,15 @@ def _remove_stale_temporaries(done_dir: Path) -> None:
 
 def commit_outcome(done_dir: Path, case: Case, key: str, config: dict[str, Any], outcome: Any, errored: set[str]) -> dict[str, Any]:
     """The record of a finished case, committed at once: ``cases/<key>.json``, or ``<key>.error.json`` for a
-    case that raised (an earlier error record of a case that now finished is removed); ``errored`` kept in step."""
+    case that raised (an earlier error record of a case that now finished is removed); ``errored`` kept in step.
+    Then an interrupt whose KeyboardInterrupt was swallowed (:mod:`pathfollow.interrupts`) stops the sweep,
+    with this case kept: for every caller, the CLI's and the API's."""
+    record = _commit_record(done_dir, case, key, config, outcome, errored)
+    interrupts.check()
+    return record
+
+
+def _commit_record(done_dir: Path, case: Case, key: str, config: dict[str, Any], outcome: Any, errored: set[str]) -> dict[str, Any]:
     result = outcome.result
     base = {"label": case.label, "key": key, "wall_s": outcome.wall_s, "attempts": outcome.attempts, **run_record(case, config)}
     if isinstance(result, BaseException):
