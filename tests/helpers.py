@@ -61,3 +61,45 @@ def assert_sta_rate_steps_as_its_python_law(ctl, speed: float, seed: int, sample
                                   m.lateral_error_rate, m.lateral_error, m.curvature, m.beta, m.s)
         assert py[0] == cmd
         assert abs(cmd - m.steer) <= rate * dt * (1 + 1e-9) and abs(cmd) <= angle
+
+
+FMPY_CYCLES = """
+import sys
+sys.modules["pathfollow"] = None  # a host with fmpy only: importing pathfollow fails
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
+md = read_model_description(sys.argv[1])
+folder = extract(sys.argv[1])
+vr = {v.name: v.valueReference for v in md.modelVariables}
+ramp, rising = (sys.argv[2:4] + [None, None])[:2]
+for i in range(20):
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=folder, modelIdentifier=md.coSimulation.modelIdentifier, instanceName=f"c{i}")
+    fmu.instantiate()
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    fmu.exitInitializationMode()
+    for k in range(10):
+        if ramp:
+            fmu.setReal([vr[ramp]], [0.01 * k])
+        fmu.doStep(currentCommunicationPoint=0.01 * k, communicationStepSize=0.01)
+    if rising:
+        assert fmu.getReal([vr[rising]])[0] > 0.0
+    fmu.terminate()
+    fmu.freeInstance()
+    fmu.freeLibrary()
+print("20 cycles ok")
+"""
+
+
+def fmpy_load_unload_cycles(fmu, ramp: str | None = None, rising: str | None = None) -> None:
+    """20 loads, steps and unloads of ``fmu`` in one fresh Python where pathfollow is not importable (fmpy only):
+    exit 0. ``ramp``: an input set to 0.01*k at step k; ``rising``: an output that must end above 0."""
+    import os
+    import subprocess
+    import sys
+
+    args = [a for a in (ramp, rising) if a is not None]
+    done = subprocess.run([sys.executable, "-c", FMPY_CYCLES, str(fmu), *args], capture_output=True, text=True, timeout=120,
+                          env={k: v for k, v in os.environ.items() if k != "PYTHONPATH"})
+    assert done.returncode == 0, done.stderr
+    assert "20 cycles ok" in done.stdout

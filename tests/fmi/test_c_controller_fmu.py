@@ -36,6 +36,7 @@ from pathfollow.experiments.case import Case, resolve  # noqa: E402
 from pathfollow.experiments.readings import apply_reading  # noqa: E402
 from pathfollow.observers.registry import make_observer  # noqa: E402
 from pathfollow.sim.simulator import simulate  # noqa: E402
+from tests.helpers import fmpy_load_unload_cycles  # noqa: E402
 
 pytestmark = pytest.mark.skipif(shutil.which("gcc") is None and shutil.which("cc") is None, reason="no C compiler")
 INPUTS = Measurement._fields[1:]
@@ -320,36 +321,9 @@ def test_twenty_load_unload_cycles_exit_0(fmus, master, tmp_path, name, observer
     assert "20 cycles ok" in done.stdout
 
 
-FMPY_CYCLES = """
-import sys
-sys.modules["pathfollow"] = None  # a host with fmpy only: importing pathfollow fails
-from fmpy import extract, read_model_description
-from fmpy.fmi2 import FMU2Slave
-md = read_model_description(sys.argv[1])
-folder = extract(sys.argv[1])
-for i in range(20):
-    fmu = FMU2Slave(guid=md.guid, unzipDirectory=folder, modelIdentifier=md.coSimulation.modelIdentifier, instanceName=f"c{i}")
-    fmu.instantiate()
-    fmu.setupExperiment(startTime=0.0)
-    fmu.enterInitializationMode()
-    fmu.exitInitializationMode()
-    for k in range(10):
-        fmu.doStep(currentCommunicationPoint=0.01 * k, communicationStepSize=0.01)
-    fmu.terminate()
-    fmu.freeInstance()
-    fmu.freeLibrary()
-print("20 cycles ok")
-"""
-
-
 def test_twenty_fmpy_load_unload_cycles_exit_0_without_pathfollow(fmus):
     """The issue's host: fmpy alone (pathfollow not importable), 20 loads and unloads in one process, exit 0."""
-    import sys
-
-    done = subprocess.run([sys.executable, "-c", FMPY_CYCLES, str(fmus["sta-rate", True])], capture_output=True, text=True, timeout=120,
-                          env={k: v for k, v in os.environ.items() if k != "PYTHONPATH"})
-    assert done.returncode == 0, done.stderr
-    assert "20 cycles ok" in done.stdout
+    fmpy_load_unload_cycles(fmus["sta-rate", True])
 
 
 @pytest.mark.parametrize("name,observer", [("lqr", False), ("sta", True), ("sta-rate", False)])

@@ -22,7 +22,6 @@ import math
 import os
 import shutil
 import subprocess
-import sys
 import zipfile
 from pathlib import Path
 
@@ -37,6 +36,7 @@ from fmpy.validation import validate_fmu  # noqa: E402
 from pathfollow.cli import main  # noqa: E402
 from pathfollow.controllers.base import ControlContext, Measurement  # noqa: E402
 from pathfollow.models import dual_track  # noqa: E402
+from tests.helpers import fmpy_load_unload_cycles  # noqa: E402
 
 pytestmark = pytest.mark.skipif(shutil.which("gcc") is None and shutil.which("cc") is None, reason="no C compiler")
 HERE = Path(__file__).parent
@@ -351,33 +351,5 @@ def test_twenty_c_master_load_unload_cycles_of_the_plant_exit_0(plant, master, c
     assert "20 cycles ok" in done.stdout
 
 
-FMPY_CYCLES = """
-import sys
-sys.modules["pathfollow"] = None  # a host with fmpy only: importing pathfollow fails
-from fmpy import extract, read_model_description
-from fmpy.fmi2 import FMU2Slave
-md = read_model_description(sys.argv[1])
-folder = extract(sys.argv[1])
-vr = {v.name: v.valueReference for v in md.modelVariables}
-for i in range(20):
-    fmu = FMU2Slave(guid=md.guid, unzipDirectory=folder, modelIdentifier=md.coSimulation.modelIdentifier, instanceName=f"p{i}")
-    fmu.instantiate()
-    fmu.setupExperiment(startTime=0.0)
-    fmu.enterInitializationMode()
-    fmu.exitInitializationMode()
-    for k in range(10):
-        fmu.setReal([vr["steer"]], [0.01 * k])
-        fmu.doStep(currentCommunicationPoint=0.01 * k, communicationStepSize=0.01)
-    assert fmu.getReal([vr["yaw_rate"]])[0] > 0.0
-    fmu.terminate()
-    fmu.freeInstance()
-    fmu.freeLibrary()
-print("20 cycles ok")
-"""
-
-
 def test_twenty_fmpy_load_unload_cycles_of_the_plant_exit_0_without_pathfollow(plant):
-    done = subprocess.run([sys.executable, "-c", FMPY_CYCLES, str(plant)], capture_output=True, text=True, timeout=120,
-                          env={k: v for k, v in os.environ.items() if k != "PYTHONPATH"})
-    assert done.returncode == 0, done.stderr
-    assert "20 cycles ok" in done.stdout
+    fmpy_load_unload_cycles(plant, ramp="steer", rising="yaw_rate")

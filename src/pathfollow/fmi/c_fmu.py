@@ -40,7 +40,7 @@ from pathfollow.fmi.c_laws import C_LAWS, c_literal, observer_constants
 from pathfollow.fmi.c_model import Var, model_description, variables
 
 TEMPLATES = Path(__file__).with_name("c")
-TEMPLATE_FILES = ("pathfollow_fmu.c", "law_common.h", "fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h", "LICENSE-FMI.txt")
+TEMPLATE_FILES = ("pathfollow_fmu.c", "fmi2_skeleton.h", "law_common.h", "fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h", "LICENSE-FMI.txt")
 PLATFORM = "linux64"
 
 

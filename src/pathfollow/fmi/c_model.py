@@ -116,15 +116,9 @@ def _fmt(value: Any) -> str:
 
 def model_description(name: str, guid: str, description: str, vars_: list[Var], control_dt: float, sources: list[str]) -> bytes:
     """modelDescription.xml of the FMU (bytes, UTF-8)."""
-    from pathfollow import __version__
+    from pathfollow.fmi.model_description import standalone_root
 
-    root = ElementTree.Element("fmiModelDescription", {
-        "fmiVersion": "2.0", "modelName": name, "guid": guid, "description": description, "author": "pathfollow",
-        "generationTool": f"pathfollow {__version__}", "variableNamingConvention": "flat", "numberOfEventIndicators": "0"})
-    cs = ElementTree.SubElement(root, "CoSimulation", {
-        "modelIdentifier": name, "canHandleVariableCommunicationStepSize": "true", "canBeInstantiatedOnlyOncePerProcess": "false",
-        "canNotUseMemoryManagementFunctions": "false", "canGetAndSetFMUstate": "false", "canSerializeFMUstate": "false",
-        "providesDirectionalDerivative": "false"})
+    root, cs = standalone_root(name, guid, description)
     files = ElementTree.SubElement(cs, "SourceFiles")
     for f in sources:
         ElementTree.SubElement(files, "File", {"name": f})

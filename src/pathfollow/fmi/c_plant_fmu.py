@@ -37,11 +37,11 @@ from xml.etree import ElementTree
 from pathfollow.errors import ValidationError
 from pathfollow.fmi.c_fmu import PLATFORM, TEMPLATES, _check_platform, _compile, find_compiler
 from pathfollow.fmi.c_laws import c_literal
-from pathfollow.fmi.model_description import complete
+from pathfollow.fmi.model_description import complete, standalone_root
 from pathfollow.fmi.plant_fmu import VARIABLES, check_internal_step
 
 MODEL_IDENTIFIER = "pathfollow_dual_track"
-SOURCES = ("plant_fmu.c", "dual_track.c", "fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h", "LICENSE-FMI.txt")
+SOURCES = ("plant_fmu.c", "fmi2_skeleton.h", "dual_track.c", "fmi2Functions.h", "fmi2FunctionTypes.h", "fmi2TypesPlatform.h", "LICENSE-FMI.txt")
 PARAMETERS = ("x0", "y0", "yaw0", "speed0", "internal_step")
 INPUTS = ("steer", "speed_target")
 OUTPUTS = ("x", "y", "yaw", "vx", "vy", "yaw_rate", "beta", "ay", "ax")
@@ -86,15 +86,7 @@ def header_body(p, internal_step: float) -> str:
 
 def model_description(guid: str, internal_step: float, description: str) -> bytes:
     """modelDescription.xml: plant_slave.py's variables in its order (value references 0..15), completed as the Python FMU's is."""
-    from pathfollow import __version__
-
-    root = ElementTree.Element("fmiModelDescription", {
-        "fmiVersion": "2.0", "modelName": MODEL_IDENTIFIER, "guid": guid, "description": description, "author": "pathfollow",
-        "generationTool": f"pathfollow {__version__}", "variableNamingConvention": "flat", "numberOfEventIndicators": "0"})
-    cs = ElementTree.SubElement(root, "CoSimulation", {
-        "modelIdentifier": MODEL_IDENTIFIER, "needsExecutionTool": "false", "canHandleVariableCommunicationStepSize": "true",
-        "canInterpolateInputs": "false", "canBeInstantiatedOnlyOncePerProcess": "false", "canNotUseMemoryManagementFunctions": "false",
-        "canGetAndSetFMUstate": "false", "canSerializeFMUstate": "false", "providesDirectionalDerivative": "false"})
+    root, cs = standalone_root(MODEL_IDENTIFIER, guid, description)
     ElementTree.SubElement(ElementTree.SubElement(cs, "SourceFiles"), "File", {"name": SOURCES[0]})
     categories = ElementTree.SubElement(root, "LogCategories")
     for name, text in (("logStatusError", "Log messages with fmi2Error status."), ("logAll", "Log all messages.")):

@@ -97,3 +97,19 @@ def finish_fmu(src: Path, dest: Path, units: Mapping[str, str], descriptions: Ma
             raise
     tmp.replace(dest)
     return dest
+
+
+def standalone_root(model_identifier: str, guid: str, description: str) -> tuple[ElementTree.Element, ElementTree.Element]:
+    """The fmiModelDescription and CoSimulation elements of a standalone C FMU (controller or plant): the same
+    capabilities for both (variable communication steps, many instances per process, no FMU state, no
+    directional derivatives; fmi/c/fmi2_skeleton.h answers the functions they declare false)."""
+    from pathfollow import __version__
+
+    root = ElementTree.Element("fmiModelDescription", {
+        "fmiVersion": "2.0", "modelName": model_identifier, "guid": guid, "description": description, "author": "pathfollow",
+        "generationTool": f"pathfollow {__version__}", "variableNamingConvention": "flat", "numberOfEventIndicators": "0"})
+    cs = ElementTree.SubElement(root, "CoSimulation", {
+        "modelIdentifier": model_identifier, "needsExecutionTool": "false", "canHandleVariableCommunicationStepSize": "true",
+        "canInterpolateInputs": "false", "canBeInstantiatedOnlyOncePerProcess": "false", "canNotUseMemoryManagementFunctions": "false",
+        "canGetAndSetFMUstate": "false", "canSerializeFMUstate": "false", "providesDirectionalDerivative": "false"})
+    return root, cs

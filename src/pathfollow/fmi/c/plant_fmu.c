@@ -26,7 +26,6 @@
 
 enum { VR_X0, VR_Y0, VR_YAW0, VR_SPEED0, VR_INTERNAL_STEP, VR_STEER, VR_SPEED_TARGET, VR_X, VR_Y, VR_YAW, VR_VX, VR_VY, VR_YAW_RATE,
        VR_BETA, VR_AY, VR_AX, N_REALS };
-enum { PF_INSTANTIATED, PF_INITIALIZATION, PF_STEPPING, PF_TERMINATED };
 
 static const char *const pf_real_name[N_REALS] = {"x0", "y0", "yaw0", "speed0", "internal_step", "steer", "speed_target", "x", "y", "yaw",
                                                   "vx", "vy", "yaw_rate", "beta", "ay", "ax"};
@@ -41,16 +40,7 @@ typedef struct {
     fmi2CallbackFunctions cb;
 } Instance;
 
-static void pf_log(Instance *c, fmi2Status status, const char *category, const char *fmt, ...) {
-    char message[512];
-    va_list args;
-    if (c == NULL || c->cb.logger == NULL) return;
-    if (status == fmi2OK && !c->logging) return;
-    va_start(args, fmt);
-    vsnprintf(message, sizeof message, fmt, args);
-    va_end(args);
-    c->cb.logger(c->cb.componentEnvironment, c->name, status, category, "%s", message);
-}
+#include "fmi2_skeleton.h"
 
 static void pf_start_values(Instance *c) {
     memset(c->r, 0, sizeof c->r);
@@ -62,6 +52,15 @@ static void pf_start_values(Instance *c) {
     c->r[VR_STEER] = 0.0;
     c->r[VR_SPEED_TARGET] = PF_START_SPEED_TARGET;
 }
+
+static void pf_publish(Instance *c);
+
+static void pf_exit_initialization(Instance *c) {
+    pf_initial_state(c->r[VR_X0], c->r[VR_Y0], c->r[VR_YAW0], c->r[VR_SPEED0], pf_p, c->state);
+    pf_publish(c);
+}
+
+static void pf_reset_state(Instance *c) { memset(c->state, 0, sizeof c->state); }
 
 static void pf_publish(Instance *c) {
     double u[2], out[6];
@@ -77,102 +76,6 @@ static void pf_publish(Instance *c) {
     c->r[VR_BETA] = out[3];
     c->r[VR_AY] = out[4];
     c->r[VR_AX] = out[5];
-}
-
-/* ---------------------------------------------------------------- inquiry, instances */
-
-const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
-const char *fmi2GetVersion(void) { return fmi2Version; }
-
-fmi2Status fmi2SetDebugLogging(fmi2Component comp, fmi2Boolean loggingOn, size_t n, const fmi2String categories[]) {
-    Instance *c = (Instance *)comp;
-    (void)n;
-    (void)categories;
-    if (c == NULL) return fmi2Error;
-    c->logging = loggingOn ? 1 : 0;
-    return fmi2OK;
-}
-
-fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type type, fmi2String guid, fmi2String resources,
-                              const fmi2CallbackFunctions *functions, fmi2Boolean visible, fmi2Boolean loggingOn) {
-    Instance *c;
-    (void)resources;
-    (void)visible;
-    if (functions == NULL || functions->allocateMemory == NULL || functions->freeMemory == NULL) return NULL;
-    if (type != fmi2CoSimulation) {
-        if (functions->logger) functions->logger(functions->componentEnvironment, instanceName, fmi2Error, "logStatusError",
-                                                 "%s is a co-simulation FMU only (fmi2Type %d asked)", PF_MODEL_IDENTIFIER, (int)type);
-        return NULL;
-    }
-    if (guid == NULL || strcmp(guid, PF_GUID) != 0) {
-        if (functions->logger) functions->logger(functions->componentEnvironment, instanceName, fmi2Error, "logStatusError",
-                                                 "GUID %s does not match this binary's %s", guid ? guid : "(null)", PF_GUID);
-        return NULL;
-    }
-    c = (Instance *)functions->allocateMemory(1, sizeof(Instance));
-    if (c == NULL) return NULL;
-    memset(c, 0, sizeof *c);
-    c->cb = *functions;
-    c->logging = loggingOn ? 1 : 0;
-    snprintf(c->name, sizeof c->name, "%s", instanceName ? instanceName : PF_MODEL_IDENTIFIER);
-    pf_start_values(c);
-    c->mode = PF_INSTANTIATED;
-    pf_log(c, fmi2OK, "logAll", "instantiated %s", PF_MODEL_IDENTIFIER);
-    return (fmi2Component)c;
-}
-
-void fmi2FreeInstance(fmi2Component comp) {
-    Instance *c = (Instance *)comp;
-    fmi2CallbackFreeMemory release;
-    if (c == NULL) return;
-    release = c->cb.freeMemory;
-    memset(c, 0, sizeof *c);
-    release(c);
-}
-
-fmi2Status fmi2SetupExperiment(fmi2Component comp, fmi2Boolean toleranceDefined, fmi2Real tolerance, fmi2Real startTime,
-                               fmi2Boolean stopTimeDefined, fmi2Real stopTime) {
-    Instance *c = (Instance *)comp;
-    (void)toleranceDefined;
-    (void)tolerance;
-    (void)stopTimeDefined;
-    (void)stopTime;
-    if (c == NULL) return fmi2Error;
-    c->time = startTime;
-    return fmi2OK;
-}
-
-fmi2Status fmi2EnterInitializationMode(fmi2Component comp) {
-    Instance *c = (Instance *)comp;
-    if (c == NULL) return fmi2Error;
-    c->mode = PF_INITIALIZATION;
-    return fmi2OK;
-}
-
-fmi2Status fmi2ExitInitializationMode(fmi2Component comp) {
-    Instance *c = (Instance *)comp;
-    if (c == NULL) return fmi2Error;
-    pf_initial_state(c->r[VR_X0], c->r[VR_Y0], c->r[VR_YAW0], c->r[VR_SPEED0], pf_p, c->state);
-    pf_publish(c);
-    c->mode = PF_STEPPING;
-    return fmi2OK;
-}
-
-fmi2Status fmi2Terminate(fmi2Component comp) {
-    Instance *c = (Instance *)comp;
-    if (c == NULL) return fmi2Error;
-    c->mode = PF_TERMINATED;
-    return fmi2OK;
-}
-
-fmi2Status fmi2Reset(fmi2Component comp) {
-    Instance *c = (Instance *)comp;
-    if (c == NULL) return fmi2Error;
-    pf_start_values(c);
-    memset(c->state, 0, sizeof c->state);
-    c->time = 0.0;
-    c->mode = PF_INSTANTIATED;
-    return fmi2OK;
 }
 
 /* ---------------------------------------------------------------- get and set */
@@ -233,34 +136,6 @@ fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t
 fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, fmi2String value[]) { (void)vr; (void)value; return pf_no_such(c, nvr, "String"); }
 fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2String value[]) { (void)vr; (void)value; return pf_no_such(c, nvr, "String"); }
 
-/* ---------------------------------------------------------------- not supported (capability flags false) */
-
-static fmi2Status pf_unsupported(fmi2Component comp, const char *what) {
-    pf_log((Instance *)comp, fmi2Error, "logStatusError", "%s is not supported by this FMU", what);
-    return fmi2Error;
-}
-
-fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *s) { (void)s; return pf_unsupported(c, "fmi2GetFMUstate"); }
-fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate s) { (void)s; return pf_unsupported(c, "fmi2SetFMUstate"); }
-fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *s) { (void)s; return pf_unsupported(c, "fmi2FreeFMUstate"); }
-fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate s, size_t *n) { (void)s; (void)n; return pf_unsupported(c, "fmi2SerializedFMUstateSize"); }
-fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate s, fmi2Byte b[], size_t n) { (void)s; (void)b; (void)n; return pf_unsupported(c, "fmi2SerializeFMUstate"); }
-fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte b[], size_t n, fmi2FMUstate *s) { (void)b; (void)n; (void)s; return pf_unsupported(c, "fmi2DeSerializeFMUstate"); }
-fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference u[], size_t nu, const fmi2ValueReference z[], size_t nz,
-                                        const fmi2Real du[], fmi2Real dz[]) {
-    (void)u; (void)nu; (void)z; (void)nz; (void)du; (void)dz;
-    return pf_unsupported(c, "fmi2GetDirectionalDerivative");
-}
-fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer order[], const fmi2Real value[]) {
-    (void)vr; (void)nvr; (void)order; (void)value;
-    return pf_unsupported(c, "fmi2SetRealInputDerivatives");
-}
-fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer order[], fmi2Real value[]) {
-    (void)vr; (void)nvr; (void)order; (void)value;
-    return pf_unsupported(c, "fmi2GetRealOutputDerivatives");
-}
-fmi2Status fmi2CancelStep(fmi2Component c) { return pf_unsupported(c, "fmi2CancelStep (doStep never returns fmi2Pending)"); }
-
 /* ---------------------------------------------------------------- stepping */
 
 fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real currentCommunicationPoint, fmi2Real communicationStepSize, fmi2Boolean noSetFMUStatePriorToCurrentPoint) {
@@ -299,30 +174,3 @@ fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real currentCommunicationPoint, fm
     }
     return fmi2OK;
 }
-
-fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *value) {
-    if (c == NULL || value == NULL) return fmi2Error;
-    if (s != fmi2DoStepStatus) return pf_unsupported(c, "this status kind");
-    *value = fmi2OK;
-    return fmi2OK;
-}
-
-fmi2Status fmi2GetRealStatus(fmi2Component comp, const fmi2StatusKind s, fmi2Real *value) {
-    Instance *c = (Instance *)comp;
-    if (c == NULL || value == NULL) return fmi2Error;
-    if (s != fmi2LastSuccessfulTime) return pf_unsupported(comp, "this status kind");
-    *value = c->time;
-    return fmi2OK;
-}
-
-fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value) { (void)s; (void)value; return pf_unsupported(c, "fmi2GetIntegerStatus"); }
-
-fmi2Status fmi2GetBooleanStatus(fmi2Component comp, const fmi2StatusKind s, fmi2Boolean *value) {
-    Instance *c = (Instance *)comp;
-    if (c == NULL || value == NULL) return fmi2Error;
-    if (s != fmi2Terminated) return pf_unsupported(comp, "this status kind");
-    *value = c->mode == PF_TERMINATED ? fmi2True : fmi2False;
-    return fmi2OK;
-}
-
-fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *value) { (void)s; (void)value; return pf_unsupported(c, "fmi2GetStringStatus"); }
