@@ -38,7 +38,7 @@ from typing import Any
 
 import numpy as np
 
-from pathfollow.controllers.base import ControlContext, Controller, Measurement
+from pathfollow.controllers.base import ControlContext, Controller, ControllerTags, Measurement
 from pathfollow.controllers.mpc.lag import ActuatorLagEstimator, lag_command
 from pathfollow.controllers.mpc.latency import LatencyPredictor
 from pathfollow.controllers.mpc.ocp import IX_DELTA, NU, NX, coefficient_vector, weight_vector
@@ -74,7 +74,7 @@ class MPCBase(Controller):
     """Preview extraction, warm start, fallback and counters; subclasses solve."""
     # the prediction starts from the sideslip: the observer's, as for SMC and STA (paper-notes 9.1)
     needs_beta = True
-
+    tags = ControllerTags(slow_setup=True, reset_atol=1e-6, wall_clock_diagnostics=("solve_time_us",))  # a solver's set-up and timing
     params_type = MPCParams
     diagnostic_names = ("solve_time_us", "solver_iterations", "solver_status", "predicted_cost")
 

@@ -49,7 +49,6 @@ import time
 
 import numpy as np
 
-from pathfollow.controllers.base import ControllerTags
 from pathfollow.controllers.mpc.base import MPCBase
 from pathfollow.controllers.mpc.codegen import BufferedFunction, compiled_function
 from pathfollow.controllers.mpc.ocp import gauss_newton_qp, ocp_structure_key, rollout_function
@@ -100,7 +99,6 @@ def _csc(sp, data):
 
 class LTVMPC(MPCBase):
     name = "ltv-mpc"
-    tags = ControllerTags(slow_setup=True, reset_atol=1e-6, wall_clock_diagnostics=("solve_time_us",))
     params_type = LTVMPCParams
     description = "linear time-varying MPC about the shifted previous plan, condensed QP by OSQP, warm-started (one QP per step)"
 

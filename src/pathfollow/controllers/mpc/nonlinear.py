@@ -33,7 +33,6 @@ import time
 
 import numpy as np
 
-from pathfollow.controllers.base import ControllerTags
 from pathfollow.controllers.mpc.base import MPCBase
 from pathfollow.controllers.mpc.codegen import BufferedFunction, casadi_paths, compiled_function
 from pathfollow.controllers.mpc.ocp import NX, build_ocp, gauss_newton_qp, ocp_structure_key, rollout_function
@@ -59,7 +58,6 @@ class NonlinearMPCFastParams(MPCParams):
 
 class NonlinearMPCIpopt(MPCBase):
     name = "mpc-ipopt"
-    tags = ControllerTags(slow_setup=True, reset_atol=1e-6, wall_clock_diagnostics=("solve_time_us",))
     params_type = NonlinearMPCIpoptParams
     description = "nonlinear MPC (ref. 37 style), multiple shooting, IPOPT exact Hessian"
 
@@ -133,7 +131,6 @@ def _daqp_link() -> tuple[str, ...]:
 
 class NonlinearMPCFast(MPCBase):
     name = "mpc"
-    tags = ControllerTags(slow_setup=True, reset_atol=1e-6, wall_clock_diagnostics=("solve_time_us",))
     params_type = NonlinearMPCFastParams
     description = "nonlinear MPC (ref. 37 style), condensed Gauss-Newton SQP with DAQP, compiled to C and cached"
 
