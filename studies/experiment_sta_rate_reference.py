@@ -1,0 +1,69 @@
+"""Experiment (issue 24, not part of the package): sta-rate on the deviation from a feasible reference.
+
+What it prints, for sta-rate as it is and with ``feasible_reference`` (controllers/sta_rate/reference_plan.py;
+docs/paper-notes.md 5.12), dual-track tyre A, eq. 14, the `sto` observer, default gains otherwise:
+
+- the training courses (the tuner's: curvy and slaloms, which have the lane-change-like curvature rates curvy
+  lacks): verdict, max |e|, cones, share of the time at the rate limit;
+- with ``--cells``, the diagnostic cells named in paper-notes 5.10-5.12 (ISO 3888-1 at 80 and 100 km/h,
+  dlc-120, handling): for checking only, not for choosing;
+- the reference's own peak offset from the path on each course (what the plan gives up before any tracking
+  error), and the path's largest a_y rate V^3*|rho'| against J = Km*g*R.
+
+Findings (2026-12-24): paper-notes 5.12.
+
+Run: PYTHONPATH=src python studies/experiment_sta_rate_reference.py [--cells] [--share 1.0] (about a minute)
+"""
+
+from __future__ import annotations
+
+import argparse
+
+import numpy as np
+
+import pathfollow as pf
+from pathfollow.controllers.sta_rate import reference_plan
+from pathfollow.controllers.sta_rate.params import SuperTwistingRateParams
+from pathfollow.experiments.case import resolve
+from pathfollow.models import design_model as dm
+from pathfollow.params.vehicle import C_CLASS
+
+TRAINING = [("curvy", {}), ("slalom", {"speed_kmh": 40}), ("slalom", {"speed_kmh": 45}), ("slalom", {"speed_kmh": 50}),
+            ("slalom", {"speed_kmh": 55}), ("slalom", {"speed_kmh": 60, "cone_spacing_m": 24}),
+            ("slalom", {"speed_kmh": 80, "cone_spacing_m": 30}), ("slalom", {"speed_kmh": 100, "cone_spacing_m": 40})]
+CELLS = [("iso3888-1", {"speed_kmh": 80}), ("iso3888-1", {"speed_kmh": 100}), ("dlc-120", {}), ("handling", {})]
+
+
+def label(scenario: str, params: dict) -> str:
+    return scenario + "".join(f" {k}={v:g}" for k, v in params.items())
+
+
+def cell(result) -> str:
+    m = result.metrics
+    return f"{m['max_abs_lateral_error_m']:.3f} m, {m.get('cone_hits') or 0} cones, {100 * m['share_at_rate_limit']:.1f} % at R, {result.verdict}"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser()
+    parser.add_argument("--cells", action="store_true", help="the diagnostic cells as well (checking only)")
+    parser.add_argument("--share", type=float, default=1.0, help="reference_jerk_share (design rule: 1)")
+    args = parser.parse_args()
+    defaults = SuperTwistingRateParams()
+    jerk = args.share * defaults.gain_ratio_min * dm.steer_gain(dm.coefficients(C_CLASS)) * C_CLASS.max_steer_rate * defaults.rate_budget
+    print(f"J = {jerk:.2f} m/s^3 (share {args.share:g} x Km*g*R)")
+    for scenario, params in TRAINING + (CELLS if args.cells else []):
+        case = pf.make_case(scenario, "sta-rate", reading="eq14", scenario_params=params or None)
+        path = resolve(case).path
+        speed = np.maximum(np.asarray(path.speed), defaults.min_speed)
+        demand = float(np.max(np.abs(np.diff(speed**2 * np.asarray(path.curvature))) / path.ds * speed[:-1]))
+        _, offset, _ = reference_plan.plan(path.curvature, speed, float(path.ds), bool(path.closed), jerk)
+        base = pf.run(scenario, "sta-rate", reading="eq14", scenario_params=params or None)
+        on = pf.run(scenario, "sta-rate", reading="eq14", scenario_params=params or None,
+                    gains={"feasible_reference": True, "reference_jerk_share": args.share})
+        print(f"{label(scenario, params):32s} path asks {demand:6.1f} m/s^3, reference leaves it by {np.max(np.abs(offset)):.3f} m")
+        print(f"{'':32s} default:   {cell(base)}")
+        print(f"{'':32s} reference: {cell(on)}")
+
+
+if __name__ == "__main__":
+    main()
