@@ -49,18 +49,21 @@ def main() -> None:
     parser.add_argument("--share", type=float, default=1.0, help="reference_jerk_share (design rule: 1)")
     args = parser.parse_args()
     defaults = SuperTwistingRateParams()
-    jerk = args.share * defaults.gain_ratio_min * dm.steer_gain(dm.coefficients(C_CLASS)) * C_CLASS.max_steer_rate * defaults.rate_budget
-    print(f"J = {jerk:.2f} m/s^3 (share {args.share:g} x Km*g*R)")
+    coef = dm.coefficients(C_CLASS)
+    gain, k_us = defaults.gain_ratio_min * dm.steer_gain(coef), dm.understeer_gradient(coef)
+    rate = C_CLASS.max_steer_rate * defaults.rate_budget
+    print(f"J = {args.share:g} x R*min(Km*g, V^2/(L + K*V^2)), {args.share * gain * rate:.2f} m/s^3 above 33 km/h (the law's: reference_plan.jerk_limit)")
     for scenario, params in TRAINING + (CELLS if args.cells else []):
         case = pf.make_case(scenario, "sta-rate", reading="eq14", scenario_params=params or None)
         path = resolve(case).path
         speed = np.maximum(np.asarray(path.speed), defaults.min_speed)
         demand = float(np.max(np.abs(np.diff(speed**2 * np.asarray(path.curvature))) / path.ds * speed[:-1]))
+        jerk = reference_plan.jerk_limit(speed, gain, C_CLASS.wheelbase, k_us, rate, args.share)
         _, offset, _ = reference_plan.plan(path.curvature, speed, float(path.ds), bool(path.closed), jerk)
         base = pf.run(scenario, "sta-rate", reading="eq14", scenario_params=params or None)
         on = pf.run(scenario, "sta-rate", reading="eq14", scenario_params=params or None,
                     gains={"feasible_reference": True, "reference_jerk_share": args.share})
-        print(f"{label(scenario, params):32s} path asks {demand:6.1f} m/s^3, reference leaves it by {np.max(np.abs(offset)):.3f} m")
+        print(f"{label(scenario, params):32s} path asks {demand:6.1f} m/s^3 (J {float(np.min(jerk)):.2f}), reference leaves it by {np.max(np.abs(offset)):.3f} m")
         print(f"{'':32s} default:   {cell(base)}")
         print(f"{'':32s} reference: {cell(on)}")
 

@@ -141,7 +141,9 @@ def test_a_feasible_path_plans_nothing_and_the_law_is_unchanged():
 def test_the_law_with_it_is_the_law_fed_the_deviation():
     path = _path()
     ctl = _controller({"feasible_reference": True}, path)
-    dk, er, eq = _plan(path)
+    coef = dm.coefficients(C_CLASS)
+    jerk = rp.jerk_limit(path.speed, dm.steer_gain(coef), C_CLASS.wheelbase, dm.understeer_gradient(coef), R)  # the law's J(V)
+    dk, er, eq = rp.plan(path.curvature, path.speed, float(path.ds), False, jerk)
     off = ctl._packed.copy()
     off[sta_rate.P_REFERENCE] = 0.0
     for i, s0 in enumerate((45.0, 49.0, 52.0, 60.0, 76.0, 96.0, 110.0)):
@@ -181,3 +183,38 @@ def test_closed_loop_keeps_eq14_and_leaves_the_rate_limit_on_iso3888_at_100():
     assert np.max(np.abs(cmd - steer)) <= R * T * (1 + 1e-9) + 1e-12
     assert on.metrics["completed"] and on.metrics["share_at_rate_limit"] < 0.05 < 0.3 < off.metrics["share_at_rate_limit"]
     assert on.metrics["max_abs_lateral_error_m"] < 0.5 * off.metrics["max_abs_lateral_error_m"]
+
+
+def test_the_jerk_limit_is_the_front_axle_at_speed_and_eq8_at_walking_pace():
+    coef = dm.coefficients(C_CLASS)
+    g, k_us, wb = dm.steer_gain(coef), dm.understeer_gradient(coef), C_CLASS.wheelbase
+    cross = np.sqrt(g * wb / (1.0 - g * k_us))  # 9.1 m/s: where the two limits meet
+    got = rp.jerk_limit(np.array([2.0, cross, 30.0]), g, wb, k_us, R)
+    assert got[0] == pytest.approx(R * 4.0 / (wb + k_us * 4.0), rel=1e-12)
+    assert got[1] == pytest.approx(g * R, rel=1e-9) and got[2] == pytest.approx(g * R, rel=1e-12)
+
+
+def test_eq8_steer_rate_along_the_reference_stays_within_the_rate():
+    """`pathfollow gains`: along a reference within J(V), eq. 8's steer rate is at most R at any speed; checked on
+    a lane change at 10, 30, 80 and 120 km/h whose path asks more than twice that."""
+    coef = dm.coefficients(C_CLASS)
+    g, k_us = dm.steer_gain(coef), dm.understeer_gradient(coef)
+    for speed_kmh in (10.0, 30.0, 80.0, 120.0):
+        path = ReferencePath.from_curvature(S * speed_kmh / 80.0, K * (80.0 / speed_kmh) ** 2 * min(1.0, speed_kmh / 30.0), speed_kmh / 3.6)
+        speed = np.asarray(path.speed)
+        jerk = rp.jerk_limit(speed, g, C_CLASS.wheelbase, k_us, R)
+        dk, _, _ = rp.plan(path.curvature, speed, float(path.ds), False, jerk)
+        steer = (C_CLASS.wheelbase + k_us * speed**2) * (np.asarray(path.curvature) + dk)
+        assert np.max(np.abs(np.diff(steer)) / float(path.ds) * speed[:-1]) <= R * (1 + 1e-4)
+        on_the_path = (C_CLASS.wheelbase + k_us * speed**2) * np.asarray(path.curvature)
+        assert np.max(np.abs(np.diff(on_the_path)) / float(path.ds) * speed[:-1]) > 2 * R
+
+
+def test_the_gains_report_refuses_a_reference_beyond_the_rate():
+    from pathfollow.analysis.sta_rate_gains import sta_rate_report
+
+    ok = sta_rate_report(sta_rate.SuperTwistingRateParams(feasible_reference=True))
+    too_much = sta_rate_report(sta_rate.SuperTwistingRateParams(feasible_reference=True, reference_jerk_share=1.5))
+    assert ok["reference"]["satisfied"] and ok["verdict"]
+    assert not too_much["reference"]["satisfied"] and not too_much["verdict"]
+    assert sta_rate_report(sta_rate.SuperTwistingRateParams(reference_jerk_share=1.5))["verdict"]  # off: not part of the verdict

@@ -44,6 +44,9 @@ Rate-feasible preview (``rate_feasible_preview``, paper-notes 5.10): the recedin
 whole path, exactly, when its horizon reaches the steer range over the law's rate (samples further away
 cannot touch either envelope); for any path within the angle limit that range is at most 2A, so the
 condition is 2A/(r*T) <= N_PLAN_MAX; reported with the horizon in metres per speed.
+
+Feasible reference (``feasible_reference``, paper-notes 5.12): J(V) = share*R*min(Km*g, V^2/(L + K*V^2)), so eq. 8's
+steer rate along the reference is at most share*R at every speed (:func:`reference_report`).
 """
 
 from __future__ import annotations
@@ -178,6 +181,30 @@ def preview_report(p, vehicle: VehicleParams, control_dt: float, speeds_kmh) -> 
     }
 
 
+def reference_report(p, vehicle: VehicleParams, speeds_kmh) -> dict[str, Any]:
+    """The feasible reference's limit per speed (controllers/sta_rate/reference_plan.py): J(V) = share*R*min(Km*g,
+    V^2/(L + K*V^2)), so that eq. 8's steer rate along the reference, (L + K*V^2)*J/V^2, is at most share*R; the
+    transient limit Km*g*R binds above V^2 = Km*g*L/(1 - Km*g*K) (every speed if Km*g*K >= 1)."""
+    from pathfollow.controllers.sta_rate.reference_plan import jerk_limit
+
+    coef = dm.coefficients(vehicle)
+    g, k_us, wheelbase = dm.steer_gain(coef), dm.understeer_gradient(coef), float(vehicle.wheelbase)
+    rate = vehicle.max_steer_rate * p.rate_budget
+    km_g = p.gain_ratio_min * g
+    rows = []
+    for s in speeds_kmh:
+        v2 = (s / 3.6) ** 2
+        jerk = float(jerk_limit(s / 3.6, km_g, wheelbase, k_us, rate, p.reference_jerk_share))
+        rows.append({"speed_kmh": s, "jerk_limit_mps3": jerk, "feedforward_rate_share": (wheelbase + k_us * v2) * jerk / v2 / rate,
+                     "binding": "front axle" if km_g <= v2 / (wheelbase + k_us * v2) else "eq. 8 steady steer"})
+    crossover = km_g * wheelbase / (1.0 - km_g * k_us) if km_g * k_us < 1.0 else 0.0
+    return {
+        "statement": "J(V) = share*R*min(Km*g, V^2/(L + K*V^2)): eq. 8's steer rate along the reference is at most share*R; within R when share <= 1",
+        "enabled": bool(p.feasible_reference), "front_axle_limit_from_kmh": 3.6 * crossover**0.5, "rows": rows,
+        "satisfied": bool(p.reference_jerk_share <= 1.0 + 1e-12),
+    }
+
+
 def sta_rate_report(params=None, vehicle: VehicleParams = C_CLASS, control_dt: float = 0.01, speeds_kmh=SPEEDS_KMH) -> dict[str, Any]:
     """The sta-rate section of ``pathfollow gains`` (JSON-serialisable)."""
     from pathfollow.controllers.sta_rate.law import SuperTwistingRateParams
@@ -224,10 +251,12 @@ def sta_rate_report(params=None, vehicle: VehicleParams = C_CLASS, control_dt: f
         },
         "latency": latency_report(p, control_dt),
         "preview": preview_report(p, vehicle, control_dt, speeds_kmh),
+        "reference": reference_report(p, vehicle, speeds_kmh),
         "speeds": rows,
         "all_speeds_within_budget": all(r["verdict"] for r in rows),
         "verdict": bool(levant_ok and all(r["verdict"] for r in rows) and (not p.latency_compensation or latency_report(p, control_dt)["satisfied"])
-                        and (not p.rate_feasible_preview or preview_report(p, vehicle, control_dt, speeds_kmh)["satisfied"])),
+                        and (not p.rate_feasible_preview or preview_report(p, vehicle, control_dt, speeds_kmh)["satisfied"])
+                        and (not p.feasible_reference or reference_report(p, vehicle, speeds_kmh)["satisfied"])),
         "references": [
             "A. Levant, Sliding order and sliding accuracy in sliding mode control, Int. J. Control 58(6), 1993",
             "J. A. Moreno, M. Osorio, Strict Lyapunov functions for the super-twisting algorithm, IEEE TAC 57(4), 2012",
@@ -264,5 +293,9 @@ def format_sta_rate_report(r: dict[str, Any]) -> str:
     pv = r["preview"]
     lines.append(f"Rate-feasible preview ({'on' if pv['enabled'] else 'off'}): exact for any path when 2A/R = {pv['reach_needed_s']:.3g} s <= the horizon cap {pv['horizon_cap_s']:.3g} s"
                  f" -> {'yes' if pv['satisfied'] else 'NO'} (reach {min(pv['reach_m_by_speed'].values()):.3g}-{max(pv['reach_m_by_speed'].values()):.3g} m over the speeds)")
+    ref = r["reference"]
+    lines.append(f"Feasible reference ({'on' if ref['enabled'] else 'off'}): {ref['statement']} -> {'yes' if ref['satisfied'] else 'NO'}"
+                 f" (J {min(x['jerk_limit_mps3'] for x in ref['rows']):.3g}-{max(x['jerk_limit_mps3'] for x in ref['rows']):.3g} m/s^3 over the speeds,"
+                 f" the front axle's limit from {ref['front_axle_limit_from_kmh']:.3g} km/h)")
     lines.append(f"Verdict for the configured gains: {'HOLDS' if r['verdict'] else 'does NOT hold'} (conditions, latency loop, preview and budget over {r['speeds'][0]['speed_kmh']:g}-{r['speeds'][-1]['speed_kmh']:g} km/h)")
     return "\n".join(lines)

@@ -14,20 +14,21 @@ What. A reference trajectory beside the path, planned once along the path at its
 curvature rho_f and its lateral offset e_r from the path, with
 
     e_r'' = rho_f - rho               (in arc length: the small-offset Frenet kinematics)
-    |d(V^2 rho_f)/dt| = V^3 |rho_f'| <= J = jerk_share*Km*g*R
+    |d(V^2 rho_f)/dt| = V^3 |rho_f'| <= J(V) = share*R*min(Km*g, V^2/(L + K*V^2))
     min  sum_k e_r,k^2  (+ a small weight on rho_f - rho, for a unique optimum)
 
-a quadratic programme (OSQP) over windows: where the path's own V^3*|rho'| stays within J the
+a quadratic programme (DAQP, dense and condensed: solve notes in :func:`plan_window`) over windows: where the path's own V^3*|rho'| stays within J the
 reference *is* the path (rho_f = rho, e_r = 0: the law is unchanged there, bit for bit, and on
 paths without a violation nothing is planned), and each stretch that exceeds it is planned over a
 window reaching T_w = 2*range(V^2 rho)/J (the time to ramp the path's whole a_y range twice) before
-and after, with e_r = e_r' = 0 and the rate limit kept at both joins. J rests on Km: the softest
-car of the law's gain band delivers J at the full rate R, so the reference asks at most what the
-actuator has (design rule, no tuning; ``reference_jerk_share`` scales it).
+and after, with e_r = e_r' = 0 and the rate limit kept at both joins. J rests on Km: the softest car of the
+law's gain band delivers J at the full rate R through its front axle; at walking pace eq. 8's steady steer binds
+instead, so that the reference never asks more steer rate than R (:func:`jerk_limit`; design rule, no tuning;
+``reference_jerk_share`` scales J).
 
 The law then runs on the deviation from the reference (law.py): e - e_r(s), e_dot - V*e_r'(s), and
 rho_f in place of rho (sigma, the feed-forward tables of eq. 8, the roll-forward). Tables on the path's
-samples, read linearly at the measured s (``reference_at``).
+samples, read linearly at the measured s (:func:`deviation`).
 """
 
 from __future__ import annotations
@@ -41,13 +42,25 @@ from pathfollow.controllers.sta_rate.tables import AT_REFERENCE
 from pathfollow.errors import ControllerError
 
 
-def allowed_steps(speed: np.ndarray, ds: float, jerk: float) -> np.ndarray:
-    """The largest change of curvature between neighbouring samples: J*ds/V^3 (from sample k to k+1)."""
+def jerk_limit(speed, steer_gain: float, wheelbase: float, understeer_gradient: float, rate: float, share: float = 1.0):
+    """J(V) = share*R*min(Km*g, V^2/(L + K*V^2)): the smaller of the two a_y rates the actuator's R gives, through
+    the front axle's transient gain (``steer_gain`` = Km*g, the softest car of the law's band) and through eq. 8's
+    steady steer (L + K*V^2)*rho, so that eq. 8's steer rate along the reference is at most share*R at any speed.
+    The second binds below V^2 = Km*g*L/(1 - Km*g*K) (33 km/h for Table I): at walking pace the steer a curvature
+    rate asks is kinematic, L*V*rho', while the front axle's transient gain does not fade."""
+    v2 = np.asarray(speed, dtype=float) ** 2
+    return share * rate * np.minimum(steer_gain, v2 / (wheelbase + understeer_gradient * v2))
+
+
+def allowed_steps(speed: np.ndarray, ds: float, jerk) -> np.ndarray:
+    """The largest change of curvature between neighbouring samples: J*ds/V^3 (from sample k to k+1; ``jerk``
+    a number or one per sample)."""
     v = np.asarray(speed, dtype=float)
-    return jerk * ds / v[:-1] ** 3
+    j = np.broadcast_to(np.asarray(jerk, dtype=float), v.shape)
+    return j[:-1] * ds / v[:-1] ** 3
 
 
-def windows(curvature: np.ndarray, speed: np.ndarray, ds: float, jerk: float) -> list[tuple[int, int]]:
+def windows(curvature: np.ndarray, speed: np.ndarray, ds: float, jerk) -> list[tuple[int, int]]:
     """Index ranges [i0, i1] (inclusive samples) to plan: every infeasible step, widened by T_w*V on
     both sides and merged; empty when the path is feasible as it is."""
     k = np.asarray(curvature, dtype=float)
@@ -57,11 +70,11 @@ def windows(curvature: np.ndarray, speed: np.ndarray, ds: float, jerk: float) ->
     if bad.size == 0:
         return []
     ay = v**2 * k
-    reach_time = 2.0 * float(ay.max() - ay.min()) / jerk
+    j = np.broadcast_to(np.asarray(jerk, dtype=float), v.shape)
     n = len(k)
     spans = []
     for i in bad:
-        m = int(math.ceil(reach_time * v[i] / ds))
+        m = int(math.ceil(2.0 * float(ay.max() - ay.min()) / j[i] * v[i] / ds))
         spans.append((max(int(i) - m, 0), min(int(i) + 1 + m, n - 1)))
     merged = [spans[0]]
     for a, b in spans[1:]:
@@ -76,7 +89,7 @@ PLAN_SPACING = 0.5  # m: the QP's grid (the path's own samples are 0.1 m; the re
 
 
 def plan_window(curvature: np.ndarray, speed: np.ndarray, h: float, kappa_before: float | None, step_before: float, join_end: bool,
-                jerk: float):
+                jerk):
     """The QP of the module docstring on one window, on a grid ``h`` apart: ``curvature``, ``speed``
     (n samples). Returns (rho_f, e_r, e_r') on the grid. ``kappa_before``: the path's curvature at the
     sample before the window (rho_f,0 joins it within ``step_before``, the path's own step there), None at
@@ -90,7 +103,7 @@ def plan_window(curvature: np.ndarray, speed: np.ndarray, h: float, kappa_before
     k = np.asarray(curvature, dtype=float)
     v = np.asarray(speed, dtype=float)
     n = len(k)
-    step = jerk * h / v[:-1] ** 3
+    step = allowed_steps(v, h, jerk)
     scale0 = float(step.max())
     lag = np.subtract.outer(np.arange(n), np.arange(n)).astype(float)
     g = np.where(lag > 0, h * h * (lag - 0.5), 0.0)  # e = g @ (rho_f - rho)
@@ -114,11 +127,13 @@ def plan_window(curvature: np.ndarray, speed: np.ndarray, h: float, kappa_before
     return kf, e_of_z @ z + e_free, gq @ (kf - k)
 
 
-def plan(curvature, speed, ds: float, closed: bool, jerk: float):
-    """(rho_f - rho, e_r, e_r') on every path sample: zero where the path is feasible."""
+def plan(curvature, speed, ds: float, closed: bool, jerk):
+    """(rho_f - rho, e_r, e_r') on every path sample: zero where the path is feasible. ``jerk``: J, a number or
+    one per sample (:func:`jerk_limit`)."""
     k = np.asarray(curvature, dtype=float)
     v = np.asarray(speed, dtype=float)
     n = len(k)
+    jerk = np.broadcast_to(np.asarray(jerk, dtype=float), v.shape)
     s_path = np.arange(n) * ds
     dk, er, eq = np.zeros(n), np.zeros(n), np.zeros(n)
     for i0, i1 in windows(k, v, ds, jerk):
@@ -128,8 +143,9 @@ def plan(curvature, speed, ds: float, closed: bool, jerk: float):
         # the path as the QP sees it: its samples at the grid's points (linear between the path's)
         k_grid = np.interp(grid, s_path, k)
         v_grid = np.interp(grid, s_path, v)
-        before = None if (i0 == 0 and not closed) else float(k[i0 - 1])
-        kf, _, _ = plan_window(k_grid, v_grid, h, before, jerk * ds / v[max(i0 - 1, 0)] ** 3, closed or i1 < n - 1, jerk)
+        # at an open path's start the car is on the path along it, at its curvature: the reference starts there too
+        before, step_before = (float(k[0]), 0.0) if (i0 == 0 and not closed) else (float(k[i0 - 1]), float(jerk[i0 - 1] * ds / v[i0 - 1] ** 3))
+        kf, _, _ = plan_window(k_grid, v_grid, h, before, step_before, closed or i1 < n - 1, np.interp(grid, s_path, jerk))
         dk[i0:i1 + 1], er[i0:i1 + 1], eq[i0:i1 + 1] = _on_the_path_samples(s_path[i0:i1 + 1], grid, kf, k[i0:i1 + 1], closed or i1 < n - 1)
     return dk, er, eq
 
@@ -173,7 +189,8 @@ def _solve(p, q, lbx, ubx, a_eq, b_eq):
         am = ca.DM(a_eq)
         spec["a"] = am.sparsity()
         args.update(a=am, lba=ca.DM(b_eq), uba=ca.DM(b_eq))
-    solver = ca.conic("reference_plan", "daqp", spec, {"error_on_fail": False, "print_time": False})
+    # DAQP's default of 1,000 active-set iterations is short for a window of 700 samples with most rate bounds active
+    solver = ca.conic("reference_plan", "daqp", spec, {"error_on_fail": False, "print_time": False, "daqp": {"iter_limit": 100000}})
     out = solver(**args)
     z = np.asarray(out["x"], dtype=float).reshape(n)
     if not solver.stats().get("success", False) or not np.all(np.isfinite(z)):
