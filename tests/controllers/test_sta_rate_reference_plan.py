@@ -48,11 +48,13 @@ def test_the_plan_keeps_the_rate_on_every_sample_and_returns_to_the_path():
     dk, er, eq = _plan(path)
     kappa = np.asarray(path.curvature)
     assert _jerk(path, kappa).max() > 5 * J  # the path itself asks far more
-    assert _jerk(path, kappa + dk).max() <= J * (1 + 1e-4)  # (the join correction: of the order of 1e-5 J)
+    assert _jerk(path, kappa + dk).max() <= J * (1 + 1e-7)  # (the QP solver's tolerance)
     (i0, i1), = rp.windows(kappa, path.speed, float(path.ds), J)
+    i1 += round(rp.PLAN_STRIDE_M / float(path.ds))  # (the QP's window ends on a whole stride)
     outside = np.r_[0:i0, i1 + 1:len(kappa)]
     assert np.all(dk[outside] == 0.0) and np.all(er[outside] == 0.0) and np.all(eq[outside] == 0.0)
-    assert abs(er[i1]) < 1e-9 and abs(eq[i1]) < 1e-9 and abs(dk[i1]) < 1e-9  # back on the path, along it
+    last = np.flatnonzero(er)[-1]
+    assert abs(er[last]) < 1e-9 and abs(eq[last]) < 1e-9 and abs(dk[last]) < 1e-9  # back on the path, along it
     assert 0.01 < np.abs(er).max() < 1.0  # it does leave the path, by decimetres
 
 
@@ -62,44 +64,36 @@ def test_offset_and_heading_are_the_integrals_of_the_curvature_difference():
     ds = float(path.ds)
     q = np.concatenate(([0.0], np.cumsum(0.5 * (dk[1:] + dk[:-1]) * ds)))  # trapezoids on the path's own samples
     e = np.concatenate(([0.0], np.cumsum(0.5 * (q[1:] + q[:-1]) * ds)))
-    assert np.max(np.abs(q - eq)) <= 1e-12 and np.max(np.abs(e - er)) <= 1e-11
-    (i0, i1), = rp.windows(path.curvature, path.speed, ds, J)
-    # and the QP's own offset on its 0.5 m grid (curvature sampled at its points, held over each cell) within 5 % of it
-    assert abs(er).max() > 0.1
-    cells = max(int(round((i1 - i0) * ds / rp.PLAN_SPACING)), 2)
-    h = (i1 - i0) * ds / cells
-    grid = path.s[i0] + h * np.arange(cells + 1)
-    kf, e_qp, _ = rp.plan_window(np.interp(grid, path.s, path.curvature), np.interp(grid, path.s, path.speed), h, None, 0.0, True, J)
-    assert np.max(np.abs(np.interp(grid, path.s, er) - e_qp)) <= 0.05 * np.max(np.abs(er))
+    assert np.max(np.abs(q - eq)) <= 1e-12 and np.max(np.abs(e - er)) <= 1e-9  # (the joins: the solver's equality tolerance)
 
 
 def test_the_qp_optimum_equals_an_independent_sparse_formulation():
-    """plan_window (condensed, DAQP) against OSQP on the states (rho_f, e, e') with the dynamics as equalities."""
+    """plan_window (condensed, DAQP) against OSQP on the states (rho_f, e, e') with the trapezoidal kinematics as
+    equalities, on every sample (stride 1)."""
     osqp = pytest.importorskip("osqp")
     import scipy.sparse as sp
 
     n, h, v, jerk = 40, 0.5, 10.0, 5.0
     kappa = np.where(np.arange(n) < 15, 0.0, 0.02)
-    speed = np.full(n, v)
-    kf, e, q = rp.plan_window(kappa, speed, h, 0.0, jerk * h / v**3, True, jerk)
     step = jerk * h / v**3
-    assert np.max(np.abs(np.diff(kf))) <= step * (1 + 1e-9) and abs(e[-1]) < 1e-9 and abs(q[-1]) < 1e-9
-    # x = [rho_f (n), e (n), q (n)]
+    dk, e, q = rp.plan_window(kappa, np.full(n, v), h, 1, 0.0, step, True, jerk)
+    kf = kappa + dk
+    assert np.max(np.abs(np.diff(kf))) <= step * (1 + 1e-9) and abs(e[-1]) < 1e-9 and abs(q[-1]) < 1e-9 and abs(kf[-1] - kappa[-1]) < 1e-12
     rows, lo, hi = [], [], []
 
-    def row(entries, low, high):
+    def row(entries, low, high):  # x = [rho_f (n), e (n), e' (n)]
         r = np.zeros(3 * n)
         for i, c in entries:
-            r[i] = c
+            r[i] += c
         rows.append(r)
         lo.append(low)
         hi.append(high)
 
     row([(n, 1.0)], 0.0, 0.0)
     row([(2 * n, 1.0)], 0.0, 0.0)
-    for j in range(n - 1):
-        row([(n + j + 1, 1.0), (n + j, -1.0), (2 * n + j, -h), (j, -0.5 * h * h)], -0.5 * h * h * kappa[j], -0.5 * h * h * kappa[j])
-        row([(2 * n + j + 1, 1.0), (2 * n + j, -1.0), (j, -h)], -h * kappa[j], -h * kappa[j])
+    for j in range(n - 1):  # q' = rho_f - rho, e' = q: trapezoids
+        row([(2 * n + j + 1, 1.0), (2 * n + j, -1.0), (j, -0.5 * h), (j + 1, -0.5 * h)], -0.5 * h * (kappa[j] + kappa[j + 1]), -0.5 * h * (kappa[j] + kappa[j + 1]))
+        row([(n + j + 1, 1.0), (n + j, -1.0), (2 * n + j, -0.5 * h), (2 * n + j + 1, -0.5 * h)], 0.0, 0.0)
         row([(j + 1, 1.0), (j, -1.0)], -step, step)
     row([(0, 1.0)], -step, step)
     row([(2 * n - 1, 1.0)], 0.0, 0.0)
@@ -116,7 +110,7 @@ def test_the_qp_optimum_equals_an_independent_sparse_formulation():
 
 def test_an_impossible_window_is_the_runs_named_error():
     with pytest.raises(ControllerError, match="feasible reference"):
-        rp.plan_window(np.array([0.0, 0.1, 0.1]), np.full(3, 20.0), 0.5, 0.0, 1e-6, True, 1.0)
+        rp.plan_window(np.array([0.0, 0.1, 0.1]), np.full(3, 20.0), 0.5, 1, 0.0, 1e-6, True, 1.0)
 
 
 def _controller(gains, path):
@@ -205,7 +199,7 @@ def test_eq8_steer_rate_along_the_reference_stays_within_the_rate():
         jerk = rp.jerk_limit(speed, g, C_CLASS.wheelbase, k_us, R)
         dk, _, _ = rp.plan(path.curvature, speed, float(path.ds), False, jerk)
         steer = (C_CLASS.wheelbase + k_us * speed**2) * (np.asarray(path.curvature) + dk)
-        assert np.max(np.abs(np.diff(steer)) / float(path.ds) * speed[:-1]) <= R * (1 + 1e-4)
+        assert np.max(np.abs(np.diff(steer)) / float(path.ds) * speed[:-1]) <= R * (1 + 1e-7)
         on_the_path = (C_CLASS.wheelbase + k_us * speed**2) * np.asarray(path.curvature)
         assert np.max(np.abs(np.diff(on_the_path)) / float(path.ds) * speed[:-1]) > 2 * R
 
@@ -218,3 +212,23 @@ def test_the_gains_report_refuses_a_reference_beyond_the_rate():
     assert ok["reference"]["satisfied"] and ok["verdict"]
     assert not too_much["reference"]["satisfied"] and not too_much["verdict"]
     assert sta_rate_report(sta_rate.SuperTwistingRateParams(reference_jerk_share=1.5))["verdict"]  # off: not part of the verdict
+
+
+def test_a_closed_path_is_planned_across_its_seam():
+    """A stadium at 80 km/h whose first curve starts at the seam (curvature steps over 0.5 m: 200 m/s^3): the
+    reference keeps J on every sample, the step from the last sample to the first included, and its tables close."""
+    radius, straight = 120.0, 150.0
+    arc = np.pi * radius
+    s = np.array([0.0, 0.5, arc, arc + 0.5, arc + straight, arc + straight + 0.5, 2 * arc + straight, 2 * arc + straight + 0.5,
+                  2 * arc + 2 * straight])
+    k = np.array([0.0, 1 / radius, 1 / radius, 0.0, 0.0, 1 / radius, 1 / radius, 0.0, 0.0])
+    path = ReferencePath.from_curvature(s, k, V, closed=True)
+    kappa, speed = np.asarray(path.curvature), np.asarray(path.speed)
+    dk, er, eq = rp.plan(kappa, speed, float(path.ds), True, J)
+    ay = speed**2 * (kappa + dk)
+    assert np.max(np.abs(np.roll(speed**2 * kappa, -1) - speed**2 * kappa)) / float(path.ds) * V > 20 * J  # the seam's own step
+    assert np.max(np.abs(np.roll(ay, -1) - ay)) / float(path.ds) * V <= J * (1 + 1e-7)
+    assert np.max(np.abs(er)) > 0.01  # planned, at the seam as at the other curves
+    ds = float(path.ds)  # the tables run on over the seam: one more trapezoid from the last sample to the first
+    assert eq[0] == pytest.approx(eq[-1] + 0.5 * ds * (dk[-1] + dk[0]), abs=1e-9)
+    assert er[0] == pytest.approx(er[-1] + 0.5 * ds * (eq[-1] + eq[0]), abs=1e-9)

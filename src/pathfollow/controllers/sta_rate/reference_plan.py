@@ -15,10 +15,11 @@ curvature rho_f and its lateral offset e_r from the path, with
 
     e_r'' = rho_f - rho               (in arc length: the small-offset Frenet kinematics)
     |d(V^2 rho_f)/dt| = V^3 |rho_f'| <= J(V) = share*R*min(Km*g, V^2/(L + K*V^2))
-    min  sum_k e_r,k^2  (+ a small weight on rho_f - rho, for a unique optimum)
+    min  sum_k e_r,k^2  (+ 1e-10 of the Hessian's trace on the diagonal, for a unique optimum)
 
-a quadratic programme (DAQP, dense and condensed: solve notes in :func:`plan_window`) over windows: where the path's own V^3*|rho'| stays within J the
-reference *is* the path (rho_f = rho, e_r = 0: the law is unchanged there, bit for bit, and on
+a quadratic programme (DAQP, dense and condensed: :func:`plan_window`; rho_f linear between every fifth path
+sample, e_r', e_r its trapezoidal integrals on every sample, so the optimum is the law's tables) over windows:
+where the path's own V^3*|rho'| stays within J the reference *is* the path (rho_f = rho, e_r = 0: the law is unchanged there, bit for bit, and on
 paths without a violation nothing is planned), and each stretch that exceeds it is planned over a
 window reaching T_w = 2*range(V^2 rho)/J (the time to ramp the path's whole a_y range twice) before
 and after, with e_r = e_r' = 0 and the rate limit kept at both joins. J rests on Km: the softest car of the
@@ -85,96 +86,106 @@ def windows(curvature: np.ndarray, speed: np.ndarray, ds: float, jerk) -> list[t
     return merged
 
 
-PLAN_SPACING = 0.5  # m: the QP's grid (the path's own samples are 0.1 m; the reference is linear between the QP's)
+PLAN_STRIDE_M = 0.5  # m: the QP's grid, every few of the path's samples (0.1 m); the reference is linear between its points
 
 
-def plan_window(curvature: np.ndarray, speed: np.ndarray, h: float, kappa_before: float | None, step_before: float, join_end: bool,
-                jerk):
-    """The QP of the module docstring on one window, on a grid ``h`` apart: ``curvature``, ``speed``
-    (n samples). Returns (rho_f, e_r, e_r') on the grid. ``kappa_before``: the path's curvature at the
-    sample before the window (rho_f,0 joins it within ``step_before``, the path's own step there), None at
-    an open path's start; ``join_end``: the window ends on the path (e_r = e_r' = 0 and rho_f = rho at its
-    last sample), False at an open path's end.
+def _trapezoids(values: np.ndarray, ds: float) -> np.ndarray:
+    """Cumulative trapezoidal integral along axis 0 from 0 (the path's samples ``ds`` apart)."""
+    out = np.zeros_like(values, dtype=float)
+    out[1:] = np.cumsum(0.5 * (values[1:] + values[:-1]) * ds, axis=0)
+    return out
 
-    Condensed, with every variable of order one: rho_f,j = rho_f,0 + sum_{i<j} step_i*u_i, |u_i| <= 1
-    (step_i = J*h/V_i^3), and e_r,j = h^2 sum_{l<j} (j - l - 1/2)*(rho_f,l - rho_l), e_r,j' = h sum_{l<j}
-    (rho_f,l - rho_l) (e_r = e_r' = 0 at the start: the exact solution of e'' = rho_f - rho with rho_f - rho
-    held over each cell)."""
+
+def plan_window(curvature: np.ndarray, speed: np.ndarray, ds: float, stride: int, kappa_before: float | None, step_before: float,
+                join_end: bool, jerk):
+    """The QP of the module docstring on one window of the path's samples (``curvature``, ``speed``, ``jerk``:
+    n = m*stride + 1 samples ``ds`` apart). Returns (rho_f - rho, e_r, e_r') on those samples.
+
+    rho_f is linear between every ``stride``-th sample (the QP's points, stride*ds apart) and keeps J between
+    them; e_r' and e_r are the trapezoidal integrals of rho_f - rho on the path's samples from e_r = e_r' = 0,
+    exactly as the law's tables hold them, so the QP's optimum *is* the tables (no resampling between them).
+    ``kappa_before``: the path's curvature at the sample before the window (rho_f,0 joins it within
+    ``step_before``), None: free; ``join_end``: the window ends on the path (e_r = e_r' = 0, rho_f = rho at its
+    last sample). Condensed, every variable of order one: rho_f at the points = rho_f,0 + cumulative steps
+    step_j*u_j, |u_j| <= 1, step_j = J*h/V^3 at the point (h = stride*ds)."""
     k = np.asarray(curvature, dtype=float)
-    v = np.asarray(speed, dtype=float)
     n = len(k)
-    step = allowed_steps(v, h, jerk)
+    if (n - 1) % stride:
+        raise ValueError(f"a window of {n} samples is not a whole number of strides of {stride}")
+    m = (n - 1) // stride + 1  # the QP's points
+    at = np.arange(m) * stride
+    v, jk = np.asarray(speed, dtype=float)[at], np.broadcast_to(np.asarray(jerk, dtype=float), k.shape)[at]
+    h = stride * ds
+    step = jk[:-1] * h / v[:-1] ** 3
     scale0 = float(step.max())
-    lag = np.subtract.outer(np.arange(n), np.arange(n)).astype(float)
-    g = np.where(lag > 0, h * h * (lag - 0.5), 0.0)  # e = g @ (rho_f - rho)
-    gq = np.where(lag > 0, h, 0.0)  # e' = gq @ (rho_f - rho)
-    s = np.zeros((n, n))  # rho_f = s @ z, z = [rho_f,0/scale0, u_0 .. u_{n-2}]
-    s[:, 0] = scale0
-    s[1:, 1:] = np.tril(np.ones((n - 1, n - 1))) * step
-    e_of_z = g @ s
-    e_free = -g @ k
-    p = 2.0 * (e_of_z.T @ e_of_z)
-    p += 1e-10 * float(np.trace(p)) / n * np.eye(n)  # strictly convex: a unique plan
-    q = 2.0 * (e_of_z.T @ e_free)
-    lbx, ubx = np.full(n, -1.0), np.full(n, 1.0)
+    lin = np.zeros((n, m))  # rho_f on the samples from rho_f at the points: linear between them
+    x = np.arange(n) / stride
+    j = np.minimum(np.floor(x).astype(int), m - 2)
+    frac = x - j
+    lin[np.arange(n), j] = 1.0 - frac
+    lin[np.arange(n), j + 1] += frac
+    cum = np.zeros((m, m))  # rho_f at the points = cum @ z, z = [rho_f,0/scale0, u_0 .. u_{m-2}]
+    cum[:, 0] = scale0
+    cum[1:, 1:] = np.tril(np.ones((m - 1, m - 1))) * step
+    d_of_z = lin @ cum
+    q_of_z, q_free = _trapezoids(d_of_z, ds), _trapezoids(-k, ds)
+    e_of_z, e_free = _trapezoids(q_of_z, ds), _trapezoids(q_free, ds)
+    p = 2.0 * (e_of_z.T @ e_of_z) * ds
+    p += 1e-10 * float(np.trace(p)) / m * np.eye(m)  # strictly convex: a unique plan
+    q = 2.0 * (e_of_z.T @ e_free) * ds
+    lbx, ubx = np.full(m, -1.0), np.full(m, 1.0)
     lbx[0], ubx[0] = (-np.inf, np.inf) if kappa_before is None else ((kappa_before - step_before) / scale0, (kappa_before + step_before) / scale0)
     a_eq = b_eq = None
     if join_end:  # back on the path at the last sample: offset, heading and curvature
-        a_eq = np.vstack((e_of_z[-1], (gq @ s)[-1], s[-1]))
-        b_eq = np.array([(g @ k)[-1], (gq @ k)[-1], k[-1]])
+        a_eq = np.vstack((e_of_z[-1], q_of_z[-1], cum[-1]))
+        b_eq = np.array([-e_free[-1], -q_free[-1], k[-1]])
     z = _solve(p, q, lbx, ubx, a_eq, b_eq)
-    kf = s @ z
-    return kf, e_of_z @ z + e_free, gq @ (kf - k)
+    dk = d_of_z @ z - k
+    return dk, e_of_z @ z + e_free, q_of_z @ z + q_free
 
 
 def plan(curvature, speed, ds: float, closed: bool, jerk):
     """(rho_f - rho, e_r, e_r') on every path sample: zero where the path is feasible. ``jerk``: J, a number or
-    one per sample (:func:`jerk_limit`)."""
+    one per sample (:func:`jerk_limit`). A closed path is planned from the sample farthest from any infeasible
+    step (the seam included), so that no window straddles the seam, and turned back."""
     k = np.asarray(curvature, dtype=float)
     v = np.asarray(speed, dtype=float)
+    jerk = np.array(np.broadcast_to(np.asarray(jerk, dtype=float), v.shape))
+    if not closed:
+        return _plan_windows(k, v, ds, False, jerk)
     n = len(k)
-    jerk = np.broadcast_to(np.asarray(jerk, dtype=float), v.shape)
-    s_path = np.arange(n) * ds
+    step_next = jerk * ds / v**3  # from sample i to i + 1, the last to the first
+    bad = np.flatnonzero(np.abs(np.roll(k, -1) - k) > step_next * (1.0 + 1e-9))
+    if bad.size == 0:
+        return np.zeros(n), np.zeros(n), np.zeros(n)
+    idx = np.arange(n)
+    gap = np.min(np.minimum(np.abs(idx[:, None] - bad[None, :]), n - np.abs(idx[:, None] - bad[None, :])), axis=1)
+    start = int(np.argmax(gap))  # the loop's new first sample
+    out = _plan_windows(np.roll(k, -start), np.roll(v, -start), ds, True, np.roll(jerk, -start))
+    return tuple(np.roll(x, start) for x in out)
+
+
+def _plan_windows(k, v, ds: float, closed: bool, jerk):
+    """:func:`plan` on a path whose seam (if closed) lies outside every window."""
+    n = len(k)
+    stride = max(int(round(PLAN_STRIDE_M / ds)), 1)
     dk, er, eq = np.zeros(n), np.zeros(n), np.zeros(n)
+    spans: list[tuple[int, int]] = []
     for i0, i1 in windows(k, v, ds, jerk):
-        cells = max(int(round((i1 - i0) * ds / PLAN_SPACING)), 2)
-        h = (i1 - i0) * ds / cells
-        grid = s_path[i0] + h * np.arange(cells + 1)
-        # the path as the QP sees it: its samples at the grid's points (linear between the path's)
-        k_grid = np.interp(grid, s_path, k)
-        v_grid = np.interp(grid, s_path, v)
+        if spans and i0 <= spans[-1][1]:  # grown into the last one: one window
+            i0 = spans.pop()[0]
+        # a whole number of strides, at least two; past the path's end its last sample is held (dropped after)
+        spans.append((i0, i0 + stride * max(-(-(i1 - i0) // stride), 2)))
+    for i0, i1 in spans:
+        pad = max(i1 - (n - 1), 0)
+        take = np.r_[i0:i1 + 1 - pad, np.full(pad, n - 1)].astype(int)
         # at an open path's start the car is on the path along it, at its curvature: the reference starts there too
         before, step_before = (float(k[0]), 0.0) if (i0 == 0 and not closed) else (float(k[i0 - 1]), float(jerk[i0 - 1] * ds / v[i0 - 1] ** 3))
-        kf, _, _ = plan_window(k_grid, v_grid, h, before, step_before, closed or i1 < n - 1, np.interp(grid, s_path, jerk))
-        dk[i0:i1 + 1], er[i0:i1 + 1], eq[i0:i1 + 1] = _on_the_path_samples(s_path[i0:i1 + 1], grid, kf, k[i0:i1 + 1], closed or i1 < n - 1)
+        join_end = closed or i1 < n - 1
+        out = plan_window(k[take], v[take], ds, stride, before, step_before, join_end, jerk[take])
+        end = i1 + 1 - pad
+        dk[i0:end], er[i0:end], eq[i0:end] = (x[:end - i0] for x in out)
     return dk, er, eq
-
-
-def _on_the_path_samples(fine, grid, kf, kappa, join_end: bool):
-    """(rho_f - rho, e_r, e_r') on the path's own samples ``fine`` from the QP's rho_f on ``grid``: rho_f linear
-    between the grid's points (so within J), e_r' and e_r its trapezoidal integrals on the path's samples, so that
-    the law's tables agree with one another (e_r'' = rho_f - rho) and not only with the QP's coarser cells. At a
-    join the integrals' residual at the end (from the cells' sampling: about 1e-4 rad) is taken out by adding
-    alpha*x*(1 - x) + beta*x^2*(1 - x), x = (s - s0)/L_w, to rho_f - rho: zero at both ends (the joins stay
-    continuous), its rate of the order of 1e-5 J."""
-    dk = np.interp(fine, grid, kf) - kappa
-
-    def integrals(d):
-        ds = np.diff(fine)
-        q = np.concatenate(([0.0], np.cumsum(0.5 * (d[1:] + d[:-1]) * ds)))
-        return q, np.concatenate(([0.0], np.cumsum(0.5 * (q[1:] + q[:-1]) * ds)))
-
-    q, e = integrals(dk)
-    if join_end and len(fine) > 2:
-        length = float(fine[-1] - fine[0])
-        x = (fine - fine[0]) / length
-        # q(1) = L*(alpha/6 + beta/12), e(1) = L^2*(alpha/12 + beta/30) for the two shapes
-        shapes = np.array([[length / 6.0, length / 12.0], [length**2 / 12.0, length**2 / 30.0]])
-        for _ in range(3):  # the shapes' trapezoidal integrals differ from these by O(ds^2): the residual falls a few decades a pass
-            alpha, beta = np.linalg.solve(shapes, np.array([-q[-1], -e[-1]]))
-            dk = dk + alpha * x * (1.0 - x) + beta * x * x * (1.0 - x)
-            q, e = integrals(dk)
-    return dk, e, q
 
 
 def _solve(p, q, lbx, ubx, a_eq, b_eq):
@@ -193,7 +204,10 @@ def _solve(p, q, lbx, ubx, a_eq, b_eq):
     solver = ca.conic("reference_plan", "daqp", spec, {"error_on_fail": False, "print_time": False, "daqp": {"iter_limit": 100000}})
     out = solver(**args)
     z = np.asarray(out["x"], dtype=float).reshape(n)
-    if not solver.stats().get("success", False) or not np.all(np.isfinite(z)):
+    feasible = np.all(np.isfinite(z)) and np.all(z >= lbx - 1e-6) and np.all(z <= ubx + 1e-6)
+    if a_eq is not None and feasible:  # a plan that misses its joins is no plan (checked: DAQP may report success)
+        feasible = bool(np.max(np.abs(a_eq @ z - b_eq) / np.maximum(np.abs(a_eq).sum(axis=1), 1e-300)) <= 1e-6)
+    if not solver.stats().get("success", False) or not feasible:
         raise ControllerError(f"sta-rate's feasible reference: the QP over {n} samples failed (DAQP status {solver.stats().get('return_status')})")
     return z
 
