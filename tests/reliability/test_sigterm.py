@@ -122,3 +122,46 @@ def test_an_interrupt_python_cannot_propagate_is_recorded_not_printed(monkeypatc
         interrupts.check()
     Boom(ValueError("other"))
     assert "ValueError" in capsys.readouterr().err
+
+
+def test_a_tuning_stops_at_the_next_finished_trial_after_a_swallowed_interrupt(tmp_path, capsys, monkeypatch):
+    """The CI kill matrix: SIGTERM at 1.84 s into `tune` was swallowed and the tuning ran on to exit 0, 3.9 s later
+    (tune checked nowhere between trials). Now each finished trial checks, and the trial is kept for the resume."""
+    from pathfollow import interrupts
+    from pathfollow.cli import main
+    from pathfollow.experiments import tuning_storage
+
+    real = tuning_storage.TrialStore.commit
+    seen = []
+
+    def swallowed_during_the_first_trial(self, *args, **kwargs):
+        if not seen:
+            interrupts.PENDING.append(interrupts.Terminated)  # arrived during the first trial, its raise swallowed somewhere
+        seen.append(args)
+        return real(self, *args, **kwargs)
+
+    monkeypatch.setattr(tuning_storage.TrialStore, "commit", swallowed_during_the_first_trial)
+    out = tmp_path / "tune"
+    code = main(["tune", "--controller", "stanley", "--train", "straight", "--test", "straight", "--budget", "6", "--batch-size", "1",
+                 "--workers", "1", "--out", str(out)])
+    assert code == 143, capsys.readouterr().err
+    assert len(seen) == 1  # the first trial committed, none after it ran
+    assert interrupts.PENDING == []
+
+
+def test_an_interrupt_swallowed_after_the_last_check_is_reported_at_the_end(capsys, monkeypatch):
+    """A command whose last check had passed when the signal's raise was swallowed: it exits as interrupted
+    (its files are written), not 0."""
+    from pathfollow import interrupts
+    from pathfollow.cli import listings, main
+
+    real = listings.cmd_controllers
+
+    def swallowed(args):
+        out = real(args)
+        interrupts.PENDING.append(KeyboardInterrupt)
+        return out
+
+    monkeypatch.setattr(listings, "cmd_controllers", swallowed)
+    assert main(["controllers"]) == 130
+    assert capsys.readouterr().err.strip().splitlines()[-1] == "pathfollow: interrupted"

@@ -144,6 +144,7 @@ def main(argv: Sequence[str] | None = None) -> int:
                 load_plugin(spec)
         interrupts.check()  # an interrupt swallowed while the CLI loaded (recorded by pathfollow.interrupts)
         code = int(args.func(args) or 0)
+        interrupts.check()  # one swallowed after the command's last check: it stopped at its end, its files written
         sys.stdout.flush()  # here, not at exit: a closed pipe is caught below
         return code
     except BrokenPipeError:

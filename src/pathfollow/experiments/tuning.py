@@ -24,7 +24,7 @@ import math
 import time
 from typing import Any, Callable, Sequence
 
-from pathfollow import __version__
+from pathfollow import __version__, interrupts
 from pathfollow.errors import ValidationError
 from pathfollow.experiments.case import Case, RunOutput
 from pathfollow.experiments.readings import apply_reading, check_reading
@@ -199,6 +199,7 @@ def tune(controller: str, train: Sequence[str], test: Sequence[str], *, budget: 
             rows.append(row)
             if on_trial:
                 on_trial(row, study.best_value)
+            interrupts.check()  # a swallowed Ctrl-C or SIGTERM stops the tuning here, this trial kept (the kill matrix found one)
     best = min(rows, key=lambda r: (r["score"], r["trial"]))
     tuned = {d.name: float(best[d.name]) for d in space}
     scores = final_scores(controller, train, test, reading, defaults, tuned, norms, evaluate)
