@@ -103,3 +103,21 @@ def fmpy_load_unload_cycles(fmu, ramp: str | None = None, rising: str | None = N
                           env={k: v for k, v in os.environ.items() if k != "PYTHONPATH"})
     assert done.returncode == 0, done.stderr
     assert "20 cycles ok" in done.stdout
+
+
+def open_fmu_slave(fmu_file, instance_name: str, start=None):
+    """(model description, value references by name, FMU2Slave) of ``fmu_file`` instantiated through fmpy and out of
+    initialisation, the variables in ``start`` set first."""
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    md = read_model_description(str(fmu_file))
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(fmu_file)), modelIdentifier=md.coSimulation.modelIdentifier, instanceName=instance_name)
+    fmu.instantiate()
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    for name, value in (start or {}).items():
+        fmu.setReal([vr[name]], [value])
+    fmu.exitInitializationMode()
+    return md, vr, fmu

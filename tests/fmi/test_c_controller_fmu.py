@@ -26,7 +26,6 @@ import pytest
 
 fmpy = pytest.importorskip("fmpy")
 from fmpy import extract, read_model_description  # noqa: E402
-from fmpy.fmi2 import FMU2Slave  # noqa: E402
 from fmpy.validation import validate_fmu  # noqa: E402
 
 from pathfollow.cli import main  # noqa: E402
@@ -36,7 +35,7 @@ from pathfollow.experiments.case import Case, resolve  # noqa: E402
 from pathfollow.experiments.readings import apply_reading  # noqa: E402
 from pathfollow.observers.registry import make_observer  # noqa: E402
 from pathfollow.sim.simulator import simulate  # noqa: E402
-from tests.helpers import fmpy_load_unload_cycles  # noqa: E402
+from tests.helpers import fmpy_load_unload_cycles, open_fmu_slave  # noqa: E402
 
 pytestmark = pytest.mark.skipif(shutil.which("gcc") is None and shutil.which("cc") is None, reason="no C compiler")
 INPUTS = Measurement._fields[1:]
@@ -100,15 +99,7 @@ class Slave:
     """The FMU through fmpy's low-level FMU2Slave."""
 
     def __init__(self, fmu_file: Path, start: dict | None = None) -> None:
-        md = self.md = read_model_description(str(fmu_file))
-        self.vr = {v.name: v.valueReference for v in md.modelVariables}
-        self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(fmu_file)), modelIdentifier=md.coSimulation.modelIdentifier, instanceName="c")
-        self.fmu.instantiate()
-        self.fmu.setupExperiment(startTime=0.0)
-        self.fmu.enterInitializationMode()
-        for name, value in (start or {}).items():
-            self.fmu.setReal([self.vr[name]], [value])
-        self.fmu.exitInitializationMode()
+        self.md, self.vr, self.fmu = open_fmu_slave(fmu_file, "c", start)
         self.refs = [self.vr[n] for n in INPUTS]
 
     def step(self, m: Measurement, names=("steer_cmd",)) -> list[float]:
@@ -231,16 +222,6 @@ def test_auto_falls_back_to_the_python_hosted_fmu_without_a_compiler(tmp_path, c
 
 
 # ------------------------------------------------------------------------------------ C master
-
-
-@pytest.fixture(scope="module")
-def master(tmp_path_factory):
-    from pathfollow.fmi.c_fmu import TEMPLATES
-
-    exe = tmp_path_factory.mktemp("master") / "c_master"
-    cc = shutil.which("gcc") or shutil.which("cc")
-    subprocess.run([cc, "-std=c99", "-O2", "-ffp-contract=off", f"-I{TEMPLATES}", "-o", str(exe), str(HERE / "c_master.c"), "-ldl", "-lm"], check=True)
-    return exe
 
 
 def unpack(fmu: Path, tmp: Path) -> tuple[str, str, Path]:

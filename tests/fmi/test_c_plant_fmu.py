@@ -30,13 +30,12 @@ import pytest
 
 fmpy = pytest.importorskip("fmpy")
 from fmpy import extract, read_model_description  # noqa: E402
-from fmpy.fmi2 import FMU2Slave  # noqa: E402
 from fmpy.validation import validate_fmu  # noqa: E402
 
 from pathfollow.cli import main  # noqa: E402
 from pathfollow.controllers.base import ControlContext, Measurement  # noqa: E402
 from pathfollow.models import dual_track  # noqa: E402
-from tests.helpers import fmpy_load_unload_cycles  # noqa: E402
+from tests.helpers import fmpy_load_unload_cycles, open_fmu_slave  # noqa: E402
 
 pytestmark = pytest.mark.skipif(shutil.which("gcc") is None and shutil.which("cc") is None, reason="no C compiler")
 HERE = Path(__file__).parent
@@ -58,15 +57,7 @@ class Plant:
     """A plant FMU through fmpy's FMU2Slave."""
 
     def __init__(self, fmu_file: Path, start: dict | None = None) -> None:
-        md = self.md = read_model_description(str(fmu_file))
-        self.vr = {v.name: v.valueReference for v in md.modelVariables}
-        self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(fmu_file)), modelIdentifier=md.coSimulation.modelIdentifier, instanceName="p")
-        self.fmu.instantiate()
-        self.fmu.setupExperiment(startTime=0.0)
-        self.fmu.enterInitializationMode()
-        for name, value in (start or {}).items():
-            self.fmu.setReal([self.vr[name]], [value])
-        self.fmu.exitInitializationMode()
+        self.md, self.vr, self.fmu = open_fmu_slave(fmu_file, "p", start)
 
     def outputs(self) -> list[float]:
         return self.fmu.getReal([self.vr[n] for n in OUTPUTS])
@@ -234,16 +225,6 @@ def test_sources_in_the_plant_fmu_rebuild_the_binary(plant, tmp_path):
 
 
 # ------------------------------------------------------------------------------------ the C master: controller FMU + plant FMU
-
-
-@pytest.fixture(scope="module")
-def master(tmp_path_factory):
-    from pathfollow.fmi.c_fmu import TEMPLATES
-
-    exe = tmp_path_factory.mktemp("master") / "c_master"
-    cc = shutil.which("gcc") or shutil.which("cc")
-    subprocess.run([cc, "-std=c99", "-O2", "-ffp-contract=off", f"-I{TEMPLATES}", "-o", str(exe), str(HERE / "c_master.c"), "-ldl", "-lm"], check=True)
-    return exe
 
 
 @pytest.fixture(scope="module")

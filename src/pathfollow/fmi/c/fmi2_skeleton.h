@@ -2,8 +2,8 @@
    and plant_fmu.c (the dual-track plant). Instance life cycle, logging, the mode functions, the status
    inquiries and every capability their modelDescription declares false.
 
-   Include it after the FMU's Instance type, which has the fields cb, logging, name, mode and time, and with
-   PF_MODEL_IDENTIFIER and PF_GUID defined; the FMU then defines three hooks:
+   Include it after the FMU's Instance type, which has the fields cb, logging, name, mode, time and r (its Real
+   variables, PF_N_REALS of them), and with PF_MODEL_IDENTIFIER, PF_GUID and PF_N_REALS defined; the FMU then defines three hooks:
      pf_start_values(c)         the variables' start values (fmi2Instantiate, fmi2Reset);
      pf_exit_initialization(c)  what fmi2ExitInitializationMode computes (a law's reset, a plant's initial state);
      pf_reset_state(c)          what fmi2Reset clears besides the start values.
@@ -118,6 +118,25 @@ fmi2Status fmi2Reset(fmi2Component comp) {
     pf_reset_state(c);
     c->time = 0.0;
     c->mode = PF_INSTANTIATED;
+    return fmi2OK;
+}
+
+/* ---------------------------------------------------------------- Real variables (set: the FMU's own checks) */
+
+#define PF_CHECK_VR(vr, n, what)                                                                                  \
+    if ((long)(vr) >= (long)(n)) {                                                                                  \
+        pf_log(c, fmi2Error, "logStatusError", "no %s variable has value reference %u", what, (unsigned)(vr));    \
+        return fmi2Error;                                                                                         \
+    }
+
+fmi2Status fmi2GetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[]) {
+    Instance *c = (Instance *)comp;
+    size_t k;
+    if (c == NULL || (nvr > 0 && (vr == NULL || value == NULL))) return fmi2Error;
+    for (k = 0; k < nvr; k++) {
+        PF_CHECK_VR(vr[k], PF_N_REALS, "Real");
+        value[k] = c->r[vr[k]];
+    }
     return fmi2OK;
 }
 

@@ -79,23 +79,6 @@ static void pf_reset_state(Instance *c) {
 
 /* ---------------------------------------------------------------- get and set */
 
-#define PF_CHECK_VR(vr, n, what)                                                                                  \
-    if ((long)(vr) >= (long)(n)) {                                                                                  \
-        pf_log(c, fmi2Error, "logStatusError", "no %s variable has value reference %u", what, (unsigned)(vr));    \
-        return fmi2Error;                                                                                         \
-    }
-
-fmi2Status fmi2GetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[]) {
-    Instance *c = (Instance *)comp;
-    size_t k;
-    if (c == NULL || (nvr > 0 && (vr == NULL || value == NULL))) return fmi2Error;
-    for (k = 0; k < nvr; k++) {
-        PF_CHECK_VR(vr[k], PF_N_REALS, "Real");
-        value[k] = c->r[vr[k]];
-    }
-    return fmi2OK;
-}
-
 fmi2Status fmi2SetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[]) {
     Instance *c = (Instance *)comp;
     size_t k;

@@ -26,6 +26,7 @@
 
 enum { VR_X0, VR_Y0, VR_YAW0, VR_SPEED0, VR_INTERNAL_STEP, VR_STEER, VR_SPEED_TARGET, VR_X, VR_Y, VR_YAW, VR_VX, VR_VY, VR_YAW_RATE,
        VR_BETA, VR_AY, VR_AX, N_REALS };
+#define PF_N_REALS N_REALS
 
 static const char *const pf_real_name[N_REALS] = {"x0", "y0", "yaw0", "speed0", "internal_step", "steer", "speed_target", "x", "y", "yaw",
                                                   "vx", "vy", "yaw_rate", "beta", "ay", "ax"};
@@ -80,20 +81,6 @@ static void pf_publish(Instance *c) {
 
 /* ---------------------------------------------------------------- get and set */
 
-fmi2Status fmi2GetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[]) {
-    Instance *c = (Instance *)comp;
-    size_t k;
-    if (c == NULL || (nvr > 0 && (vr == NULL || value == NULL))) return fmi2Error;
-    for (k = 0; k < nvr; k++) {
-        if (vr[k] >= N_REALS) {
-            pf_log(c, fmi2Error, "logStatusError", "no Real variable has value reference %u", (unsigned)vr[k]);
-            return fmi2Error;
-        }
-        value[k] = c->r[vr[k]];
-    }
-    return fmi2OK;
-}
-
 fmi2Status fmi2SetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[]) {
     Instance *c = (Instance *)comp;
     size_t k;
@@ -101,10 +88,7 @@ fmi2Status fmi2SetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t
     for (k = 0; k < nvr; k++) {
         fmi2ValueReference v = vr[k];
         double x = value[k];
-        if (v >= N_REALS) {
-            pf_log(c, fmi2Error, "logStatusError", "no Real variable has value reference %u", (unsigned)v);
-            return fmi2Error;
-        }
+        PF_CHECK_VR(v, PF_N_REALS, "Real");
         if (v >= VR_X) {
             pf_log(c, fmi2Error, "logStatusError", "invalid %s=%.17g: is an output, not settable", pf_real_name[v], x);
             return fmi2Error;
