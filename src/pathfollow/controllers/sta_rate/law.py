@@ -327,11 +327,11 @@ class SuperTwistingRateController(Controller):
         law = (p.lam, p.c, p.k1, p.k2, dt * p.gain_ratio_max, p.min_speed, p.model_drift, p.feedforward_gain, p.preview_time)
         limits = (float(v.max_steer_angle), float(v.max_steer_rate) * p.rate_budget, dt)
         path = context.path
-        speed = np.maximum(path.speed, p.min_speed)  # J: the softest car of the gain band at the full rate, within eq. 8's rate
+        speed = np.maximum(path.speed, p.min_speed)  # floored once, for J and the tables
         jerk = reference_plan.jerk_limit(speed, p.gain_ratio_min * g, float(v.wheelbase), float(dm.understeer_gradient(coef)), limits[1],
                                          p.reference_jerk_share)
         plan = reference_plan.plan(path.curvature, speed, path.ds, path.closed, jerk) if p.feasible_reference else None
-        self._ff_slope, self._ff_slope_ay = tables.path_tables(path, float(v.wheelbase), p.min_speed, plan)
+        self._ff_slope, self._ff_slope_ay = tables.path_tables(path, float(v.wheelbase), speed, plan)
         ff = (float(path.ds), float(path.length), 1.0 if path.closed else 0.0)
         # the estimator starts at the design model (Table I): K of eq. 8 and
         # D = Iz/L*(1/(mu Cf) + 1/(mu Cr)), the r_dot coefficient of the same relation

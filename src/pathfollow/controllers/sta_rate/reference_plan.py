@@ -96,7 +96,7 @@ def _trapezoids(values: np.ndarray, ds: float) -> np.ndarray:
     return out
 
 
-def plan_window(curvature: np.ndarray, speed: np.ndarray, ds: float, stride: int, kappa_before: float | None, step_before: float,
+def plan_window(curvature: np.ndarray, speed: np.ndarray, ds: float, stride: int, kappa_before: float, step_before: float,
                 join_end: bool, jerk):
     """The QP of the module docstring on one window of the path's samples (``curvature``, ``speed``, ``jerk``:
     n = m*stride + 1 samples ``ds`` apart). Returns (rho_f - rho, e_r, e_r') on those samples.
@@ -105,7 +105,7 @@ def plan_window(curvature: np.ndarray, speed: np.ndarray, ds: float, stride: int
     them; e_r' and e_r are the trapezoidal integrals of rho_f - rho on the path's samples from e_r = e_r' = 0,
     exactly as the law's tables hold them, so the QP's optimum *is* the tables (no resampling between them).
     ``kappa_before``: the path's curvature at the sample before the window (rho_f,0 joins it within
-    ``step_before``), None: free; ``join_end``: the window ends on the path (e_r = e_r' = 0, rho_f = rho at its
+    ``step_before``; at an open path's start, its own curvature with step 0); ``join_end``: the window ends on the path (e_r = e_r' = 0, rho_f = rho at its
     last sample). Condensed, every variable of order one: rho_f at the points = rho_f,0 + cumulative steps
     step_j*u_j, |u_j| <= 1, step_j = J*h/V^3 at the point (h = stride*ds)."""
     k = np.asarray(curvature, dtype=float)
@@ -134,7 +134,7 @@ def plan_window(curvature: np.ndarray, speed: np.ndarray, ds: float, stride: int
     p += 1e-10 * float(np.trace(p)) / m * np.eye(m)  # strictly convex: a unique plan
     q = 2.0 * (e_of_z.T @ e_free) * ds
     lbx, ubx = np.full(m, -1.0), np.full(m, 1.0)
-    lbx[0], ubx[0] = (-np.inf, np.inf) if kappa_before is None else ((kappa_before - step_before) / scale0, (kappa_before + step_before) / scale0)
+    lbx[0], ubx[0] = (kappa_before - step_before) / scale0, (kappa_before + step_before) / scale0
     a_eq = b_eq = None
     if join_end:  # back on the path at the last sample: offset, heading and curvature
         a_eq = np.vstack((e_of_z[-1], q_of_z[-1], cum[-1]))

@@ -9,8 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-N_TABLES = 6  # tables in the second array: slope of V^2 rho, L rho, V^2 rho, rho_f - rho, e_r, e_r'
-AT_REFERENCE = 3  # the first of the reference's tables (times n)
+AT_REFERENCE = 3  # the first of the reference's tables (times n) in the second array: slope of V^2 rho, L rho, V^2 rho, then these
 
 
 def slope_table(ref, ds: float, closed: bool) -> np.ndarray:
@@ -21,12 +20,12 @@ def slope_table(ref, ds: float, closed: bool) -> np.ndarray:
     return np.ascontiguousarray(np.gradient(ref, ds))
 
 
-def path_tables(path, wheelbase: float, min_speed: float, reference=None) -> tuple[np.ndarray, np.ndarray]:
-    """(d(L rho)/ds, the second array of the module docstring); ``reference``: (rho_f - rho, e_r, e_r') or None."""
+def path_tables(path, wheelbase: float, speed: np.ndarray, reference=None) -> tuple[np.ndarray, np.ndarray]:
+    """(d(L rho)/ds, the second array of the module docstring); ``speed``: the path's speed profile floored at the
+    law's minimum speed; ``reference``: (rho_f - rho, e_r, e_r') or None."""
     n = len(path.curvature)
     reference = (np.zeros(n),) * 3 if reference is None else reference
     kappa = np.asarray(path.curvature, dtype=float) + reference[0]
-    speed = np.maximum(np.asarray(path.speed, dtype=float), min_speed)
     ds, closed = float(path.ds), bool(path.closed)
     slope = slope_table(wheelbase * kappa, ds, closed)
     second = np.concatenate((slope_table(speed**2 * kappa, ds, closed), wheelbase * kappa, speed**2 * kappa, *reference))
