@@ -67,33 +67,48 @@ def main() -> None:
     parser.add_argument("--cases", type=int, default=1000)
     parser.add_argument("--lanes", type=int, default=8)
     parser.add_argument("--plant-dt", type=float, nargs="+", default=[0.001, 0.002])
+    parser.add_argument("--plant-kernel", nargs="+", default=["scalar", "lanes"], choices=["scalar", "lanes"])
     args = parser.parse_args()
-    from bench_plant import per_step_cost  # benchmarks/ is this script's own folder
+    from bench_plant import lanes_step_cost, per_step_cost  # benchmarks/ is this script's own folder
 
     print(f"cases: {args.cases} (dlc-120, sta-rate, dual-track; mass x tyre x friction x speed; sim.loop = compiled), workers: {args.workers},"
           f" cpus: {os.cpu_count()}")
     reference = None
+    by_kernel: dict = {}
     for plant_dt in args.plant_dt:
-        base = Case(scenario="dlc-120", controller="sta-rate", plant="dual-track", sim=SimConfig(loop="compiled", plant_dt=plant_dt))
-        cases = [p.case for p in sweep_points(base, axes(args.cases))][: args.cases]
-        substeps = base.sim.substeps
-        for lanes in dict.fromkeys((1, args.lanes)):
-            load = os.getloadavg()[0]
-            wall, results = run(cases, args.workers, lanes)
-            step_us = per_step_cost("dual-track")  # measured after the run, on the same machine's present load
-            plant_steps = sum(r["samples"] for r in results) * substeps
-            bound = plant_steps * step_us * 1e-6 / args.workers
-            statuses = {s: sum(r["status"] == s for r in results) for s in sorted({r["status"] for r in results})}
-            print(f"plant_dt {1e3 * plant_dt:g} ms, lanes {lanes}: wall {wall:.2f} s ({len(cases) / wall:.0f} cases/s, {60 * len(cases) / wall:.0f}/min);"
-                  f" plant steps {plant_steps:,} x {step_us:.2f} us / {args.workers} cores = bound {bound:.2f} s; wall / bound {wall / bound:.2f};"
-                  f" load {load:.1f} -> {os.getloadavg()[0]:.1f}; {statuses}")
-            e = np.array([r["max_abs_lateral_error_m"] for r in results], dtype=float)
-            if reference is None:
-                reference = (plant_dt, e)
-            elif reference[0] != plant_dt:
-                d = np.abs(e - reference[1])
-                print(f"  max |e| against plant_dt {1e3 * reference[0]:g} ms: largest change {1e3 * np.nanmax(d):.2f} mm, median {1e3 * np.nanmedian(d):.3f} mm"
-                      f" (case {int(np.nanargmax(d))}: {reference[1][int(np.nanargmax(d))]:.4f} -> {e[int(np.nanargmax(d))]:.4f} m)")
+        for kernel in args.plant_kernel:
+            base = Case(scenario="dlc-120", controller="sta-rate", plant="dual-track",
+                        sim=SimConfig(loop="compiled", plant_dt=plant_dt, plant_kernel=kernel))
+            cases = [p.case for p in sweep_points(base, axes(args.cases))][: args.cases]
+            substeps = base.sim.substeps
+            # the lanes kernel runs cars in blocks: one car per batch would be a block of padding
+            widths = (args.lanes,) if kernel == "lanes" else tuple(dict.fromkeys((1, args.lanes)))
+            for lanes in widths:
+                load = os.getloadavg()[0]
+                wall, results = run(cases, args.workers, lanes)
+                # one plant step's cost measured after the run, on the same machine's present load
+                step_us = lanes_step_cost() if kernel == "lanes" else per_step_cost("dual-track")
+                plant_steps = sum(r["samples"] for r in results) * substeps
+                bound = plant_steps * step_us * 1e-6 / args.workers
+                statuses = {s: sum(r["status"] == s for r in results) for s in sorted({r["status"] for r in results})}
+                print(f"plant_dt {1e3 * plant_dt:g} ms, plant_kernel {kernel}, lanes {lanes}: wall {wall:.2f} s ({len(cases) / wall:.0f} cases/s,"
+                      f" {60 * len(cases) / wall:.0f}/min); plant steps {plant_steps:,} x {step_us:.2f} us / {args.workers} cores = bound {bound:.2f} s;"
+                      f" wall / bound {wall / bound:.2f}; load {load:.1f} -> {os.getloadavg()[0]:.1f}; {statuses}")
+                e = np.array([r["max_abs_lateral_error_m"] for r in results], dtype=float)
+                if reference is None:
+                    reference = (plant_dt, e)
+                elif reference[0] != plant_dt:
+                    d = np.abs(e - reference[1])
+                    print(f"  max |e| against plant_dt {1e3 * reference[0]:g} ms: largest change {1e3 * np.nanmax(d):.2f} mm, median"
+                          f" {1e3 * np.nanmedian(d):.3f} mm (case {int(np.nanargmax(d))}: {reference[1][int(np.nanargmax(d))]:.4f} -> "
+                          f"{e[int(np.nanargmax(d))]:.4f} m)")
+                other = by_kernel.get(plant_dt)
+                if other is not None and other[0] != kernel:
+                    d = np.abs(e - other[1])
+                    same = sum(a == b for a, b in zip((r["status"] for r in results), other[2]))
+                    print(f"  max |e| against plant_kernel {other[0]} at this step: largest change {np.nanmax(d):.2e} m; same status in {same} of"
+                          f" {len(results)} cases")
+                by_kernel.setdefault(plant_dt, (kernel, e, [r["status"] for r in results]))
     print("target (issue 27): 1,000 cases <= 6 s on 2 cores")
 
 

@@ -38,6 +38,37 @@ def per_step_cost(name: str, n_steps: int = 20000, repeats: int = 7) -> float:
     return statistics.median(time_per_step(advance, x, p, n_steps) for _ in range(repeats)) * 1e6
 
 
+def lanes_step_cost(cars: int = 64, n_steps: int = 10, repeats: int = 200) -> float:
+    """Microseconds per car and plant step of the vectorised dual-track (sim.plant_kernel = "lanes"): ``cars``
+    cars (blocks of LANE_BLOCK) advanced ``n_steps`` 1 ms steps per call, the same start and inputs as
+    :func:`per_step_cost`, median of 7 timings of ``repeats`` calls."""
+    from pathfollow.models import dual_track as D
+    from pathfollow.models.dual_track_lanes import LANE_BLOCK, to_lanes
+    from pathfollow.sim import integrators_lanes as IL
+
+    p = PlantSetup(model="dual-track").pack()
+    x = D.initial_state(0.0, 0.0, 0.0, 20.0, p)
+    work = IL.LaneWork(-(-cars // LANE_BLOCK))
+    cars = work.n_blocks * LANE_BLOCK
+    work.X[:] = to_lanes(np.repeat(x[None], cars, 0))
+    work.P[:] = to_lanes(np.repeat(p[None], cars, 0))
+    ctrl = work.CTRL
+    ctrl[:, IL.A_STEER], ctrl[:, IL.A_CMD], ctrl[:, IL.A_SPEED], ctrl[:, IL.A_N_STEPS], ctrl[:, IL.A_DT] = 0.02, 0.02, 20.0, n_steps, 1e-3
+    ctrl[:, IL.A_MAX_ANGLE], ctrl[:, IL.A_MAX_RATE], ctrl[:, IL.A_TAU] = 0.35, 0.44, 0.0
+    args = (work.n_blocks, work.LANES, work.X, work.P, ctrl, work.K1, work.K2, work.K3, work.K4, work.TMP, work.WS, work.U0, work.U_MID,
+            work.U1, work.SPEED, work.DT, work.ACTIVE)
+
+    def once() -> float:
+        t0 = time.perf_counter()
+        for _ in range(repeats):
+            ctrl[:, IL.A_GO] = 1.0
+            IL.advance_lanes(*args)
+        return (time.perf_counter() - t0) / (repeats * cars * n_steps)
+
+    once()  # compile
+    return statistics.median(once() for _ in range(7)) * 1e6
+
+
 def closed_loop_141s(controller: str = "pure-pursuit", plant: str = "dual-track", repeats: int = 5) -> tuple[float, int]:
     # a gently curving 141 s course at 16.1 m/s (2273.8 m, the handling course's length)
     length = 2273.848
@@ -62,6 +93,7 @@ def main() -> None:
             print(f"  {name:<24} {per_step_cost(name):6.2f} us")
         except ImportError as exc:
             print(f"  {name:<24} not available ({exc})")
+    print(f"  dual-track, plant_kernel lanes   {lanes_step_cost():6.2f} us per car (64 cars in blocks of 8)")
     for ctrl in ("pure-pursuit", "stanley", "lqr"):
         try:
             wall, n = closed_loop_141s(ctrl)

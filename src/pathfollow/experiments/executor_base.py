@@ -90,17 +90,20 @@ def precompile(cases: Sequence[Case], *, lanes: int = 1) -> None:
     cases that go to a lockstep block, else the single-case one."""
     from pathfollow.errors import ValidationError
     from pathfollow.metrics.summary import warm_compiled
+    from pathfollow.models import dual_track
     from pathfollow.models.registry import get_model
     from pathfollow.sim.kernel import precompile as compile_kernel
 
     warm_compiled()  # every case is scored
-    for plant, integrator in dict.fromkeys((c.plant, c.sim.integrator) for c in cases):
+    for plant, integrator, plant_kernel in dict.fromkeys((c.plant, c.sim.integrator, c.sim.plant_kernel) for c in cases):
         try:
-            compile_kernel(get_model(plant), integrator)
+            model = get_model(plant)
+            # ('auto' resolves per run, on the packed plant: the warm-up run below builds what it picks)
+            compile_kernel(model, integrator, "lanes" if plant_kernel == "lanes" and model is dual_track.MODEL else "scalar")
         except ValidationError:  # an unknown plant is that case's error, reported by its worker
             pass
     # the compiled loop's code per plant, controller and observer: a two-sample run of the first such case
-    compiled = {(c.plant, c.controller, c.observer, c.sim.use_true_beta): c for c in cases if c.sim.loop != "python" and not c.faults}
+    compiled = {(c.plant, c.controller, c.observer, c.sim.use_true_beta, c.sim.plant_kernel): c for c in cases if c.sim.loop != "python" and not c.faults}
     for case in compiled.values():
         _warm_compiled_loop(case, lanes)
 

@@ -18,6 +18,11 @@ runs about 20 % faster); ``tests/models/test_elementary.py`` holds them to libm.
 The module is shaped like ``math`` for the two names, so a formula written with
 ``math.atan`` and ``math.sin`` (``pathfollow.params.magic_formula``) compiles against it
 unchanged.
+
+``atan_select`` and ``sin_select`` are the same arithmetic with every branch computed and the
+result selected, so that a loop over a batch of cars vectorises
+(:mod:`pathfollow.models.dual_track_lanes`); they equal ``atan`` and ``sin`` bit for bit
+(``sin_select`` only where ``sin`` takes its series, |x| <= 3 pi/2, and for NaN).
 """
 
 from __future__ import annotations
@@ -71,6 +76,34 @@ def sin(x):
         x = _PI - x
     elif x < -_HALF_PI:
         x = -_PI - x
+    z = x * x
+    p = ((((((((((_S11 * z + _S10) * z + _S9) * z + _S8) * z + _S7) * z + _S6) * z + _S5) * z + _S4) * z + _S3) * z + _S2) * z + _S1)
+    return x + x * z * p
+
+
+@njit(error_model="numpy", inline="always")
+def atan_select(x):
+    """:func:`atan` without branches: the three reductions computed, one selected (vectorises)."""
+    a = abs(x)
+    big = a > _T3P8
+    small = a <= 0.66
+    z_big = -1.0 / a
+    z_mid = (a - 1.0) / (a + 1.0)
+    z = z_big if big else (a if small else z_mid)
+    base = _HALF_PI if big else (0.0 if small else _QUARTER_PI)
+    extra = _MOREBITS if big else (0.0 if small else 0.5 * _MOREBITS)
+    zz = z * z
+    p = (((_P0 * zz + _P1) * zz + _P2) * zz + _P3) * zz + _P4
+    q = ((((zz + _Q0) * zz + _Q1) * zz + _Q2) * zz + _Q3) * zz + _Q4
+    y = base + (z * zz * p / q + z + extra)
+    y = -y if x < 0.0 else y
+    return x if x != x else y
+
+
+@njit(error_model="numpy", inline="always")
+def sin_select(x):
+    """:func:`sin`'s series branch without branches, for |x| <= 3 pi/2 (NaN gives NaN); no libm fallback."""
+    x = (_PI - x) if x > _HALF_PI else ((-_PI - x) if x < -_HALF_PI else x)
     z = x * x
     p = ((((((((((_S11 * z + _S10) * z + _S9) * z + _S8) * z + _S7) * z + _S6) * z + _S5) * z + _S4) * z + _S3) * z + _S2) * z + _S1)
     return x + x * z * p

@@ -35,6 +35,8 @@ LOOPS = ("python", "compiled", "auto")
 # default since issue 27: docs/plant-step.md), RK4 with the actuator stepped once per plant step (0.4.0's), explicit Euler
 INTEGRATORS = ("rk4-exact-actuator", "rk4", "euler")
 DEFAULT_INTEGRATOR = INTEGRATORS[0]
+# how the plant's steps are computed (sim/kernel.py): car by car, or in vectorised blocks of cars (sim/integrators_lanes.py)
+PLANT_KERNELS = ("scalar", "lanes", "auto")
 
 
 @dataclasses.dataclass(frozen=True)
@@ -58,6 +60,11 @@ class SimConfig(Params):
                             "step and held through it, 0.4.0's: first order in plant_dt where the rate limit or a lag acts) or 'euler' (order studies); "
                             "native plants only: an external plant (commonroad-mb, fmu:) takes the applied angle per plant step, as 'rk4'",
                             one_of(INTEGRATORS))
+    plant_kernel: str = param("scalar", "-", "how the plant steps are computed: 'scalar' (car by car), 'lanes' (the dual-track plant with the default "
+                              "tyre model and the 'rk4-exact-actuator' integrator, cars in vectorised blocks of 8: a lockstep batch (sweep, stability, "
+                              "tune, the vector env) runs several cars per instruction, about 3x the plant throughput; a single run pays for a whole "
+                              "block. The same integrator: a case's results equal 'scalar''s to rounding, not bit for bit, and do not depend on the "
+                              "batch it ran in) or 'auto' ('lanes' where it applies, else 'scalar')", one_of(PLANT_KERNELS))
     loop: str = param("python", "-", "how the samples run: 'python' (observer and controller in Python, their calls timed), 'compiled' (observer, controller and plant in one compiled loop: the same trace bit for bit, step_time_us the compiled law's; an error before the run where a controller, observer or fault has no compiled form) or 'auto' (compiled where it can be)", one_of(LOOPS))
 
     def validate(self) -> None:

@@ -55,7 +55,8 @@ O_INDEX = _SLOT["index"]
 O_INDEX_FRONT = _SLOT["index_front"]
 assert len(_SLOT) == N_OBS, "observation slot names must be unique"
 
-_KERNELS: dict[tuple[str, str], tuple[Any, Any]] = {}
+_KERNELS: dict[tuple[str, str, str], tuple[Any, Any]] = {}
+_PARTS: dict[Any, tuple[Any, Any]] = {}
 
 
 @njit(cache=True)
@@ -141,46 +142,72 @@ def _observe(x: np.ndarray, p: np.ndarray, path2d: np.ndarray, cfg: np.ndarray, 
     obs[O_INDEX_FRONT] = i_f
 
 
-def _step(x: np.ndarray, p: np.ndarray, path2d: np.ndarray, cfg: np.ndarray, obs: np.ndarray) -> bool:
-    # the speed controller previews the profile, as a driver reads the road ahead
+@njit(cache=True)
+def speed_target_into(path2d: np.ndarray, cfg: np.ndarray, obs: np.ndarray) -> None:
+    """The speed controller's target for the next period into ``cfg``: it previews the profile, as a driver reads the road ahead."""
     s_preview = obs[O_S] + cfg[C_SPEED_PREVIEW_M] + cfg[C_SPEED_PREVIEW_S] * max(obs[O_VX], 0.0)
     cfg[C_SPEED_TARGET] = interp_uniform(path2d[4], cfg[C_DS], cfg[C_CLOSED] > 0.5, s_preview)
+
+
+def _observe_finite(x: np.ndarray, p: np.ndarray, path2d: np.ndarray, cfg: np.ndarray, obs: np.ndarray) -> bool:
+    # after a period that stayed finite: observe, and fail where an observation is not finite
+    observe(x, p, path2d, cfg, obs)  # type: ignore[name-defined]  # noqa: F821 - bound per model
+    for k in range(N_OBS):
+        if not math.isfinite(obs[k]):
+            return False
+    return True
+
+
+def _step(x: np.ndarray, p: np.ndarray, path2d: np.ndarray, cfg: np.ndarray, obs: np.ndarray) -> bool:
+    speed_target(path2d, cfg, obs)  # type: ignore[name-defined]  # noqa: F821 - bound (compiled speed_target_into)
     t, steer, ok = advance(obs[O_T], x, obs[O_STEER], cfg[C_STEER_CMD], cfg[C_SPEED_TARGET], int(cfg[C_N_SUB]), cfg[C_DT], p, cfg[C_MAX_ANGLE], cfg[C_MAX_RATE], cfg[C_TAU])  # type: ignore[name-defined]  # noqa: F821 - bound per model
     obs[O_T] = t
     obs[O_STEER] = steer
     if ok:
-        observe(x, p, path2d, cfg, obs)  # type: ignore[name-defined]  # noqa: F821 - bound per model
-        for k in range(N_OBS):
-            if not math.isfinite(obs[k]):
-                ok = False
+        ok = observe_finite(x, p, path2d, cfg, obs)  # type: ignore[name-defined]  # noqa: F821 - bound per model
     return ok  # type: ignore[no-any-return]  # from the bound advance, untyped
 
 
-def make_kernel(model: Any, integrator: str = DEFAULT_INTEGRATOR) -> tuple[Any, Any]:
+def make_kernel(model: Any, integrator: str = DEFAULT_INTEGRATOR, plant_kernel: str = "scalar") -> tuple[Any, Any]:
     """(observe, step) compiled for ``model``; cached per process.
 
     ``observe(x, p, path2d, cfg, obs)`` fills ``obs`` from the state;
     ``step(x, p, path2d, cfg, obs) -> ok`` advances one control period with the
     command and speed target in ``cfg`` and then observes. Few, array-only
     arguments keep numba's per-call dispatch cost near one microsecond.
+    ``plant_kernel = "lanes"``: the step runs the car in a block of the vectorised plant
+    (:mod:`pathfollow.sim.kernel_lanes`, which also gives the lockstep batch its parts).
     """
-    key = (model.name, integrator)
+    key = (model.name, integrator, plant_kernel)
     if key in _KERNELS:
         return _KERNELS[key]
     label = f"{model.name}_{integrator}"
-    advance = make_advance_model(model, integrator)
     observe = bind(_observe, label, outputs=model.outputs)
-    step = bind(_step, label, advance=advance, observe=observe)
+    observe_finite = bind(_observe_finite, label, observe=observe)
+    if plant_kernel == "lanes":
+        from pathfollow.sim.kernel_lanes import make_step_lanes
+
+        step = make_step_lanes(label, observe_finite)
+    else:
+        advance = make_advance_model(model, integrator)
+        step = bind(_step, label, advance=advance, observe_finite=observe_finite, speed_target=speed_target_into)
     _KERNELS[key] = (observe, step)
+    _PARTS[step] = (observe_finite, speed_target_into)
     return observe, step
+
+
+def kernel_parts(step: Any) -> tuple[Any, Any]:
+    """(observe_finite, speed_target) of a step kernel :func:`make_kernel` made: what a lockstep batch
+    calls around its own plant advance."""
+    return _PARTS[step]
 
 
 def compiled_kernels() -> list[tuple[str, str]]:
     """(model name, integrator) of every kernel this process has built, sorted."""
-    return sorted(_KERNELS)
+    return sorted({key[:2] for key in _KERNELS})
 
 
-def precompile(model: Any, integrator: str = DEFAULT_INTEGRATOR) -> None:
+def precompile(model: Any, integrator: str = DEFAULT_INTEGRATOR, plant_kernel: str = "scalar") -> None:
     """Compile (or load from the disk cache) ``model``'s kernel for the simulator's array types,
     taking no step: a process that forks workers afterwards hands them ready code."""
     from numba import types
@@ -188,6 +215,6 @@ def precompile(model: Any, integrator: str = DEFAULT_INTEGRATOR) -> None:
     if getattr(model, "external", False):  # stepped in Python (sim/external.py): nothing to compile
         return
     vector, matrix = types.float64[::1], types.float64[:, ::1]
-    observe, step = make_kernel(model, integrator)
+    observe, step = make_kernel(model, integrator, plant_kernel)
     observe.compile((vector, vector, matrix, vector, vector))
     step.compile((vector, vector, matrix, vector, vector))

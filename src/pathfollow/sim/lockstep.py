@@ -46,6 +46,7 @@ from pathfollow.sim import kernel as K
 from pathfollow.sim import loop as L
 from pathfollow.sim.compiled_loop import _cycles, _true_beta, bind_loop, takes_compiled, ticks_per_us
 from pathfollow.sim.config import SimConfig
+from pathfollow.sim.lockstep_lanes import LanesWork, is_lanes_step, lanes_runner
 from pathfollow.sim.loop import COMMAND, GOING, PLANT, end_code
 from pathfollow.sim.plant import PlantSetup
 from pathfollow.sim.trace_buffer import TraceBuffer
@@ -156,7 +157,10 @@ class _Batch:
     def __init__(self, width: int, run: L.Run, law: Any, obs_arrays: Any, n_diag: int, chunk: int) -> None:
         update, obs_params, obs_state = obs_arrays
         self.width, self.chunk = width, chunk
-        self.runner = lane_runner(run.kernel_step, law.compute, update)
+        if is_lanes_step(run.kernel_step):  # sim.plant_kernel = "lanes": the going lanes' plant in vectorised blocks
+            self.runner, self.extra = lanes_runner(run.kernel_step, law.compute, update), LanesWork(width).arrays
+        else:
+            self.runner, self.extra = lane_runner(run.kernel_step, law.compute, update), ()
         rows = lambda a: np.zeros((width, len(a)))  # noqa: E731 - one row per lane
         self.X, self.P, self.CFG, self.OBS, self.ENDS, self.LANE = (rows(a) for a in (run.x, run.p, run.cfg, run.obs, run.ends, run.lane))
         self.LAW_STATE, self.LAW_PARAMS = rows(law.state), rows(law.params)
@@ -191,7 +195,7 @@ class _Batch:
     def advance(self, ticks: float) -> None:
         self.runner(self.X, self.P, self.PATHS, self.CFG, self.OBS, self.ENDS, self.LANE, self.TRUE_BETA, self.LAW_STATE, self.LAW_PARAMS,
                     self.TAB_A, self.TAB_B, self.OBS_STATE, self.OBS_PARAMS, self.DIAG, self.ROWS, self.EXTRAS, self.FILLED, self.CODES,
-                    self.ACTIVE, self.CYCLES, ticks)
+                    self.ACTIVE, self.CYCLES, ticks, *self.extra)
 
     @property
     def busy(self) -> bool:

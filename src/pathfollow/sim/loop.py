@@ -121,7 +121,9 @@ def start(path: ReferencePath, plant: PlantSetup, config: SimConfig, *, controll
         run.external = ExternalKernel(model.build(plant))
         run.observe, run.kernel_step = run.external.observe, run.external.step
     else:
-        run.observe, run.kernel_step = K.make_kernel(model, config.integrator)
+        from pathfollow.sim.kernel_lanes import resolve
+
+        run.observe, run.kernel_step = K.make_kernel(model, config.integrator, resolve(model, config.integrator, run.p, config.plant_kernel))
     rng = np.random.default_rng(config.seed)
     context = ControlContext(path=path, vehicle=nominal_vehicle, control_dt=config.control_dt)
     if controller is not None:
