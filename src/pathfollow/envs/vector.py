@@ -34,6 +34,8 @@ from gymnasium.vector.utils import batch_space
 from pathfollow.errors import ValidationError
 from pathfollow.sim import kernel as K
 from pathfollow.sim import loop as L
+from pathfollow.sim.kernel_lanes import LanesWork, gather_advance
+from pathfollow.sim.lockstep_lanes import is_lanes_step
 from pathfollow.envs import vector_step as V
 from pathfollow.envs.path_follow import FAILURES, MEASUREMENT_FIELDS, OBS_BOUND, PathFollowEnv
 
@@ -44,7 +46,12 @@ def _compiled_step(kernel_step, update):
     key = (kernel_step, update)
     if key not in _STEPS:
         label = f"{kernel_step.py_func.__qualname__.split('__')[1]}__{label_of(update)}"
-        _STEPS[key] = bind(V._vector_step, label, step=kernel_step, update=compiled(update))
+        if is_lanes_step(kernel_step):  # sim.plant_kernel = "lanes": the going cars' plant in vectorised blocks
+            observe_finite, speed_target = K.kernel_parts(kernel_step)
+            _STEPS[key] = bind(V._vector_step_lanes, label, update=compiled(update), speed_target=speed_target, observe_finite=observe_finite,
+                               gather_advance=gather_advance)
+        else:
+            _STEPS[key] = bind(V._vector_step, label, step=kernel_step, update=compiled(update))
     return _STEPS[key]
 
 
@@ -186,11 +193,15 @@ class PathFollowVectorEnv(gym.vector.VectorEnv):
         r["q"] = q
         self._rows = r
         self._step_fn = _compiled_step(run.kernel_step, update)
+        self._extra: tuple = ()
+        if is_lanes_step(run.kernel_step):  # the lanes plant's buffers: GO, each lane's period start time, then gather_advance's
+            go, *work = LanesWork(n).arrays
+            self._extra = (go, np.zeros(n), *work)
 
     def _step_compiled(self, actions, active, rewards, codes) -> None:
         r = self._rows
         self._step_fn(actions, active, r["X"], r["P"], r["path2d"], r["CFG"], r["OBS"], r["ENDS"], r["LANE"], r["OBS_STATE"], r["OBS_PARAMS"], r["ENV"],
-                      r["q"], self._obs, rewards, codes)
+                      r["q"], self._obs, rewards, codes, *self._extra)
 
     def _step_python(self, actions, active, rewards, codes) -> None:
         self._python_ends = {}

@@ -147,6 +147,10 @@ FIELDS: tuple[CaseField, ...] = (
     F("sim.integrator", "--integrator", "sim.integrator", "plant integrator: rk4-exact-actuator (default: eq. 14's actuator solved exactly within "
       "the period, docs/plant-step.md), rk4 (0.4.0's: the actuator stepped per plant step), euler", default="rk4-exact-actuator",
       nullable=False, cli={"choices": ["rk4", "rk4-exact-actuator", "euler"]}),
+    F("sim.plant_kernel", "--plant-kernel", "sim.plant_kernel", "how the plant steps are computed: scalar (default: car by car), lanes (the "
+      "dual-track plant in vectorised blocks of 8 cars: a sweep, stability map, tuning or vector env runs about 3x the plant throughput; "
+      "the same integrator, equal to scalar to rounding), auto (lanes where it applies)", default="scalar", nullable=False,
+      cli={"choices": ["lanes", "auto", "scalar"]}),
     F("sim.control_dt", "--control-dt", "sim.control_dt", "controller sample period (s)", kind=NUMBER, unit="s", default=0.01, check="positive"),
     F("sim.seed", "--seed", "sim.seed", "seed of every random stream", kind=INTEGER, default=0, check="seed"),
     F("sim.use_true_beta", "--true-beta", "sim.use_true_beta", "controllers get the true sideslip instead of the observer's estimate", kind=SWITCH,

@@ -34,7 +34,7 @@ from numba import njit
 
 from pathfollow.models import dual_track as D
 from pathfollow.models import tyres as T
-from pathfollow.models.elementary import atan_select, sin_select
+from pathfollow.models.elementary import EXP_MAX, SINCOS_MAX, atan_select, exp_select, sin_select, sincos_select
 from pathfollow.params.magic_formula import TINY_SLIP
 from pathfollow.units import GRAVITY
 
@@ -42,6 +42,7 @@ from pathfollow.units import GRAVITY
 # scheduled the code, which differs between a kernel compiled in this process and one loaded from the disk cache
 FASTMATH: set[str] = set()
 LANE_BLOCK = 8  # cars per block: one AVX-512 vector of doubles (two AVX2 ones); every car runs in a full block
+SIGN_SATURATED = 19.0  # dual_track.smooth_sign is +-1 beyond this
 MAX_SHAPE = 3.0  # the unit curve's C*atan(.) within 3 pi/2: sin_select's domain
 
 # scratch rows (WS[_at(wo, k, j)]) that loop 1 fills for loop 2
@@ -106,51 +107,81 @@ def _tyre(kappa, alpha, fz, mu, exp_term, fz0, slip_stiffness, cornering_load, c
     return (0.0 if unloaded else fx_out), (0.0 if unloaded else fy_out)
 
 
+@njit(fastmath=FASTMATH, error_model="numpy", inline="always")
+def _sign_fast(z):
+    # smooth_sign where it is +-1 (|z| > 19); 0 marks the lanes loop 1b computes with libm's tanh
+    return 1.0 if z > SIGN_SATURATED else (-1.0 if z < -SIGN_SATURATED else 0.0)
+
+
+@njit(fastmath=FASTMATH, error_model="numpy", inline="always")
+def _load(i, fz_static, long_transfer, lat, fz0, load_exponent):
+    # wheel i's clipped load and exp(pKx3*dfz), derivative_into's and the tyre's expressions
+    fz = fz_static - long_transfer if i < 2 else fz_static + long_transfer
+    fz = fz - lat if i % 2 == 0 else fz + lat
+    fz = max(fz, 0.0)
+    return fz, exp_select(load_exponent * ((fz - fz0) * (1.0 / fz0)))
+
+
 @njit(fastmath=FASTMATH, error_model="numpy")
 def _leaves(c, lanes, XS, STEER, PS, WS):
-    """Loop 1 over block ``c``: libm calls, smooth signs and the wheel loads (derivative_into's expressions)."""
+    """Loop 1 over block ``c``: the sines, cosines, exponentials and smooth signs, and the wheel loads
+    (derivative_into's expressions). 1a vectorises (elementary.sincos_select, exp_select, the saturated
+    smooth signs); 1b redoes with libm the few values outside their domains (a yaw beyond 1e5 rad, an
+    exponent beyond 5, a smooth sign below saturation: wheels turning slower than 28 rad/s)."""
     xo = _at(0, c * D.N_STATES, 0)
     po = _at(0, c * D.N_PARAMS, 0)
     wo = _at(0, c * N_SCRATCH, 0)
     # lanes == LANE_BLOCK, opaque to the compiler (a constant trip count is unrolled, not vectorised)
     for j in range(np.uint64(lanes)):
-        delta = STEER[_at(0, c, j)]
-        WS[_at(wo, W_COS_STEER, j)] = math.cos(delta)
-        WS[_at(wo, W_SIN_STEER, j)] = math.sin(delta)
-        yaw = XS[_at(xo, D.S_YAW, j)]
-        WS[_at(wo, W_COS_YAW, j)] = math.cos(yaw)
-        WS[_at(wo, W_SIN_YAW, j)] = math.sin(yaw)
+        WS[_at(wo, W_SIN_STEER, j)], WS[_at(wo, W_COS_STEER, j)] = sincos_select(STEER[_at(0, c, j)])
+        WS[_at(wo, W_SIN_YAW, j)], WS[_at(wo, W_COS_YAW, j)] = sincos_select(XS[_at(xo, D.S_YAW, j)])
         m = PS[_at(po, D.P_MASS, j)]
         lf = PS[_at(po, D.P_LF, j)]
         lr = PS[_at(po, D.P_LR, j)]
         wheelbase = lf + lr
         h = PS[_at(po, D.P_CG_HEIGHT, j)]
         radius = PS[_at(po, D.P_WHEEL_RADIUS, j)]
-        WS[_at(wo, W_SIGN_ROLL, j)] = D.smooth_sign(XS[_at(xo, D.S_VX, j)] / (radius * D.SPIN_SMOOTHING))
+        WS[_at(wo, W_SIGN_ROLL, j)] = _sign_fast(XS[_at(xo, D.S_VX, j)] / (radius * D.SPIN_SMOOTHING))
         ax_f = XS[_at(xo, D.S_AX, j)]
         ay_f = XS[_at(xo, D.S_AY, j)]
         long_transfer = 0.5 * m * ax_f * h / wheelbase
         lat_front = m * lr / wheelbase * ay_f * h / PS[_at(po, D.P_TRACK_FRONT, j)]
         lat_rear = m * lf / wheelbase * ay_f * h / PS[_at(po, D.P_TRACK_REAR, j)]
+        fz_front = PS[_at(po, D.P_FZ_FRONT, j)]
+        fz_rear = PS[_at(po, D.P_FZ_REAR, j)]
+        fz, exp_term = _load(0, fz_front, long_transfer, lat_front, PS[_at(po, D.P_TIRE + T.T_NOMINAL_LOAD, j)], PS[_at(po, D.P_TIRE + T.T_SLIP_STIFFNESS_LOAD, j)])
+        WS[_at(wo, W_LOAD + 0, j)] = fz
+        WS[_at(wo, W_EXP + 0, j)] = exp_term
+        WS[_at(wo, W_SIGN_SPIN + 0, j)] = _sign_fast(XS[_at(xo, D.S_OMEGA + 0, j)] / D.SPIN_SMOOTHING)
+        fz, exp_term = _load(1, fz_front, long_transfer, lat_front, PS[_at(po, D.P_TIRE + T.T_NOMINAL_LOAD, j)], PS[_at(po, D.P_TIRE + T.T_SLIP_STIFFNESS_LOAD, j)])
+        WS[_at(wo, W_LOAD + 1, j)] = fz
+        WS[_at(wo, W_EXP + 1, j)] = exp_term
+        WS[_at(wo, W_SIGN_SPIN + 1, j)] = _sign_fast(XS[_at(xo, D.S_OMEGA + 1, j)] / D.SPIN_SMOOTHING)
+        fz, exp_term = _load(2, fz_rear, long_transfer, lat_rear, PS[_at(po, D.P_TIRE_REAR + T.T_NOMINAL_LOAD, j)], PS[_at(po, D.P_TIRE_REAR + T.T_SLIP_STIFFNESS_LOAD, j)])
+        WS[_at(wo, W_LOAD + 2, j)] = fz
+        WS[_at(wo, W_EXP + 2, j)] = exp_term
+        WS[_at(wo, W_SIGN_SPIN + 2, j)] = _sign_fast(XS[_at(xo, D.S_OMEGA + 2, j)] / D.SPIN_SMOOTHING)
+        fz, exp_term = _load(3, fz_rear, long_transfer, lat_rear, PS[_at(po, D.P_TIRE_REAR + T.T_NOMINAL_LOAD, j)], PS[_at(po, D.P_TIRE_REAR + T.T_SLIP_STIFFNESS_LOAD, j)])
+        WS[_at(wo, W_LOAD + 3, j)] = fz
+        WS[_at(wo, W_EXP + 3, j)] = exp_term
+        WS[_at(wo, W_SIGN_SPIN + 3, j)] = _sign_fast(XS[_at(xo, D.S_OMEGA + 3, j)] / D.SPIN_SMOOTHING)
+    for j in range(np.uint64(lanes)):  # 1b: libm where 1a's forms do not reach
+        steer = STEER[_at(0, c, j)]
+        if not abs(steer) <= SINCOS_MAX:
+            WS[_at(wo, W_SIN_STEER, j)], WS[_at(wo, W_COS_STEER, j)] = math.sin(steer), math.cos(steer)
+        yaw = XS[_at(xo, D.S_YAW, j)]
+        if not abs(yaw) <= SINCOS_MAX:
+            WS[_at(wo, W_SIN_YAW, j)], WS[_at(wo, W_COS_YAW, j)] = math.sin(yaw), math.cos(yaw)
+        if WS[_at(wo, W_SIGN_ROLL, j)] == 0.0:
+            WS[_at(wo, W_SIGN_ROLL, j)] = D.smooth_sign(XS[_at(xo, D.S_VX, j)] / (PS[_at(po, D.P_WHEEL_RADIUS, j)] * D.SPIN_SMOOTHING))
         for i in range(4):
-            if i < 2:
-                fz = PS[_at(po, D.P_FZ_FRONT, j)] - long_transfer
-                lat = lat_front
-                tp = D.P_TIRE
-            else:
-                fz = PS[_at(po, D.P_FZ_REAR, j)] + long_transfer
-                lat = lat_rear
-                tp = D.P_TIRE_REAR
-            if i % 2 == 0:
-                fz -= lat
-            else:
-                fz += lat
-            fz = max(fz, 0.0)
-            WS[_at(wo, W_LOAD + i, j)] = fz
+            if WS[_at(wo, W_SIGN_SPIN + i, j)] == 0.0:
+                WS[_at(wo, W_SIGN_SPIN + i, j)] = D.smooth_sign(XS[_at(xo, D.S_OMEGA + i, j)] / D.SPIN_SMOOTHING)
+            tp = D.P_TIRE if i < 2 else D.P_TIRE_REAR
             fz0 = PS[_at(po, tp + T.T_NOMINAL_LOAD, j)]
-            dfz = (fz - fz0) * (1.0 / fz0)
-            WS[_at(wo, W_EXP + i, j)] = math.exp(PS[_at(po, tp + T.T_SLIP_STIFFNESS_LOAD, j)] * dfz)
-            WS[_at(wo, W_SIGN_SPIN + i, j)] = D.smooth_sign(XS[_at(xo, D.S_OMEGA + i, j)] / D.SPIN_SMOOTHING)
+            exponent = PS[_at(po, tp + T.T_SLIP_STIFFNESS_LOAD, j)] * ((WS[_at(wo, W_LOAD + i, j)] - fz0) * (1.0 / fz0))
+            if not abs(exponent) <= EXP_MAX:
+                WS[_at(wo, W_EXP + i, j)] = math.exp(exponent)
 
 
 @njit(fastmath=FASTMATH, error_model="numpy", inline="always")

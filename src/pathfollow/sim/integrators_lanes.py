@@ -60,7 +60,7 @@ class LaneWork:
 
 
 @njit
-def _stage(n_blocks, lanes, X, K, DT, scale, TMP):
+def _stage(n_blocks: int, lanes: int, X: np.ndarray, K: np.ndarray, DT: np.ndarray, scale: float, TMP: np.ndarray) -> None:
     # TMP = x + (scale*dt)*k, the single-car step's 'x[i] + 0.5 * dt * k1[i]' (scale 0.5) or 'x[i] + dt * k3[i]'
     for c in range(n_blocks):
         xo = _at(0, c * D.N_STATES, 0)
@@ -72,7 +72,8 @@ def _stage(n_blocks, lanes, X, K, DT, scale, TMP):
 
 
 @njit
-def _combine(n_blocks, lanes, X, K1, K2, K3, K4, DT, ACTIVE):
+def _combine(n_blocks: int, lanes: int, X: np.ndarray, K1: np.ndarray, K2: np.ndarray, K3: np.ndarray, K4: np.ndarray, DT: np.ndarray,
+             ACTIVE: np.ndarray) -> None:
     for c in range(n_blocks):
         xo = _at(0, c * D.N_STATES, 0)
         for row in range(D.N_STATES):
@@ -84,7 +85,9 @@ def _combine(n_blocks, lanes, X, K1, K2, K3, K4, DT, ACTIVE):
 
 
 @njit
-def advance_lanes(n_blocks, LANES, X, P, CTRL, K1, K2, K3, K4, TMP, WS, U0, U_MID, U1, SPEED, DT, ACTIVE):
+def advance_lanes(n_blocks: int, LANES: np.ndarray, X: np.ndarray, P: np.ndarray, CTRL: np.ndarray, K1: np.ndarray, K2: np.ndarray, K3: np.ndarray,
+                  K4: np.ndarray, TMP: np.ndarray, WS: np.ndarray, U0: np.ndarray, U_MID: np.ndarray, U1: np.ndarray, SPEED: np.ndarray, DT: np.ndarray,
+                  ACTIVE: np.ndarray) -> None:
     """Every car of ``CTRL`` whose ``A_GO`` is set advanced over its control period (module docstring)."""
     lanes = LANES[0]
     cars = n_blocks * LANE_BLOCK

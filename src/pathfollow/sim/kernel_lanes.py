@@ -58,29 +58,63 @@ def resolve(model: Any, integrator: str, p: np.ndarray, requested: str) -> str:
     raise ValidationError("sim.plant_kernel", requested, reason)
 
 
+@njit(cache=True)
+def gather_advance(n_go: int, GO: np.ndarray, X: np.ndarray, P: np.ndarray, CFG: np.ndarray, OBS: np.ndarray, WX: np.ndarray, WP: np.ndarray,
+                   CTRL: np.ndarray, K1: np.ndarray, K2: np.ndarray, K3: np.ndarray, K4: np.ndarray, TMP: np.ndarray, WS: np.ndarray, U0: np.ndarray,
+                   U_MID: np.ndarray, U1: np.ndarray, SPEED: np.ndarray, DT: np.ndarray, ACT: np.ndarray, LANES: np.ndarray) -> None:
+    """One control period of the cars ``GO[:n_go]`` (rows of X, P, CFG, OBS: a lockstep batch's or a vector
+    env's) in vectorised blocks: gathered into the lanes layout (the last block padded with copies of the
+    first car, not advanced), advanced, and their states, times and steer angles put back; ``CTRL[slot,
+    A_GO]`` says whether car ``GO[slot]`` stayed finite."""
+    n_x = D.N_STATES
+    n_p = D.N_PARAMS
+    n_blocks = (n_go + LANE_BLOCK - 1) // LANE_BLOCK
+    for slot in range(n_blocks * LANE_BLOCK):
+        b = GO[slot] if slot < n_go else GO[0]
+        c, j = divmod(slot, LANE_BLOCK)
+        xo = c * n_x * LANE_BLOCK + j
+        po = c * n_p * LANE_BLOCK + j
+        x = X[b]
+        p = P[b]
+        for k in range(n_x):
+            WX[xo + k * LANE_BLOCK] = x[k]
+        for k in range(n_p):
+            WP[po + k * LANE_BLOCK] = p[k]
+        fill_control(CTRL[slot], CFG[b], OBS[b])
+        if slot >= n_go:
+            CTRL[slot, IL.A_GO] = 0.0
+    IL.advance_lanes(n_blocks, LANES, WX, WP, CTRL, K1, K2, K3, K4, TMP, WS, U0, U_MID, U1, SPEED, DT, ACT)
+    for slot in range(n_go):
+        b = GO[slot]
+        c, j = divmod(slot, LANE_BLOCK)
+        xo = c * n_x * LANE_BLOCK + j
+        x = X[b]
+        for k in range(n_x):
+            x[k] = WX[xo + k * LANE_BLOCK]
+        obs = OBS[b]
+        obs[K.O_T] = CTRL[slot, IL.A_T]
+        obs[K.O_STEER] = CTRL[slot, IL.A_STEER]
+
+
+class LanesWork:
+    """The buffers :func:`gather_advance` takes after ``X, P, CFG, OBS``, for up to ``width`` cars, with the
+    ``GO`` index list first: ``arrays`` = (GO, WX, WP, CTRL, K1, K2, K3, K4, TMP, WS, U0, U_MID, U1, SPEED, DT, ACT, LANES)."""
+
+    def __init__(self, width: int) -> None:
+        work = IL.LaneWork(-(-width // LANE_BLOCK))
+        self.arrays: tuple[np.ndarray, ...] = (np.zeros(width, dtype=np.int64), work.X, work.P, work.CTRL, work.K1, work.K2, work.K3, work.K4, work.TMP, work.WS,
+                       work.U0, work.U_MID, work.U1, work.SPEED, work.DT, work.ACTIVE, work.LANES)
+
+
 def _step_lanes(x: np.ndarray, p: np.ndarray, path2d: np.ndarray, cfg: np.ndarray, obs: np.ndarray) -> bool:
     speed_target(path2d, cfg, obs)  # type: ignore[name-defined]  # noqa: F821 - bound
     n_x = D.N_STATES * LANE_BLOCK
-    X = np.empty(n_x)
-    P = np.empty(D.N_PARAMS * LANE_BLOCK)
-    for j in range(LANE_BLOCK):
-        for k in range(D.N_STATES):
-            X[k * LANE_BLOCK + j] = x[k]
-        for k in range(D.N_PARAMS):
-            P[k * LANE_BLOCK + j] = p[k]
-    CTRL = np.zeros((LANE_BLOCK, IL.N_CTRL))
-    fill_row(CTRL[0], cfg, obs)  # type: ignore[name-defined]  # noqa: F821 - bound
-    for j in range(1, LANE_BLOCK):
-        CTRL[j] = CTRL[0]
-        CTRL[j, IL.A_GO] = 0.0
-    LANES = np.full(1, LANE_BLOCK, dtype=np.int64)
     cars = np.zeros(LANE_BLOCK)
-    advance(1, LANES, X, P, CTRL, np.empty(n_x), np.empty(n_x), np.empty(n_x), np.empty(n_x), np.empty(n_x),  # type: ignore[name-defined]  # noqa: F821
-            np.empty(N_SCRATCH * LANE_BLOCK), cars.copy(), cars.copy(), cars.copy(), cars.copy(), cars.copy(), cars.copy())
-    for k in range(D.N_STATES):
-        x[k] = X[k * LANE_BLOCK]
-    obs[K.O_T] = CTRL[0, IL.A_T]
-    obs[K.O_STEER] = CTRL[0, IL.A_STEER]
+    CTRL = np.zeros((LANE_BLOCK, IL.N_CTRL))
+    gather_advance(1, np.zeros(1, dtype=np.int64), x.reshape((1, x.size)), p.reshape((1, p.size)), cfg.reshape((1, cfg.size)), obs.reshape((1, obs.size)),
+                   np.empty(n_x), np.empty(D.N_PARAMS * LANE_BLOCK), CTRL, np.empty(n_x), np.empty(n_x), np.empty(n_x), np.empty(n_x), np.empty(n_x),
+                   np.empty(N_SCRATCH * LANE_BLOCK), cars.copy(), cars.copy(), cars.copy(), cars.copy(), cars.copy(), cars.copy(),
+                   np.full(1, LANE_BLOCK, dtype=np.int64))
     ok = CTRL[0, IL.A_GO] > 0.5
     if ok:
         ok = observe_finite(x, p, path2d, cfg, obs)  # type: ignore[name-defined]  # noqa: F821 - bound per model
@@ -89,5 +123,4 @@ def _step_lanes(x: np.ndarray, p: np.ndarray, path2d: np.ndarray, cfg: np.ndarra
 
 def make_step_lanes(label: str, observe_finite: Any) -> Any:
     """The one-car step kernel of the lanes plant, observing through ``observe_finite``."""
-    return bind(_step_lanes, f"{label}_lanes", speed_target=K.speed_target_into, observe_finite=observe_finite, advance=IL.advance_lanes,
-                fill_row=fill_control)
+    return bind(_step_lanes, f"{label}_lanes", speed_target=K.speed_target_into, observe_finite=observe_finite)

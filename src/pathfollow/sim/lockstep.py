@@ -46,7 +46,8 @@ from pathfollow.sim import kernel as K
 from pathfollow.sim import loop as L
 from pathfollow.sim.compiled_loop import _cycles, _true_beta, bind_loop, takes_compiled, ticks_per_us
 from pathfollow.sim.config import SimConfig
-from pathfollow.sim.lockstep_lanes import LanesWork, is_lanes_step, lanes_runner
+from pathfollow.sim.kernel_lanes import LanesWork
+from pathfollow.sim.lockstep_lanes import is_lanes_step, lanes_runner
 from pathfollow.sim.loop import COMMAND, GOING, PLANT, end_code
 from pathfollow.sim.plant import PlantSetup
 from pathfollow.sim.trace_buffer import TraceBuffer
@@ -157,6 +158,7 @@ class _Batch:
     def __init__(self, width: int, run: L.Run, law: Any, obs_arrays: Any, n_diag: int, chunk: int) -> None:
         update, obs_params, obs_state = obs_arrays
         self.width, self.chunk = width, chunk
+        self.extra: tuple[np.ndarray, ...]
         if is_lanes_step(run.kernel_step):  # sim.plant_kernel = "lanes": the going lanes' plant in vectorised blocks
             self.runner, self.extra = lanes_runner(run.kernel_step, law.compute, update), LanesWork(width).arrays
         else:

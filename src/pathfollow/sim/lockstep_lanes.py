@@ -21,12 +21,10 @@ from typing import Any
 import numpy as np
 
 from pathfollow.jit import bind, compiled, label_of
-from pathfollow.models import dual_track as D
-from pathfollow.models.dual_track_lanes import LANE_BLOCK
 from pathfollow.sim import integrators_lanes as IL
 from pathfollow.sim import kernel as K
 from pathfollow.sim.compiled_loop import _cycles
-from pathfollow.sim.kernel_lanes import fill_control
+from pathfollow.sim.kernel_lanes import gather_advance
 from pathfollow.sim.loop import COMMAND, GOING, PLANT, end_code
 
 
@@ -37,13 +35,11 @@ def _run_lanes_vector(X: np.ndarray, P: np.ndarray, PATHS: Any, CFG: np.ndarray,
                       TMP: np.ndarray, WS: np.ndarray, U0: np.ndarray, U_MID: np.ndarray, U1: np.ndarray, SPEED: np.ndarray, DT: np.ndarray,
                       ACT: np.ndarray, LANES: np.ndarray) -> None:
     """Every active lane a sample at a time until one ends or fills its chunk (module docstring); ``law``,
-    ``update``, ``speed_target``, ``observe_finite``, ``advance`` and ``fill_row`` are bound."""
+    ``update``, ``speed_target`` and ``observe_finite`` are bound."""
     n_lanes = X.shape[0]
     cap = ROWS.shape[1]
     n_obs = ROWS.shape[2]
     n_diag = DIAG.shape[1]
-    n_x = D.N_STATES
-    n_p = D.N_PARAMS
     while True:
         stop = False
         n_go = 0
@@ -84,35 +80,13 @@ def _run_lanes_vector(X: np.ndarray, P: np.ndarray, PATHS: Any, CFG: np.ndarray,
             CYCLES[b] += _cycles() - c_lane
         if n_go > 0:
             c_plant = _cycles()
-            n_blocks = (n_go + LANE_BLOCK - 1) // LANE_BLOCK
-            for slot in range(n_blocks * LANE_BLOCK):
-                b = GO[slot] if slot < n_go else GO[0]  # a padding lane: a copy of the first, not advanced
-                c, j = divmod(slot, LANE_BLOCK)
-                xo = c * n_x * LANE_BLOCK + j
-                po = c * n_p * LANE_BLOCK + j
-                x = X[b]
-                p = P[b]
-                for k in range(n_x):
-                    WX[xo + k * LANE_BLOCK] = x[k]
-                for k in range(n_p):
-                    WP[po + k * LANE_BLOCK] = p[k]
-                fill_row(CTRL[slot], CFG[b], OBS[b])  # type: ignore[name-defined]  # noqa: F821 - bound
-                if slot >= n_go:
-                    CTRL[slot, IL.A_GO] = 0.0
-            advance(n_blocks, LANES, WX, WP, CTRL, K1, K2, K3, K4, TMP, WS, U0, U_MID, U1, SPEED, DT, ACT)  # type: ignore[name-defined]  # noqa: F821
+            gather_advance(n_go, GO, X, P, CFG, OBS, WX, WP, CTRL, K1, K2, K3, K4, TMP, WS, U0, U_MID, U1, SPEED, DT, ACT, LANES)
             for slot in range(n_go):
                 b = GO[slot]
-                c, j = divmod(slot, LANE_BLOCK)
-                xo = c * n_x * LANE_BLOCK + j
-                x = X[b]
-                for k in range(n_x):
-                    x[k] = WX[xo + k * LANE_BLOCK]
                 obs = OBS[b]
-                obs[K.O_T] = CTRL[slot, IL.A_T]
-                obs[K.O_STEER] = CTRL[slot, IL.A_STEER]
                 ok = CTRL[slot, IL.A_GO] > 0.5
                 if ok:
-                    ok = observe_finite(x, P[b], PATHS[b], CFG[b], obs)  # type: ignore[name-defined]  # noqa: F821 - bound per model
+                    ok = observe_finite(X[b], P[b], PATHS[b], CFG[b], obs)  # type: ignore[name-defined]  # noqa: F821 - bound per model
                 if not ok:
                     CODES[b] = PLANT
                     ACTIVE[b] = False
@@ -136,17 +110,8 @@ def lanes_runner(step: Any, law: Any, update: Any) -> Any:
         observe_finite, speed_target = K.kernel_parts(step)
         label = f"{step.py_func.__qualname__.split('__')[1]}__{label_of(law)}__{label_of(update)}"
         _RUNNERS[key] = bind(_run_lanes_vector, label, law=compiled(law), update=compiled(update), speed_target=speed_target,
-                             observe_finite=observe_finite, advance=IL.advance_lanes, fill_row=fill_control)
+                             observe_finite=observe_finite)
     return _RUNNERS[key]
-
-
-class LanesWork:
-    """The buffers a lanes batch of ``width`` lanes hands :func:`_run_lanes_vector` after the lockstep ones."""
-
-    def __init__(self, width: int) -> None:
-        work = IL.LaneWork(-(-width // LANE_BLOCK))
-        self.arrays = (np.zeros(width, dtype=np.int64), work.X, work.P, work.CTRL, work.K1, work.K2, work.K3, work.K4, work.TMP, work.WS,
-                       work.U0, work.U_MID, work.U1, work.SPEED, work.DT, work.ACTIVE, work.LANES)
 
 
 def is_lanes_step(step: Any) -> bool:
