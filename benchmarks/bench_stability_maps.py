@@ -9,7 +9,7 @@ measured on the same machine (bench_plant.per_step_cost) over the workers: what 
 be with no controller, no Python and no I/O. On a machine shared with other work the figures are
 upper bounds; the load average is printed beside them.
 
-Run: python benchmarks/bench_stability_maps.py [--workers 2] [--controllers a,b,...]
+Run: python benchmarks/bench_stability_maps.py [--workers 2] [--controllers a,b,...] [--plant-kernel scalar|lanes]
 """
 
 from __future__ import annotations
@@ -33,8 +33,9 @@ def controllers() -> list[str]:
     return [name for name in CONTROLLERS.names() if name not in MPC_FAMILY and "mpc" not in name]
 
 
-def stability(names: list[str], workers: int, out: Path, quick: bool = False) -> float:
-    cmd = [sys.executable, "-m", "pathfollow", "stability", "--controllers", ",".join(names), "--out", str(out), "--workers", str(workers)]
+def stability(names: list[str], workers: int, out: Path, quick: bool = False, plant_kernel: str = "scalar") -> float:
+    cmd = [sys.executable, "-m", "pathfollow", "stability", "--controllers", ",".join(names), "--out", str(out), "--workers", str(workers),
+           "--plant-kernel", plant_kernel]
     t0 = time.perf_counter()
     subprocess.run(cmd + (["--quick"] if quick else []), check=True, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     return time.perf_counter() - t0
@@ -44,25 +45,27 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--controllers", help="comma-separated (default: every registered one but the MPCs)")
+    ap.add_argument("--plant-kernel", default="scalar", choices=["scalar", "lanes"], help="the cells' sim.plant_kernel")
     args = ap.parse_args()
     names = args.controllers.split(",") if args.controllers else controllers()
     sys.path.insert(0, str(Path(__file__).resolve().parent))
-    from bench_plant import per_step_cost
+    from bench_plant import lanes_step_cost, per_step_cost
 
     from pathfollow.sim.config import SimConfig
 
     plant_dt = SimConfig().plant_dt
     with tempfile.TemporaryDirectory() as tmp:
-        stability(names, args.workers, Path(tmp) / "warm-up", quick=True)
+        stability(names, args.workers, Path(tmp) / "warm-up", quick=True, plant_kernel=args.plant_kernel)
         load = os.getloadavg()[0]
-        wall = stability(names, args.workers, Path(tmp) / "maps")
+        wall = stability(names, args.workers, Path(tmp) / "maps", plant_kernel=args.plant_kernel)
         table = pd.read_csv(Path(tmp) / "maps" / "stability.csv")
-    step_us = per_step_cost("dual-track")
+    step_us = lanes_step_cost() if args.plant_kernel == "lanes" else per_step_cost("dual-track")
     plant_steps = float((table["sim_time_s"] / plant_dt).sum())
     bound = plant_steps * step_us * 1e-6 / args.workers
     print(f"controllers: {', '.join(names)} ({len(names)}); cells: {len(table)}; workers: {args.workers}, cpus: {os.cpu_count()}")
     print(f"full stability maps: wall {wall:.1f} s; plant steps {plant_steps:,.0f} x {step_us:.2f} us / {args.workers} cores = bound {bound:.1f} s;"
-          f" wall / bound {wall / bound:.2f}; load {load:.1f} -> {os.getloadavg()[0]:.1f}; plant step {1e3 * plant_dt:g} ms")
+          f" wall / bound {wall / bound:.2f}; load {load:.1f} -> {os.getloadavg()[0]:.1f}; plant step {1e3 * plant_dt:g} ms;"
+          f" plant_kernel {args.plant_kernel}")
     print("target (issue 27): <= 60 s on 2 cores")
 
 

@@ -76,12 +76,13 @@ def add_command(sub) -> None:
         gains = option_gains(args.gains, names)
         from pathfollow.experiments.folder_claim import claim_folder
 
-        keys = {c.case.key() for c in stability_cells(names, grid, plant=args.plant, reading=args.reading, vehicle=vehicle, gains=gains)}
+        keys = {c.case.key() for c in stability_cells(names, grid, plant=args.plant, reading=args.reading, vehicle=vehicle, gains=gains,
+                                                      plant_kernel=args.plant_kernel)}
         with claim_folder(Path(args.out), "stability", keys):  # one plan per folder, one writer at a time
             prog = progress(len(keys), "cells")
             try:
                 res = run_stability(Path(args.out), names, grid, plant=args.plant, reading=args.reading, vehicle=vehicle, workers=jobs, on_done=prog,
-                                    gains=gains)
+                                    gains=gains, plant_kernel=args.plant_kernel)
                 prog.stage(f"writing the heat maps to {Path(args.out) / 'figures'}")
             finally:
                 prog.close()
@@ -115,4 +116,7 @@ def add_command(sub) -> None:
     p.add_argument("--vehicle", action="append", default=[], metavar="NAME=VALUE", help="change a true (plant) vehicle parameter, SI units (repeatable)")
     p.add_argument("--gains", metavar="FILE", help="gains file (one table per controller); controllers without a table keep their defaults")
     p.add_argument("--jobs", "--workers", dest="jobs", type=integer, help="worker processes (default: up to 2)")
+    p.add_argument("--plant-kernel", choices=["scalar", "lanes", "auto"], default="scalar",
+                   help="sim.plant_kernel of every cell: lanes computes the dual-track plant in vectorised blocks of 8 cells "
+                        "(equal to scalar to rounding; docs/cli.md, Sweeps)")
     p.set_defaults(func=cmd_stability)

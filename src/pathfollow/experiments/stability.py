@@ -153,13 +153,13 @@ def _road_case(base: Case, road: str, speed_kmh: float, grid: StabilityGrid) -> 
 
 
 def stability_cells(controllers: Sequence[str], grid: StabilityGrid, *, plant: str = "dual-track", reading: str = "eq14", vehicle: VehicleParams = C_CLASS,
-                    tire: str = "A", gains: dict[str, dict[str, Any]] | None = None) -> list[Cell]:
-    """Every cell of every map, as explicit cases (validated before any run)."""
+                    tire: str = "A", gains: dict[str, dict[str, Any]] | None = None, plant_kernel: str = "scalar") -> list[Cell]:
+    """Every cell of every map, as explicit cases (validated before any run); ``plant_kernel`` is ``sim.plant_kernel``."""
     grid.validate()
     check_reading(reading)
     # loop "auto": the controllers with a compiled law run compiled (the same cells bit for bit; a map
     # reads no computation time)
-    sim = SimConfig(duration=grid.duration_s, max_lateral_error=OFF_PATH_M, loop="auto")
+    sim = SimConfig(duration=grid.duration_s, max_lateral_error=OFF_PATH_M, loop="auto", plant_kernel=plant_kernel)
     base = apply_reading(Case(controller=controllers[0], plant=plant, vehicle=vehicle, tire=tire, sim=sim), reading)
     cells = []
     for controller in controllers:
@@ -271,7 +271,7 @@ def summarise(table: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
 
 def run_stability(out_dir: Path, controllers: Sequence[str], grid: StabilityGrid | None = None, *, plant: str = "dual-track", reading: str = "eq14",
                   vehicle: VehicleParams = C_CLASS, tire: str = "A", workers: int = 1, on_done: Callable | None = None,
-                  gains: dict[str, dict[str, Any]] | None = None) -> StabilityResult:
+                  gains: dict[str, dict[str, Any]] | None = None, plant_kernel: str = "scalar") -> StabilityResult:
     """Run (or resume) every map and write ``stability.csv``, ``summary.csv`` and ``config.json`` in ``out_dir``."""
     import pandas as pd
 
@@ -282,7 +282,7 @@ def run_stability(out_dir: Path, controllers: Sequence[str], grid: StabilityGrid
     t0 = time.perf_counter()
     grid = grid or StabilityGrid()
     controllers = check_controllers(controllers)
-    cells = stability_cells(controllers, grid, plant=plant, reading=reading, vehicle=vehicle, tire=tire, gains=gains)
+    cells = stability_cells(controllers, grid, plant=plant, reading=reading, vehicle=vehicle, tire=tire, gains=gains, plant_kernel=plant_kernel)
     out_dir = Path(out_dir)
     computed = []
 
@@ -313,7 +313,7 @@ def run_stability(out_dir: Path, controllers: Sequence[str], grid: StabilityGrid
 
 
 def reproduce_stability(out_dir: Path, controllers: Sequence[str], *, quick: bool = False, workers: int = 1, on_done: Callable | None = None,
-                        gains: dict[str, dict[str, Any]] | None = None) -> StabilityResult:
+                        gains: dict[str, dict[str, Any]] | None = None, plant_kernel: str = "scalar") -> StabilityResult:
     """The maps ``reproduce`` includes: dual-track plant, reading eq14, the full grid (coarse with ``quick``)."""
     grid = StabilityGrid.quick() if quick else StabilityGrid()
     return run_stability(out_dir, controllers, grid, plant="dual-track", reading="eq14", workers=workers, on_done=on_done, gains=gains)
