@@ -136,3 +136,15 @@ def test_stable_baselines3_learns_through_the_adapter():
     obs, rewards, dones, infos = venv.step(np.zeros((4, 1), dtype=np.float32))
     assert obs.shape == (4, venv.observation_space.shape[0]) and rewards.shape == (4,) and len(infos) == 4
     assert all("status" in i and "TimeLimit.truncated" in i for i in infos)
+
+
+def test_the_vector_env_on_the_vectorised_plant_is_n_single_envs():
+    """sim.plant_kernel = "lanes": the vector env advances its going cars in vectorised blocks (11 envs: a full
+    block and a padded one); every figure equals 11 single envs on the same kernel, bit for bit."""
+    kw = {**KW, "sim": {"plant_kernel": "lanes"}}
+    venv = gymnasium.make_vec("pathfollow/PathFollow-v0", num_envs=2, **kw)
+    venv.reset(seed=0)
+    assert venv._extra  # the lanes buffers: the block step is the one running
+    venv.close()
+    statuses = _lockstep_against_singles(11, 500, kw)
+    assert len(statuses) >= 5 and {"off-path", "spun"} & set(statuses)

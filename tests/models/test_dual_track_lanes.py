@@ -286,14 +286,65 @@ def test_rolling_straight_at_constant_speed():
         assert dx[D.S_AX] == (dx[D.S_VX] - 0.0) / p[D.P_LOAD_TAU]
 
 
+@njit
+def _sincos_all(xs):
+    s = np.empty_like(xs)
+    c = np.empty_like(xs)
+    for i in range(xs.size):
+        s[i], c[i] = elementary.sincos_select(xs[i])
+    return s, c
+
+
+@njit
+def _exp_all(xs):
+    out = np.empty_like(xs)
+    for i in range(xs.size):
+        out[i] = elementary.exp_select(xs[i])
+    return out
+
+
+def test_sincos_select_and_exp_select_within_two_ulp_of_libm():
+    """The vectorised plant's sine, cosine and exponential against numpy's libm (an independent implementation)."""
+    xs = np.concatenate([np.linspace(-20.0, 20.0, 200_001), np.linspace(-elementary.SINCOS_MAX, elementary.SINCOS_MAX, 100_001),
+                         np.pi / 4 * np.arange(-64, 65), np.geomspace(1e-300, 1.0, 1001), -np.geomspace(1e-300, 1.0, 1001)])
+    s, c = _sincos_all(xs)
+    for got, ref in ((s, np.sin(xs)), (c, np.cos(xs))):
+        # 2 ulp of the value, or of 1 near a zero (the reduction's absolute error)
+        assert np.all(np.abs(got - ref) <= 2.0 * np.spacing(np.maximum(np.abs(ref), 0.5)))
+    tiny = np.geomspace(1e-300, 1e-9, 200)
+    assert np.array_equal(_sincos_all(tiny)[0], tiny) and np.array_equal(_sincos_all(-tiny)[0], -tiny)  # sin x = x there, exactly
+    xe = np.concatenate([np.linspace(-elementary.EXP_MAX, elementary.EXP_MAX, 1_000_001), [0.0, -0.0, 1e-300, -1e-300, np.log(2.0)]])
+    ref = np.exp(xe)
+    assert np.all(np.abs(_exp_all(xe) - ref) <= 2.0 * np.spacing(ref))
+    assert _exp_all(np.array([0.0]))[0] == 1.0 and np.isnan(_exp_all(np.array([np.nan]))[0])
+
+
+def test_values_beyond_the_vectorised_forms_are_libm_s():
+    """Loop 1b: a yaw beyond SINCOS_MAX, an infinite yaw and a slow wheel (tanh below saturation) take libm's values."""
+    XS, STEER, SPEED, PS = _random_case()
+    XS, STEER, SPEED, PS = XS[:16].copy(), STEER[:16], SPEED[:16], PS[:16]
+    XS[0, D.S_YAW], XS[1, D.S_YAW] = 3.0e6, -np.inf
+    XS[2, D.S_OMEGA:D.S_OMEGA + 4] = [0.5, -3.0, 10.0, 28.0]  # |omega/1.5| < 19: tanh
+    got = _lanes_derivative(XS, STEER, SPEED, PS)
+    vx, vy = XS[0, D.S_VX], XS[0, D.S_VY]
+    assert got[0, D.S_X] == vx * math.cos(3.0e6) - vy * math.sin(3.0e6) and np.isnan(got[1, D.S_X])
+    ref = _scalar_derivative(XS[2:3], STEER[2:3], SPEED[2:3], PS[2:3])[0]
+    rows = slice(D.S_OMEGA, D.S_OMEGA + 4)
+    assert np.allclose(got[2, rows], ref[rows], rtol=1e-12, atol=1e-12)
+
+
 def test_kinematics_rows_are_the_formulas_exactly():
+    """dx/dt, dy/dt and dyaw/dt are the kinematic formulas, with the vectorised plant's sine and cosine (within 2 ulp
+    of libm's, test above), bit for bit."""
     XS, STEER, SPEED, PS = _random_case()
     XS, STEER, SPEED, PS = XS[:400], STEER[:400], SPEED[:400], PS[:400]
     got = _lanes_derivative(XS, STEER, SPEED, PS)
-    for x, dx in zip(XS, got):
-        vx, vy, yaw = float(x[D.S_VX]), float(x[D.S_VY]), float(x[D.S_YAW])
-        assert dx[D.S_X] == vx * math.cos(yaw) - vy * math.sin(yaw)
-        assert dx[D.S_Y] == vx * math.sin(yaw) + vy * math.cos(yaw)
+    sin_yaw, cos_yaw = _sincos_all(np.ascontiguousarray(XS[:, D.S_YAW]))
+    for x, dx, s, c in zip(XS, got, sin_yaw, cos_yaw):
+        vx, vy = float(x[D.S_VX]), float(x[D.S_VY])
+        assert dx[D.S_X] == vx * c - vy * s
+        assert dx[D.S_Y] == vx * s + vy * c
+        assert abs(dx[D.S_X] - (vx * math.cos(x[D.S_YAW]) - vy * math.sin(x[D.S_YAW]))) <= 1e-14 * (abs(vx) + abs(vy))
         assert dx[D.S_YAW] == x[D.S_R]
 
 

@@ -40,7 +40,7 @@ N_ENV = 5
 N_CONST = 15
 
 
-@njit(cache=True)
+@njit  # not cached on its own: numba would check only this file; the bound kernels that call it are (jit.bind)
 def _command(a: float, env: np.ndarray, obs: np.ndarray, cfg: np.ndarray, q: np.ndarray) -> int:
     """Steps 1-2 for one lane: the command into ``cfg`` and ``env``; GOING when the plant is to step, else the end code."""
     if q[Q_NORMALIZE] > 0.5:
@@ -62,7 +62,7 @@ def _command(a: float, env: np.ndarray, obs: np.ndarray, cfg: np.ndarray, q: np.
     return GOING
 
 
-@njit(cache=True)
+@njit  # not cached on its own: numba would check only this file; the bound kernels that call it are (jit.bind)
 def _score(obs: np.ndarray, env: np.ndarray, ends: np.ndarray, lane: np.ndarray, q: np.ndarray, t_prev: float) -> tuple[float, int]:
     """Steps 3-4 for one lane after its plant step: (reward, end code)."""
     w1 = q[Q_W1]
@@ -86,7 +86,7 @@ def _score(obs: np.ndarray, env: np.ndarray, ends: np.ndarray, lane: np.ndarray,
     return reward, code
 
 
-@njit(cache=True)
+@njit  # not cached on its own: numba would check only this file; the bound kernels that call it are (jit.bind)
 def _observation(obs: np.ndarray, beta: float, bound: float, out: np.ndarray) -> None:
     """Step 5 for one lane: the Measurement fields, beta the given one, clipped to +-bound (NaN kept)."""
     for j in range(out.shape[0]):

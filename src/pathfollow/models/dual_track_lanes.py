@@ -1,23 +1,32 @@
 """The dual-track right-hand side over a batch of cars: :mod:`pathfollow.models.dual_track`'s arithmetic,
 shaped so that the compiler runs several cars in one vector instruction (issue 27).
 
-:func:`derivative_lanes` evaluates ``dual_track.derivative_into`` for ``n`` cars at once, their states,
-inputs and parameters stored one row per quantity and one column per car (structure of arrays:
-``XS[_at(xo, k, j)]`` is state ``k`` of car ``b``). Two loops over the cars:
+:func:`derivative_lanes` evaluates ``dual_track.derivative_into`` for blocks of ``LANE_BLOCK`` cars at
+once. Layout (structure of arrays, flat): block ``c`` holds each quantity's ``LANE_BLOCK`` values side by
+side, row after row, so state ``k`` of car ``j`` of block ``c`` is ``XS[(c*N_STATES + k)*LANE_BLOCK + j]``
+(:func:`lane_index`, :func:`to_lanes`). The loops over a block use unsigned indices (numba then adds no
+negative-index wraparound, whose selects keep a loop from vectorising) and a trip count the compiler
+cannot see (a constant one is unrolled instead); every car runs in a full block, so no car ever takes a
+scalar remainder loop. Per block:
 
-1. what does not vectorise without a vector maths library: libm's ``cos``, ``sin``, ``exp`` and the
-   branching ``smooth_sign`` (tanh), and the wheel loads they need; written to a scratch table ``WS``;
-2. everything else, with no branch left (the tyre's zero-load and small-slip cases, the speed
-   integrator's cut-off and the Magic Formula's ``atan`` and ``sin`` are computed and then selected:
-   :func:`pathfollow.models.elementary.atan_select`), so the loop runs as vector code.
+1. loop 1a, vectorised: the sines and cosines of the steer and the yaw and the slip stiffnesses'
+   exponentials (:func:`pathfollow.models.elementary.sincos_select`, ``exp_select``), the saturated
+   smooth signs and the wheel loads; loop 1b redoes with libm what those forms do not reach (a yaw
+   beyond 1e5 rad, an exponent beyond 5, NaN, and tanh for wheels slower than 28 rad/s); written to
+   the scratch table ``WS``;
+2. loop 2, vectorised: everything else, with no branch left (the tyre's zero-load and small-slip
+   cases, the speed integrator's cut-off and the Magic Formula's ``atan`` and ``sin`` are computed and
+   then selected: ``elementary.atan_select``, ``sin_select``); only floats go into its inlined helpers
+   (an array argument leaves reference counting calls, which stop vectorisation).
 
-Same values: every expression is ``derivative_into``'s and the Magic Formula's
-(:mod:`pathfollow.params.magic_formula` through :mod:`pathfollow.models.tyres`), operand for operand,
-compiled with the same floating-point flags; only leaf values (libm results, clipped loads) cross from
-loop 1 to loop 2 through memory, so no fused multiply-add forms in one that the other lacks. The
-result equals ``derivative_into`` bit for bit (``tests/models/test_dual_track_lanes.py``, on random
-states, zero loads, standstill, NaN), and :mod:`pathfollow.sim.integrators_lanes` steps a batch with it
-that equals the single-car RK4 bit for bit.
+Values: every expression is ``derivative_into``'s and the Magic Formula's
+(:mod:`pathfollow.params.magic_formula` through :mod:`pathfollow.models.tyres`), operand for operand, and
+``atan_select``/``sin_select`` are ``elementary.atan``/``elementary.sin`` bit for bit; but this code is
+compiled without fast-math (no fused multiply-adds, no reciprocals), where ``derivative_into`` contracts
+multiply-adds where its compiler sees fit, and loop 1a's sine, cosine and exponential are within 2 ulp of
+libm's. So the result equals ``derivative_into`` to rounding, not bit for bit (about 1e-15 of each row's
+scale; ``tests/models/test_dual_track_lanes.py``), and it is the same bits wherever and whenever it is
+compiled (in this process or loaded from the disk cache) and whatever the other cars of the block.
 
 Scope: the default tyre model (:mod:`pathfollow.models.tyres`) on both axles, with Magic-Formula shape
 factors C <= 3 (the unit curve's sine argument stays within 3 pi/2, where ``sin_select`` is

@@ -142,7 +142,7 @@ def _observe(x: np.ndarray, p: np.ndarray, path2d: np.ndarray, cfg: np.ndarray, 
     obs[O_INDEX_FRONT] = i_f
 
 
-@njit(cache=True)
+@njit  # not cached on its own: numba would check only this file; the bound kernels that call it are (jit.bind)
 def speed_target_into(path2d: np.ndarray, cfg: np.ndarray, obs: np.ndarray) -> None:
     """The speed controller's target for the next period into ``cfg``: it previews the profile, as a driver reads the road ahead."""
     s_preview = obs[O_S] + cfg[C_SPEED_PREVIEW_M] + cfg[C_SPEED_PREVIEW_S] * max(obs[O_VX], 0.0)

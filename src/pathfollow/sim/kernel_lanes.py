@@ -22,7 +22,7 @@ from pathfollow.sim import kernel as K
 from pathfollow.sim.integrators import EXACT_ACTUATOR
 
 
-@njit(cache=True)
+@njit  # not cached on its own: numba would check only this file; the bound kernels that call it are (jit.bind)
 def fill_control(row: np.ndarray, cfg: np.ndarray, obs: np.ndarray) -> None:
     """A car's row of the lanes control table from its kernel configuration and observation."""
     row[IL.A_STEER] = obs[K.O_STEER]
@@ -58,7 +58,7 @@ def resolve(model: Any, integrator: str, p: np.ndarray, requested: str) -> str:
     raise ValidationError("sim.plant_kernel", requested, reason)
 
 
-@njit(cache=True)
+@njit  # not cached on its own: numba would check only this file; the bound kernels that call it are (jit.bind)
 def gather_advance(n_go: int, GO: np.ndarray, X: np.ndarray, P: np.ndarray, CFG: np.ndarray, OBS: np.ndarray, WX: np.ndarray, WP: np.ndarray,
                    CTRL: np.ndarray, K1: np.ndarray, K2: np.ndarray, K3: np.ndarray, K4: np.ndarray, TMP: np.ndarray, WS: np.ndarray, U0: np.ndarray,
                    U_MID: np.ndarray, U1: np.ndarray, SPEED: np.ndarray, DT: np.ndarray, ACT: np.ndarray, LANES: np.ndarray) -> None:
