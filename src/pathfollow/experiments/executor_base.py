@@ -93,13 +93,14 @@ def precompile(cases: Sequence[Case], *, lanes: int = 1) -> None:
     from pathfollow.models import dual_track
     from pathfollow.models.registry import get_model
     from pathfollow.sim.kernel import precompile as compile_kernel
+    from pathfollow.sim.kernel_lanes import make_step_lanes
 
     warm_compiled()  # every case is scored
     for plant, integrator, plant_kernel in dict.fromkeys((c.plant, c.sim.integrator, c.sim.plant_kernel) for c in cases):
         try:
             model = get_model(plant)
             # ('auto' resolves per run, on the packed plant: the warm-up run below builds what it picks)
-            compile_kernel(model, integrator, "lanes" if plant_kernel == "lanes" and model is dual_track.MODEL else "scalar")
+            compile_kernel(model, integrator, make_step_lanes if plant_kernel == "lanes" and model is dual_track.MODEL else None)
         except ValidationError:  # an unknown plant is that case's error, reported by its worker
             pass
     # the compiled loop's code per plant, controller and observer: a two-sample run of the first such case

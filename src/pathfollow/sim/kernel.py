@@ -168,26 +168,26 @@ def _step(x: np.ndarray, p: np.ndarray, path2d: np.ndarray, cfg: np.ndarray, obs
     return ok  # type: ignore[no-any-return]  # from the bound advance, untyped
 
 
-def make_kernel(model: Any, integrator: str = DEFAULT_INTEGRATOR, plant_kernel: str = "scalar") -> tuple[Any, Any]:
+def make_kernel(model: Any, integrator: str = DEFAULT_INTEGRATOR, step_factory: Any = None) -> tuple[Any, Any]:
     """(observe, step) compiled for ``model``; cached per process.
 
     ``observe(x, p, path2d, cfg, obs)`` fills ``obs`` from the state;
     ``step(x, p, path2d, cfg, obs) -> ok`` advances one control period with the
     command and speed target in ``cfg`` and then observes. Few, array-only
     arguments keep numba's per-call dispatch cost near one microsecond.
-    ``plant_kernel = "lanes"``: the step runs the car in a block of the vectorised plant
-    (:mod:`pathfollow.sim.kernel_lanes`, which also gives the lockstep batch its parts).
+    ``step_factory(label, observe_finite)``, where given, makes the step in place of the scalar one:
+    ``sim.plant_kernel = "lanes"``'s :func:`pathfollow.sim.kernel_lanes.make_step_lanes` (the car in a block
+    of the vectorised plant; :func:`kernel_parts` gives a lockstep batch the parts around its own advance).
     """
-    key = (model.name, integrator, plant_kernel)
+    kind = "scalar" if step_factory is None else step_factory.__name__
+    key = (model.name, integrator, kind)
     if key in _KERNELS:
         return _KERNELS[key]
     label = f"{model.name}_{integrator}"
     observe = bind(_observe, label, outputs=model.outputs)
     observe_finite = bind(_observe_finite, label, observe=observe)
-    if plant_kernel == "lanes":
-        from pathfollow.sim.kernel_lanes import make_step_lanes
-
-        step = make_step_lanes(label, observe_finite)
+    if step_factory is not None:
+        step = step_factory(label, observe_finite)
     else:
         advance = make_advance_model(model, integrator)
         step = bind(_step, label, advance=advance, observe_finite=observe_finite, speed_target=speed_target_into)
@@ -207,7 +207,7 @@ def compiled_kernels() -> list[tuple[str, str]]:
     return sorted({key[:2] for key in _KERNELS})
 
 
-def precompile(model: Any, integrator: str = DEFAULT_INTEGRATOR, plant_kernel: str = "scalar") -> None:
+def precompile(model: Any, integrator: str = DEFAULT_INTEGRATOR, step_factory: Any = None) -> None:
     """Compile (or load from the disk cache) ``model``'s kernel for the simulator's array types,
     taking no step: a process that forks workers afterwards hands them ready code."""
     from numba import types
@@ -215,6 +215,6 @@ def precompile(model: Any, integrator: str = DEFAULT_INTEGRATOR, plant_kernel: s
     if getattr(model, "external", False):  # stepped in Python (sim/external.py): nothing to compile
         return
     vector, matrix = types.float64[::1], types.float64[:, ::1]
-    observe, step = make_kernel(model, integrator, plant_kernel)
+    observe, step = make_kernel(model, integrator, step_factory)
     observe.compile((vector, vector, matrix, vector, vector))
     step.compile((vector, vector, matrix, vector, vector))

@@ -121,9 +121,11 @@ def start(path: ReferencePath, plant: PlantSetup, config: SimConfig, *, controll
         run.external = ExternalKernel(model.build(plant))
         run.observe, run.kernel_step = run.external.observe, run.external.step
     else:
-        from pathfollow.sim.kernel_lanes import resolve
+        from pathfollow.sim.kernel_lanes import make_step_lanes, resolve
 
-        run.observe, run.kernel_step = K.make_kernel(model, config.integrator, resolve(model, config.integrator, run.p, config.plant_kernel))
+        lanes = resolve(model, config.integrator, run.p, config.plant_kernel) == "lanes"
+        # (two arguments for the scalar kernel: the studies wrap make_kernel with that signature)
+        run.observe, run.kernel_step = K.make_kernel(model, config.integrator, make_step_lanes) if lanes else K.make_kernel(model, config.integrator)
     rng = np.random.default_rng(config.seed)
     context = ControlContext(path=path, vehicle=nominal_vehicle, control_dt=config.control_dt)
     if controller is not None:
