@@ -108,17 +108,18 @@ def test_cli_parser_fuzz(fuzz_dir, monkeypatch, capsys):
     check()
 
 
-def test_the_fuzz_reaches_every_command_and_past_validation(fuzz_dir, monkeypatch, capsys):
-    """The strategy is not all noise: for each command a plain valid argv reaches work (or exits 0)."""
+def test_the_fuzz_reaches_every_command_and_past_validation(fuzz_dir, monkeypatch, capsys, tmp_path):
+    """The strategy is not all noise: for each command a plain valid argv reaches work (or exits 0). Its outputs
+    go to a folder of its own: the fuzzing shares ``fuzz_dir`` and may have made ``m.md`` a folder there."""
     stop_before_work(monkeypatch)
     monkeypatch.chdir(fuzz_dir)
     assert {c[0] for c in COMMANDS} >= {"run", "compare", "robustness", "sweep", "faults", "stability", "reproduce", "scenario", "gains"}
-    valid = [["run", "--scenario", "straight", "--controller", "stanley", "--out", str(fuzz_dir / "out")],
-             ["compare", "--scenario", "straight", "--controllers", "stanley", "--out", str(fuzz_dir / "out")],
-             ["robustness", "--scenario", "straight", "--controllers", "stanley", "--out", str(fuzz_dir / "out")],
-             ["faults", "matrix", "--controllers", "stanley", "--faults", "delay", "--out", str(fuzz_dir / "m.md")],
-             ["stability", "--controllers", "stanley", "--quick", "--out", str(fuzz_dir / "out")],
-             ["reproduce", "--quick", "--out", str(fuzz_dir / "out")]]
+    valid = [["run", "--scenario", "straight", "--controller", "stanley", "--out", str(tmp_path / "out")],
+             ["compare", "--scenario", "straight", "--controllers", "stanley", "--out", str(tmp_path / "out")],
+             ["robustness", "--scenario", "straight", "--controllers", "stanley", "--out", str(tmp_path / "out")],
+             ["faults", "matrix", "--controllers", "stanley", "--faults", "delay", "--out", str(tmp_path / "m.md")],
+             ["stability", "--controllers", "stanley", "--quick", "--out", str(tmp_path / "out")],
+             ["reproduce", "--quick", "--out", str(tmp_path / "out")]]
     for args in valid:
         with pytest.raises(Reached):
             main(args)

@@ -54,7 +54,7 @@ LANE_BLOCK = 8  # cars per block: one AVX-512 vector of doubles (two AVX2 ones);
 SIGN_SATURATED = 19.0  # dual_track.smooth_sign is +-1 beyond this
 MAX_SHAPE = 3.0  # the unit curve's C*atan(.) within 3 pi/2: sin_select's domain
 
-# scratch rows (WS[_at(wo, k, j)]) that loop 1 fills for loop 2
+# scratch rows (WS[flat_index(wo, k, j)]) that loop 1 fills for loop 2
 W_COS_STEER = 0
 W_SIN_STEER = 1
 W_COS_YAW = 2
@@ -75,7 +75,7 @@ def lanes_apply(p: np.ndarray) -> bool:
 
 
 @njit(inline="always")
-def _at(base, row, j):
+def flat_index(base, row, j):
     """Flat index of row ``row``, lane ``j`` of the block starting at ``base``: unsigned throughout, so that
     numba adds no negative-index wraparound (its selects keep the loop from vectorising)."""
     return np.uint64(base) + np.uint64(row) * np.uint64(LANE_BLOCK) + np.uint64(j)
@@ -137,60 +137,60 @@ def _leaves(c, lanes, XS, STEER, PS, WS):
     (derivative_into's expressions). 1a vectorises (elementary.sincos_select, exp_select, the saturated
     smooth signs); 1b redoes with libm the few values outside their domains (a yaw beyond 1e5 rad, an
     exponent beyond 5, a smooth sign below saturation: wheels turning slower than 28 rad/s)."""
-    xo = _at(0, c * D.N_STATES, 0)
-    po = _at(0, c * D.N_PARAMS, 0)
-    wo = _at(0, c * N_SCRATCH, 0)
+    xo = flat_index(0, c * D.N_STATES, 0)
+    po = flat_index(0, c * D.N_PARAMS, 0)
+    wo = flat_index(0, c * N_SCRATCH, 0)
     # lanes == LANE_BLOCK, opaque to the compiler (a constant trip count is unrolled, not vectorised)
     for j in range(np.uint64(lanes)):
-        WS[_at(wo, W_SIN_STEER, j)], WS[_at(wo, W_COS_STEER, j)] = sincos_select(STEER[_at(0, c, j)])
-        WS[_at(wo, W_SIN_YAW, j)], WS[_at(wo, W_COS_YAW, j)] = sincos_select(XS[_at(xo, D.S_YAW, j)])
-        m = PS[_at(po, D.P_MASS, j)]
-        lf = PS[_at(po, D.P_LF, j)]
-        lr = PS[_at(po, D.P_LR, j)]
+        WS[flat_index(wo, W_SIN_STEER, j)], WS[flat_index(wo, W_COS_STEER, j)] = sincos_select(STEER[flat_index(0, c, j)])
+        WS[flat_index(wo, W_SIN_YAW, j)], WS[flat_index(wo, W_COS_YAW, j)] = sincos_select(XS[flat_index(xo, D.S_YAW, j)])
+        m = PS[flat_index(po, D.P_MASS, j)]
+        lf = PS[flat_index(po, D.P_LF, j)]
+        lr = PS[flat_index(po, D.P_LR, j)]
         wheelbase = lf + lr
-        h = PS[_at(po, D.P_CG_HEIGHT, j)]
-        radius = PS[_at(po, D.P_WHEEL_RADIUS, j)]
-        WS[_at(wo, W_SIGN_ROLL, j)] = _sign_fast(XS[_at(xo, D.S_VX, j)] / (radius * D.SPIN_SMOOTHING))
-        ax_f = XS[_at(xo, D.S_AX, j)]
-        ay_f = XS[_at(xo, D.S_AY, j)]
+        h = PS[flat_index(po, D.P_CG_HEIGHT, j)]
+        radius = PS[flat_index(po, D.P_WHEEL_RADIUS, j)]
+        WS[flat_index(wo, W_SIGN_ROLL, j)] = _sign_fast(XS[flat_index(xo, D.S_VX, j)] / (radius * D.SPIN_SMOOTHING))
+        ax_f = XS[flat_index(xo, D.S_AX, j)]
+        ay_f = XS[flat_index(xo, D.S_AY, j)]
         long_transfer = 0.5 * m * ax_f * h / wheelbase
-        lat_front = m * lr / wheelbase * ay_f * h / PS[_at(po, D.P_TRACK_FRONT, j)]
-        lat_rear = m * lf / wheelbase * ay_f * h / PS[_at(po, D.P_TRACK_REAR, j)]
-        fz_front = PS[_at(po, D.P_FZ_FRONT, j)]
-        fz_rear = PS[_at(po, D.P_FZ_REAR, j)]
-        fz, exp_term = _load(0, fz_front, long_transfer, lat_front, PS[_at(po, D.P_TIRE + T.T_NOMINAL_LOAD, j)], PS[_at(po, D.P_TIRE + T.T_SLIP_STIFFNESS_LOAD, j)])
-        WS[_at(wo, W_LOAD + 0, j)] = fz
-        WS[_at(wo, W_EXP + 0, j)] = exp_term
-        WS[_at(wo, W_SIGN_SPIN + 0, j)] = _sign_fast(XS[_at(xo, D.S_OMEGA + 0, j)] / D.SPIN_SMOOTHING)
-        fz, exp_term = _load(1, fz_front, long_transfer, lat_front, PS[_at(po, D.P_TIRE + T.T_NOMINAL_LOAD, j)], PS[_at(po, D.P_TIRE + T.T_SLIP_STIFFNESS_LOAD, j)])
-        WS[_at(wo, W_LOAD + 1, j)] = fz
-        WS[_at(wo, W_EXP + 1, j)] = exp_term
-        WS[_at(wo, W_SIGN_SPIN + 1, j)] = _sign_fast(XS[_at(xo, D.S_OMEGA + 1, j)] / D.SPIN_SMOOTHING)
-        fz, exp_term = _load(2, fz_rear, long_transfer, lat_rear, PS[_at(po, D.P_TIRE_REAR + T.T_NOMINAL_LOAD, j)], PS[_at(po, D.P_TIRE_REAR + T.T_SLIP_STIFFNESS_LOAD, j)])
-        WS[_at(wo, W_LOAD + 2, j)] = fz
-        WS[_at(wo, W_EXP + 2, j)] = exp_term
-        WS[_at(wo, W_SIGN_SPIN + 2, j)] = _sign_fast(XS[_at(xo, D.S_OMEGA + 2, j)] / D.SPIN_SMOOTHING)
-        fz, exp_term = _load(3, fz_rear, long_transfer, lat_rear, PS[_at(po, D.P_TIRE_REAR + T.T_NOMINAL_LOAD, j)], PS[_at(po, D.P_TIRE_REAR + T.T_SLIP_STIFFNESS_LOAD, j)])
-        WS[_at(wo, W_LOAD + 3, j)] = fz
-        WS[_at(wo, W_EXP + 3, j)] = exp_term
-        WS[_at(wo, W_SIGN_SPIN + 3, j)] = _sign_fast(XS[_at(xo, D.S_OMEGA + 3, j)] / D.SPIN_SMOOTHING)
+        lat_front = m * lr / wheelbase * ay_f * h / PS[flat_index(po, D.P_TRACK_FRONT, j)]
+        lat_rear = m * lf / wheelbase * ay_f * h / PS[flat_index(po, D.P_TRACK_REAR, j)]
+        fz_front = PS[flat_index(po, D.P_FZ_FRONT, j)]
+        fz_rear = PS[flat_index(po, D.P_FZ_REAR, j)]
+        fz, exp_term = _load(0, fz_front, long_transfer, lat_front, PS[flat_index(po, D.P_TIRE + T.T_NOMINAL_LOAD, j)], PS[flat_index(po, D.P_TIRE + T.T_SLIP_STIFFNESS_LOAD, j)])
+        WS[flat_index(wo, W_LOAD + 0, j)] = fz
+        WS[flat_index(wo, W_EXP + 0, j)] = exp_term
+        WS[flat_index(wo, W_SIGN_SPIN + 0, j)] = _sign_fast(XS[flat_index(xo, D.S_OMEGA + 0, j)] / D.SPIN_SMOOTHING)
+        fz, exp_term = _load(1, fz_front, long_transfer, lat_front, PS[flat_index(po, D.P_TIRE + T.T_NOMINAL_LOAD, j)], PS[flat_index(po, D.P_TIRE + T.T_SLIP_STIFFNESS_LOAD, j)])
+        WS[flat_index(wo, W_LOAD + 1, j)] = fz
+        WS[flat_index(wo, W_EXP + 1, j)] = exp_term
+        WS[flat_index(wo, W_SIGN_SPIN + 1, j)] = _sign_fast(XS[flat_index(xo, D.S_OMEGA + 1, j)] / D.SPIN_SMOOTHING)
+        fz, exp_term = _load(2, fz_rear, long_transfer, lat_rear, PS[flat_index(po, D.P_TIRE_REAR + T.T_NOMINAL_LOAD, j)], PS[flat_index(po, D.P_TIRE_REAR + T.T_SLIP_STIFFNESS_LOAD, j)])
+        WS[flat_index(wo, W_LOAD + 2, j)] = fz
+        WS[flat_index(wo, W_EXP + 2, j)] = exp_term
+        WS[flat_index(wo, W_SIGN_SPIN + 2, j)] = _sign_fast(XS[flat_index(xo, D.S_OMEGA + 2, j)] / D.SPIN_SMOOTHING)
+        fz, exp_term = _load(3, fz_rear, long_transfer, lat_rear, PS[flat_index(po, D.P_TIRE_REAR + T.T_NOMINAL_LOAD, j)], PS[flat_index(po, D.P_TIRE_REAR + T.T_SLIP_STIFFNESS_LOAD, j)])
+        WS[flat_index(wo, W_LOAD + 3, j)] = fz
+        WS[flat_index(wo, W_EXP + 3, j)] = exp_term
+        WS[flat_index(wo, W_SIGN_SPIN + 3, j)] = _sign_fast(XS[flat_index(xo, D.S_OMEGA + 3, j)] / D.SPIN_SMOOTHING)
     for j in range(np.uint64(lanes)):  # 1b: libm where 1a's forms do not reach
-        steer = STEER[_at(0, c, j)]
+        steer = STEER[flat_index(0, c, j)]
         if not abs(steer) <= SINCOS_MAX:
-            WS[_at(wo, W_SIN_STEER, j)], WS[_at(wo, W_COS_STEER, j)] = math.sin(steer), math.cos(steer)
-        yaw = XS[_at(xo, D.S_YAW, j)]
+            WS[flat_index(wo, W_SIN_STEER, j)], WS[flat_index(wo, W_COS_STEER, j)] = math.sin(steer), math.cos(steer)
+        yaw = XS[flat_index(xo, D.S_YAW, j)]
         if not abs(yaw) <= SINCOS_MAX:
-            WS[_at(wo, W_SIN_YAW, j)], WS[_at(wo, W_COS_YAW, j)] = math.sin(yaw), math.cos(yaw)
-        if WS[_at(wo, W_SIGN_ROLL, j)] == 0.0:
-            WS[_at(wo, W_SIGN_ROLL, j)] = D.smooth_sign(XS[_at(xo, D.S_VX, j)] / (PS[_at(po, D.P_WHEEL_RADIUS, j)] * D.SPIN_SMOOTHING))
+            WS[flat_index(wo, W_SIN_YAW, j)], WS[flat_index(wo, W_COS_YAW, j)] = math.sin(yaw), math.cos(yaw)
+        if WS[flat_index(wo, W_SIGN_ROLL, j)] == 0.0:
+            WS[flat_index(wo, W_SIGN_ROLL, j)] = D.smooth_sign(XS[flat_index(xo, D.S_VX, j)] / (PS[flat_index(po, D.P_WHEEL_RADIUS, j)] * D.SPIN_SMOOTHING))
         for i in range(4):
-            if WS[_at(wo, W_SIGN_SPIN + i, j)] == 0.0:
-                WS[_at(wo, W_SIGN_SPIN + i, j)] = D.smooth_sign(XS[_at(xo, D.S_OMEGA + i, j)] / D.SPIN_SMOOTHING)
+            if WS[flat_index(wo, W_SIGN_SPIN + i, j)] == 0.0:
+                WS[flat_index(wo, W_SIGN_SPIN + i, j)] = D.smooth_sign(XS[flat_index(xo, D.S_OMEGA + i, j)] / D.SPIN_SMOOTHING)
             tp = D.P_TIRE if i < 2 else D.P_TIRE_REAR
-            fz0 = PS[_at(po, tp + T.T_NOMINAL_LOAD, j)]
-            exponent = PS[_at(po, tp + T.T_SLIP_STIFFNESS_LOAD, j)] * ((WS[_at(wo, W_LOAD + i, j)] - fz0) * (1.0 / fz0))
+            fz0 = PS[flat_index(po, tp + T.T_NOMINAL_LOAD, j)]
+            exponent = PS[flat_index(po, tp + T.T_SLIP_STIFFNESS_LOAD, j)] * ((WS[flat_index(wo, W_LOAD + i, j)] - fz0) * (1.0 / fz0))
             if not abs(exponent) <= EXP_MAX:
-                WS[_at(wo, W_EXP + i, j)] = math.exp(exponent)
+                WS[flat_index(wo, W_EXP + i, j)] = math.exp(exponent)
 
 
 @njit(fastmath=FASTMATH, error_model="numpy", inline="always")
@@ -223,69 +223,69 @@ def _wheel(front, left, vx, vy, r, mu, radius, inertia, xi, half, cs, sn, t_driv
 @njit(fastmath=FASTMATH, error_model="numpy")
 def _body(c, lanes, XS, SPEED, PS, WS, DX):
     """Loop 2 over block ``c``: the rest of derivative_into, branch-free (vectorises)."""
-    xo = _at(0, c * D.N_STATES, 0)
-    po = _at(0, c * D.N_PARAMS, 0)
-    wo = _at(0, c * N_SCRATCH, 0)
+    xo = flat_index(0, c * D.N_STATES, 0)
+    po = flat_index(0, c * D.N_PARAMS, 0)
+    wo = flat_index(0, c * N_SCRATCH, 0)
     # lanes == LANE_BLOCK, opaque to the compiler (a constant trip count is unrolled, not vectorised)
     for j in range(np.uint64(lanes)):
-        m = PS[_at(po, D.P_MASS, j)]
-        lf = PS[_at(po, D.P_LF, j)]
-        lr = PS[_at(po, D.P_LR, j)]
-        radius = PS[_at(po, D.P_WHEEL_RADIUS, j)]
-        inertia = PS[_at(po, D.P_WHEEL_INERTIA, j)]
-        mu = PS[_at(po, D.P_MU, j)]
-        vx = XS[_at(xo, D.S_VX, j)]
-        vy = XS[_at(xo, D.S_VY, j)]
-        r = XS[_at(xo, D.S_R, j)]
-        cos_d = WS[_at(wo, W_COS_STEER, j)]
-        sin_d = WS[_at(wo, W_SIN_STEER, j)]
+        m = PS[flat_index(po, D.P_MASS, j)]
+        lf = PS[flat_index(po, D.P_LF, j)]
+        lr = PS[flat_index(po, D.P_LR, j)]
+        radius = PS[flat_index(po, D.P_WHEEL_RADIUS, j)]
+        inertia = PS[flat_index(po, D.P_WHEEL_INERTIA, j)]
+        mu = PS[flat_index(po, D.P_MU, j)]
+        vx = XS[flat_index(xo, D.S_VX, j)]
+        vy = XS[flat_index(xo, D.S_VY, j)]
+        r = XS[flat_index(xo, D.S_R, j)]
+        cos_d = WS[flat_index(wo, W_COS_STEER, j)]
+        sin_d = WS[flat_index(wo, W_SIN_STEER, j)]
         # --- speed controller ---
-        err = SPEED[_at(0, c, j)] - vx
-        a_cmd = PS[_at(po, D.P_SPEED_KP, j)] * err + PS[_at(po, D.P_SPEED_KI, j)] * XS[_at(xo, D.S_SPEED_INTEGRAL, j)]
-        a_lim = min(max(a_cmd, -PS[_at(po, D.P_MAX_DECEL, j)]), PS[_at(po, D.P_MAX_ACCEL, j)])
-        drag = PS[_at(po, D.P_DRAG, j)] * vx * abs(vx)
-        rolling = PS[_at(po, D.P_ROLLING, j)] * m * GRAVITY * WS[_at(wo, W_SIGN_ROLL, j)]
-        torque = radius * (PS[_at(po, D.P_EQUIVALENT_MASS, j)] * a_lim + drag + rolling)
-        drive = min(max(torque, 0.0), PS[_at(po, D.P_MAX_DRIVE_TORQUE, j)])
-        brake = min(max(-torque, 0.0), PS[_at(po, D.P_MAX_BRAKE_TORQUE, j)])
-        a_applied = ((drive - brake) / radius - drag - rolling) / PS[_at(po, D.P_EQUIVALENT_MASS, j)]
+        err = SPEED[flat_index(0, c, j)] - vx
+        a_cmd = PS[flat_index(po, D.P_SPEED_KP, j)] * err + PS[flat_index(po, D.P_SPEED_KI, j)] * XS[flat_index(xo, D.S_SPEED_INTEGRAL, j)]
+        a_lim = min(max(a_cmd, -PS[flat_index(po, D.P_MAX_DECEL, j)]), PS[flat_index(po, D.P_MAX_ACCEL, j)])
+        drag = PS[flat_index(po, D.P_DRAG, j)] * vx * abs(vx)
+        rolling = PS[flat_index(po, D.P_ROLLING, j)] * m * GRAVITY * WS[flat_index(wo, W_SIGN_ROLL, j)]
+        torque = radius * (PS[flat_index(po, D.P_EQUIVALENT_MASS, j)] * a_lim + drag + rolling)
+        drive = min(max(torque, 0.0), PS[flat_index(po, D.P_MAX_DRIVE_TORQUE, j)])
+        brake = min(max(-torque, 0.0), PS[flat_index(po, D.P_MAX_BRAKE_TORQUE, j)])
+        a_applied = ((drive - brake) / radius - drag - rolling) / PS[flat_index(po, D.P_EQUIVALENT_MASS, j)]
         # (& and | where derivative_into has 'and' and 'or': the same truth value, no branch)
         cut = ((err > 0.0) & (a_applied < a_cmd - 1e-9)) | ((err < 0.0) & (a_applied > a_cmd + 1e-9))
         integrand = err / (1.0 + (err / D.SPEED_INTEGRAL_BAND) ** 2)
-        DX[_at(xo, D.S_SPEED_INTEGRAL, j)] = 0.0 if cut else integrand
-        drive_front = 0.5 * drive * PS[_at(po, D.P_FRONT_DRIVE_SHARE, j)]
-        drive_rear = 0.5 * drive * (1.0 - PS[_at(po, D.P_FRONT_DRIVE_SHARE, j)])
-        brake_front = 0.5 * brake * PS[_at(po, D.P_FRONT_BRAKE_SHARE, j)]
-        brake_rear = 0.5 * brake * (1.0 - PS[_at(po, D.P_FRONT_BRAKE_SHARE, j)])
-        tyre_front = (PS[_at(po, D.P_TIRE + T.T_NOMINAL_LOAD, j)], PS[_at(po, D.P_TIRE + T.T_SLIP_STIFFNESS, j)], PS[_at(po, D.P_TIRE + T.T_CORNERING_LOAD, j)], PS[_at(po, D.P_TIRE + T.T_CORNERING_FACTOR, j)], PS[_at(po, D.P_TIRE + T.T_LON_PEAK, j)], PS[_at(po, D.P_TIRE + T.T_LON_PEAK_LOAD, j)], PS[_at(po, D.P_TIRE + T.T_LAT_PEAK, j)], PS[_at(po, D.P_TIRE + T.T_LAT_PEAK_LOAD, j)], PS[_at(po, D.P_TIRE + T.T_LON_CURVATURE, j)], PS[_at(po, D.P_TIRE + T.T_LON_CURVATURE_LOAD, j)], PS[_at(po, D.P_TIRE + T.T_LAT_CURVATURE, j)], PS[_at(po, D.P_TIRE + T.T_LAT_CURVATURE_LOAD, j)], PS[_at(po, D.P_TIRE + T.T_LON_SHAPE, j)], PS[_at(po, D.P_TIRE + T.T_LAT_SHAPE, j)])
-        tyre_rear = (PS[_at(po, D.P_TIRE_REAR + T.T_NOMINAL_LOAD, j)], PS[_at(po, D.P_TIRE_REAR + T.T_SLIP_STIFFNESS, j)], PS[_at(po, D.P_TIRE_REAR + T.T_CORNERING_LOAD, j)], PS[_at(po, D.P_TIRE_REAR + T.T_CORNERING_FACTOR, j)], PS[_at(po, D.P_TIRE_REAR + T.T_LON_PEAK, j)], PS[_at(po, D.P_TIRE_REAR + T.T_LON_PEAK_LOAD, j)], PS[_at(po, D.P_TIRE_REAR + T.T_LAT_PEAK, j)], PS[_at(po, D.P_TIRE_REAR + T.T_LAT_PEAK_LOAD, j)], PS[_at(po, D.P_TIRE_REAR + T.T_LON_CURVATURE, j)], PS[_at(po, D.P_TIRE_REAR + T.T_LON_CURVATURE_LOAD, j)], PS[_at(po, D.P_TIRE_REAR + T.T_LAT_CURVATURE, j)], PS[_at(po, D.P_TIRE_REAR + T.T_LAT_CURVATURE_LOAD, j)], PS[_at(po, D.P_TIRE_REAR + T.T_LON_SHAPE, j)], PS[_at(po, D.P_TIRE_REAR + T.T_LAT_SHAPE, j)])
-        half_front = 0.5 * PS[_at(po, D.P_TRACK_FRONT, j)]
-        half_rear = 0.5 * PS[_at(po, D.P_TRACK_REAR, j)]
-        rolling_coefficient = PS[_at(po, D.P_ROLLING, j)]
+        DX[flat_index(xo, D.S_SPEED_INTEGRAL, j)] = 0.0 if cut else integrand
+        drive_front = 0.5 * drive * PS[flat_index(po, D.P_FRONT_DRIVE_SHARE, j)]
+        drive_rear = 0.5 * drive * (1.0 - PS[flat_index(po, D.P_FRONT_DRIVE_SHARE, j)])
+        brake_front = 0.5 * brake * PS[flat_index(po, D.P_FRONT_BRAKE_SHARE, j)]
+        brake_rear = 0.5 * brake * (1.0 - PS[flat_index(po, D.P_FRONT_BRAKE_SHARE, j)])
+        tyre_front = (PS[flat_index(po, D.P_TIRE + T.T_NOMINAL_LOAD, j)], PS[flat_index(po, D.P_TIRE + T.T_SLIP_STIFFNESS, j)], PS[flat_index(po, D.P_TIRE + T.T_CORNERING_LOAD, j)], PS[flat_index(po, D.P_TIRE + T.T_CORNERING_FACTOR, j)], PS[flat_index(po, D.P_TIRE + T.T_LON_PEAK, j)], PS[flat_index(po, D.P_TIRE + T.T_LON_PEAK_LOAD, j)], PS[flat_index(po, D.P_TIRE + T.T_LAT_PEAK, j)], PS[flat_index(po, D.P_TIRE + T.T_LAT_PEAK_LOAD, j)], PS[flat_index(po, D.P_TIRE + T.T_LON_CURVATURE, j)], PS[flat_index(po, D.P_TIRE + T.T_LON_CURVATURE_LOAD, j)], PS[flat_index(po, D.P_TIRE + T.T_LAT_CURVATURE, j)], PS[flat_index(po, D.P_TIRE + T.T_LAT_CURVATURE_LOAD, j)], PS[flat_index(po, D.P_TIRE + T.T_LON_SHAPE, j)], PS[flat_index(po, D.P_TIRE + T.T_LAT_SHAPE, j)])
+        tyre_rear = (PS[flat_index(po, D.P_TIRE_REAR + T.T_NOMINAL_LOAD, j)], PS[flat_index(po, D.P_TIRE_REAR + T.T_SLIP_STIFFNESS, j)], PS[flat_index(po, D.P_TIRE_REAR + T.T_CORNERING_LOAD, j)], PS[flat_index(po, D.P_TIRE_REAR + T.T_CORNERING_FACTOR, j)], PS[flat_index(po, D.P_TIRE_REAR + T.T_LON_PEAK, j)], PS[flat_index(po, D.P_TIRE_REAR + T.T_LON_PEAK_LOAD, j)], PS[flat_index(po, D.P_TIRE_REAR + T.T_LAT_PEAK, j)], PS[flat_index(po, D.P_TIRE_REAR + T.T_LAT_PEAK_LOAD, j)], PS[flat_index(po, D.P_TIRE_REAR + T.T_LON_CURVATURE, j)], PS[flat_index(po, D.P_TIRE_REAR + T.T_LON_CURVATURE_LOAD, j)], PS[flat_index(po, D.P_TIRE_REAR + T.T_LAT_CURVATURE, j)], PS[flat_index(po, D.P_TIRE_REAR + T.T_LAT_CURVATURE_LOAD, j)], PS[flat_index(po, D.P_TIRE_REAR + T.T_LON_SHAPE, j)], PS[flat_index(po, D.P_TIRE_REAR + T.T_LAT_SHAPE, j)])
+        half_front = 0.5 * PS[flat_index(po, D.P_TRACK_FRONT, j)]
+        half_rear = 0.5 * PS[flat_index(po, D.P_TRACK_REAR, j)]
+        rolling_coefficient = PS[flat_index(po, D.P_ROLLING, j)]
         dk0, dq0, dw0, fx0, fy0, mz0 = _wheel(True, True, vx, vy, r, mu, radius, inertia,
-                                                   lf, half_front, cos_d, sin_d, drive_front, brake_front, rolling_coefficient, WS[_at(wo, W_LOAD + 0, j)],
-                                                   XS[_at(xo, D.S_OMEGA + 0, j)], XS[_at(xo, D.S_SLIP_RATIO + 0, j)], XS[_at(xo, D.S_LATERAL_SLIP + 0, j)], PS[_at(po, D.P_TIRE + T.T_RELAXATION_LONGITUDINAL, j)], PS[_at(po, D.P_TIRE + T.T_RELAXATION_LATERAL, j)], PS[_at(po, D.P_MU_SCALE_LEFT, j)], WS[_at(wo, W_SIGN_SPIN + 0, j)], WS[_at(wo, W_EXP + 0, j)], tyre_front)
-        DX[_at(xo, D.S_SLIP_RATIO + 0, j)] = dk0
-        DX[_at(xo, D.S_LATERAL_SLIP + 0, j)] = dq0
-        DX[_at(xo, D.S_OMEGA + 0, j)] = dw0
+                                                   lf, half_front, cos_d, sin_d, drive_front, brake_front, rolling_coefficient, WS[flat_index(wo, W_LOAD + 0, j)],
+                                                   XS[flat_index(xo, D.S_OMEGA + 0, j)], XS[flat_index(xo, D.S_SLIP_RATIO + 0, j)], XS[flat_index(xo, D.S_LATERAL_SLIP + 0, j)], PS[flat_index(po, D.P_TIRE + T.T_RELAXATION_LONGITUDINAL, j)], PS[flat_index(po, D.P_TIRE + T.T_RELAXATION_LATERAL, j)], PS[flat_index(po, D.P_MU_SCALE_LEFT, j)], WS[flat_index(wo, W_SIGN_SPIN + 0, j)], WS[flat_index(wo, W_EXP + 0, j)], tyre_front)
+        DX[flat_index(xo, D.S_SLIP_RATIO + 0, j)] = dk0
+        DX[flat_index(xo, D.S_LATERAL_SLIP + 0, j)] = dq0
+        DX[flat_index(xo, D.S_OMEGA + 0, j)] = dw0
         dk1, dq1, dw1, fx1, fy1, mz1 = _wheel(True, False, vx, vy, r, mu, radius, inertia,
-                                                   lf, half_front, cos_d, sin_d, drive_front, brake_front, rolling_coefficient, WS[_at(wo, W_LOAD + 1, j)],
-                                                   XS[_at(xo, D.S_OMEGA + 1, j)], XS[_at(xo, D.S_SLIP_RATIO + 1, j)], XS[_at(xo, D.S_LATERAL_SLIP + 1, j)], PS[_at(po, D.P_TIRE + T.T_RELAXATION_LONGITUDINAL, j)], PS[_at(po, D.P_TIRE + T.T_RELAXATION_LATERAL, j)], PS[_at(po, D.P_MU_SCALE_RIGHT, j)], WS[_at(wo, W_SIGN_SPIN + 1, j)], WS[_at(wo, W_EXP + 1, j)], tyre_front)
-        DX[_at(xo, D.S_SLIP_RATIO + 1, j)] = dk1
-        DX[_at(xo, D.S_LATERAL_SLIP + 1, j)] = dq1
-        DX[_at(xo, D.S_OMEGA + 1, j)] = dw1
+                                                   lf, half_front, cos_d, sin_d, drive_front, brake_front, rolling_coefficient, WS[flat_index(wo, W_LOAD + 1, j)],
+                                                   XS[flat_index(xo, D.S_OMEGA + 1, j)], XS[flat_index(xo, D.S_SLIP_RATIO + 1, j)], XS[flat_index(xo, D.S_LATERAL_SLIP + 1, j)], PS[flat_index(po, D.P_TIRE + T.T_RELAXATION_LONGITUDINAL, j)], PS[flat_index(po, D.P_TIRE + T.T_RELAXATION_LATERAL, j)], PS[flat_index(po, D.P_MU_SCALE_RIGHT, j)], WS[flat_index(wo, W_SIGN_SPIN + 1, j)], WS[flat_index(wo, W_EXP + 1, j)], tyre_front)
+        DX[flat_index(xo, D.S_SLIP_RATIO + 1, j)] = dk1
+        DX[flat_index(xo, D.S_LATERAL_SLIP + 1, j)] = dq1
+        DX[flat_index(xo, D.S_OMEGA + 1, j)] = dw1
         dk2, dq2, dw2, fx2, fy2, mz2 = _wheel(False, True, vx, vy, r, mu, radius, inertia,
-                                                   -lr, half_rear, 1.0, 0.0, drive_rear, brake_rear, rolling_coefficient, WS[_at(wo, W_LOAD + 2, j)],
-                                                   XS[_at(xo, D.S_OMEGA + 2, j)], XS[_at(xo, D.S_SLIP_RATIO + 2, j)], XS[_at(xo, D.S_LATERAL_SLIP + 2, j)], PS[_at(po, D.P_TIRE_REAR + T.T_RELAXATION_LONGITUDINAL, j)], PS[_at(po, D.P_TIRE_REAR + T.T_RELAXATION_LATERAL, j)], PS[_at(po, D.P_MU_SCALE_LEFT, j)], WS[_at(wo, W_SIGN_SPIN + 2, j)], WS[_at(wo, W_EXP + 2, j)], tyre_rear)
-        DX[_at(xo, D.S_SLIP_RATIO + 2, j)] = dk2
-        DX[_at(xo, D.S_LATERAL_SLIP + 2, j)] = dq2
-        DX[_at(xo, D.S_OMEGA + 2, j)] = dw2
+                                                   -lr, half_rear, 1.0, 0.0, drive_rear, brake_rear, rolling_coefficient, WS[flat_index(wo, W_LOAD + 2, j)],
+                                                   XS[flat_index(xo, D.S_OMEGA + 2, j)], XS[flat_index(xo, D.S_SLIP_RATIO + 2, j)], XS[flat_index(xo, D.S_LATERAL_SLIP + 2, j)], PS[flat_index(po, D.P_TIRE_REAR + T.T_RELAXATION_LONGITUDINAL, j)], PS[flat_index(po, D.P_TIRE_REAR + T.T_RELAXATION_LATERAL, j)], PS[flat_index(po, D.P_MU_SCALE_LEFT, j)], WS[flat_index(wo, W_SIGN_SPIN + 2, j)], WS[flat_index(wo, W_EXP + 2, j)], tyre_rear)
+        DX[flat_index(xo, D.S_SLIP_RATIO + 2, j)] = dk2
+        DX[flat_index(xo, D.S_LATERAL_SLIP + 2, j)] = dq2
+        DX[flat_index(xo, D.S_OMEGA + 2, j)] = dw2
         dk3, dq3, dw3, fx3, fy3, mz3 = _wheel(False, False, vx, vy, r, mu, radius, inertia,
-                                                   -lr, half_rear, 1.0, 0.0, drive_rear, brake_rear, rolling_coefficient, WS[_at(wo, W_LOAD + 3, j)],
-                                                   XS[_at(xo, D.S_OMEGA + 3, j)], XS[_at(xo, D.S_SLIP_RATIO + 3, j)], XS[_at(xo, D.S_LATERAL_SLIP + 3, j)], PS[_at(po, D.P_TIRE_REAR + T.T_RELAXATION_LONGITUDINAL, j)], PS[_at(po, D.P_TIRE_REAR + T.T_RELAXATION_LATERAL, j)], PS[_at(po, D.P_MU_SCALE_RIGHT, j)], WS[_at(wo, W_SIGN_SPIN + 3, j)], WS[_at(wo, W_EXP + 3, j)], tyre_rear)
-        DX[_at(xo, D.S_SLIP_RATIO + 3, j)] = dk3
-        DX[_at(xo, D.S_LATERAL_SLIP + 3, j)] = dq3
-        DX[_at(xo, D.S_OMEGA + 3, j)] = dw3
+                                                   -lr, half_rear, 1.0, 0.0, drive_rear, brake_rear, rolling_coefficient, WS[flat_index(wo, W_LOAD + 3, j)],
+                                                   XS[flat_index(xo, D.S_OMEGA + 3, j)], XS[flat_index(xo, D.S_SLIP_RATIO + 3, j)], XS[flat_index(xo, D.S_LATERAL_SLIP + 3, j)], PS[flat_index(po, D.P_TIRE_REAR + T.T_RELAXATION_LONGITUDINAL, j)], PS[flat_index(po, D.P_TIRE_REAR + T.T_RELAXATION_LATERAL, j)], PS[flat_index(po, D.P_MU_SCALE_RIGHT, j)], WS[flat_index(wo, W_SIGN_SPIN + 3, j)], WS[flat_index(wo, W_EXP + 3, j)], tyre_rear)
+        DX[flat_index(xo, D.S_SLIP_RATIO + 3, j)] = dk3
+        DX[flat_index(xo, D.S_LATERAL_SLIP + 3, j)] = dq3
+        DX[flat_index(xo, D.S_OMEGA + 3, j)] = dw3
         sum_fx = 0.0
         sum_fy = 0.0
         sum_mz = 0.0
@@ -302,18 +302,18 @@ def _body(c, lanes, XS, SPEED, PS, WS, DX):
         sum_fy += fy3
         sum_mz += mz3
         ax_body = (sum_fx - drag) / m
-        ay_body = (sum_fy + PS[_at(po, D.P_EXT_FY, j)]) / m
-        sum_mz += PS[_at(po, D.P_EXT_MZ, j)]
-        cos_yaw = WS[_at(wo, W_COS_YAW, j)]
-        sin_yaw = WS[_at(wo, W_SIN_YAW, j)]
-        DX[_at(xo, D.S_X, j)] = vx * cos_yaw - vy * sin_yaw
-        DX[_at(xo, D.S_Y, j)] = vx * sin_yaw + vy * cos_yaw
-        DX[_at(xo, D.S_YAW, j)] = r
-        DX[_at(xo, D.S_VX, j)] = ax_body + vy * r
-        DX[_at(xo, D.S_VY, j)] = ay_body - vx * r
-        DX[_at(xo, D.S_R, j)] = sum_mz / PS[_at(po, D.P_YAW_INERTIA, j)]
-        DX[_at(xo, D.S_AX, j)] = (ax_body - XS[_at(xo, D.S_AX, j)]) / PS[_at(po, D.P_LOAD_TAU, j)]
-        DX[_at(xo, D.S_AY, j)] = (ay_body - XS[_at(xo, D.S_AY, j)]) / PS[_at(po, D.P_LOAD_TAU, j)]
+        ay_body = (sum_fy + PS[flat_index(po, D.P_EXT_FY, j)]) / m
+        sum_mz += PS[flat_index(po, D.P_EXT_MZ, j)]
+        cos_yaw = WS[flat_index(wo, W_COS_YAW, j)]
+        sin_yaw = WS[flat_index(wo, W_SIN_YAW, j)]
+        DX[flat_index(xo, D.S_X, j)] = vx * cos_yaw - vy * sin_yaw
+        DX[flat_index(xo, D.S_Y, j)] = vx * sin_yaw + vy * cos_yaw
+        DX[flat_index(xo, D.S_YAW, j)] = r
+        DX[flat_index(xo, D.S_VX, j)] = ax_body + vy * r
+        DX[flat_index(xo, D.S_VY, j)] = ay_body - vx * r
+        DX[flat_index(xo, D.S_R, j)] = sum_mz / PS[flat_index(po, D.P_YAW_INERTIA, j)]
+        DX[flat_index(xo, D.S_AX, j)] = (ax_body - XS[flat_index(xo, D.S_AX, j)]) / PS[flat_index(po, D.P_LOAD_TAU, j)]
+        DX[flat_index(xo, D.S_AY, j)] = (ay_body - XS[flat_index(xo, D.S_AY, j)]) / PS[flat_index(po, D.P_LOAD_TAU, j)]
 
 
 @njit(fastmath=FASTMATH, error_model="numpy")

@@ -27,7 +27,7 @@ import numpy as np
 from numba import njit
 
 from pathfollow.models import dual_track as D
-from pathfollow.models.dual_track_lanes import LANE_BLOCK, N_SCRATCH, _at, derivative_lanes
+from pathfollow.models.dual_track_lanes import LANE_BLOCK, N_SCRATCH, derivative_lanes, flat_index
 from pathfollow.sim.integrators import actuator_exact
 
 # a car's row of the control table CTRL (one row per car, lanes order)
@@ -63,11 +63,11 @@ class LaneWork:
 def _stage(n_blocks: int, lanes: int, X: np.ndarray, K: np.ndarray, DT: np.ndarray, scale: float, TMP: np.ndarray) -> None:
     # TMP = x + (scale*dt)*k, the single-car step's 'x[i] + 0.5 * dt * k1[i]' (scale 0.5) or 'x[i] + dt * k3[i]'
     for c in range(n_blocks):
-        xo = _at(0, c * D.N_STATES, 0)
+        xo = flat_index(0, c * D.N_STATES, 0)
         for row in range(D.N_STATES):
             for j in range(np.uint64(lanes)):
-                i = _at(xo, row, j)
-                dt = DT[_at(0, c, j)]
+                i = flat_index(xo, row, j)
+                dt = DT[flat_index(0, c, j)]
                 TMP[i] = X[i] + (scale * dt if scale != 1.0 else dt) * K[i]
 
 
@@ -75,11 +75,11 @@ def _stage(n_blocks: int, lanes: int, X: np.ndarray, K: np.ndarray, DT: np.ndarr
 def _combine(n_blocks: int, lanes: int, X: np.ndarray, K1: np.ndarray, K2: np.ndarray, K3: np.ndarray, K4: np.ndarray, DT: np.ndarray,
              ACTIVE: np.ndarray) -> None:
     for c in range(n_blocks):
-        xo = _at(0, c * D.N_STATES, 0)
+        xo = flat_index(0, c * D.N_STATES, 0)
         for row in range(D.N_STATES):
             for j in range(np.uint64(lanes)):
-                i = _at(xo, row, j)
-                car = _at(0, c, j)
+                i = flat_index(xo, row, j)
+                car = flat_index(0, c, j)
                 new = X[i] + (DT[car] / 6.0) * (K1[i] + 2.0 * K2[i] + 2.0 * K3[i] + K4[i])
                 X[i] = new if ACTIVE[car] > 0.5 else X[i]
 
