@@ -112,9 +112,50 @@ def _run_chunk(x: np.ndarray, p: np.ndarray, path2d: np.ndarray, cfg: np.ndarray
 _CHUNKS: dict[Any, Any] = {}
 
 
+def _lane_sample(b: int, OBS: np.ndarray, ROWS: np.ndarray, EXTRAS: np.ndarray, DIAG: np.ndarray, FILLED: np.ndarray, OBS_STATE: np.ndarray,
+                 OBS_PARAMS: np.ndarray, TRUE_BETA: np.ndarray, LAW_STATE: np.ndarray, LAW_PARAMS: np.ndarray, TAB_A: Any, TAB_B: Any, ENDS: np.ndarray,
+                 LANE: np.ndarray, CFG: np.ndarray, ticks: float) -> int:
+    """Lane ``b``'s sample up to its plant step, :func:`_run_chunk`'s sequence on the lane's rows (the lockstep
+    runners share it): record OBS[b], the observer's update, the law (timed) and its row of extras, then the
+    end code on the sample just recorded; while GOING, the command goes into CFG[b]. ``law`` and ``update`` bound."""
+    obs = OBS[b]
+    rows = ROWS[b]
+    extras = EXTRAS[b]
+    diag = DIAG[b]
+    n = FILLED[b]
+    for j in range(ROWS.shape[2]):
+        rows[n, j] = obs[j]
+    beta_est = update(obs, OBS_STATE[b], OBS_PARAMS[b])  # type: ignore[name-defined]  # noqa: F821 - bound per observer
+    beta = obs[K.O_BETA] if TRUE_BETA[b] else beta_est
+    c0 = _cycles()
+    cmd = law(obs, beta, LAW_STATE[b], LAW_PARAMS[b], TAB_A[b], TAB_B[b], diag)  # type: ignore[name-defined]  # noqa: F821 - bound per controller
+    c1 = _cycles()
+    extras[n, 0] = beta_est
+    extras[n, 1] = cmd
+    extras[n, 2] = (c1 - c0) / ticks
+    for j in range(DIAG.shape[1]):
+        extras[n, 3 + j] = diag[j]
+    FILLED[b] = n + 1
+    code = COMMAND if not math.isfinite(cmd) else end_code(obs, ENDS[b], LANE[b])
+    if code == GOING:
+        CFG[b][K.C_STEER_CMD] = cmd
+    return code
+
+
+_SAMPLES: dict[Any, Any] = {}
+
+
+def bind_lane_sample(law: Any, update: Any) -> Any:
+    """:func:`_lane_sample` bound to a law and an observer update (plain functions), once per process and pair."""
+    key = (law, update)
+    if key not in _SAMPLES:
+        _SAMPLES[key] = bind(_lane_sample, f"{label_of(law)}__{label_of(update)}", law=compiled(law), update=compiled(update))
+    return _SAMPLES[key]
+
+
 def bind_loop(template: Any, cache: dict[Any, Any], step: Any, law: Any, update: Any) -> Any:
     """``template`` (a loop over samples) bound to a plant's step kernel, a law and an observer update (plain
-    functions), once per process and combination (``cache``); the single-case chunk and the lockstep lanes."""
+    functions), once per process and combination (``cache``): the single-case chunk."""
     key = (step, law, update)
     if key not in cache:
         # the step kernel's own name carries its model (every model's template is ``_step``)

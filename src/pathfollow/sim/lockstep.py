@@ -44,11 +44,12 @@ from numba.typed import List as TypedList
 from pathfollow.params.vehicle import C_CLASS, VehicleParams
 from pathfollow.sim import kernel as K
 from pathfollow.sim import loop as L
-from pathfollow.sim.compiled_loop import _cycles, _true_beta, bind_loop, takes_compiled, ticks_per_us
+from pathfollow.jit import bind, label_of
+from pathfollow.sim.compiled_loop import _cycles, _true_beta, bind_lane_sample, takes_compiled, ticks_per_us
 from pathfollow.sim.config import SimConfig
 from pathfollow.sim.kernel_lanes import LanesWork
 from pathfollow.sim.lockstep_lanes import is_lanes_step, lanes_runner
-from pathfollow.sim.loop import COMMAND, GOING, PLANT, end_code
+from pathfollow.sim.loop import GOING, PLANT
 from pathfollow.sim.plant import PlantSetup
 from pathfollow.sim.trace_buffer import TraceBuffer
 
@@ -79,49 +80,24 @@ def _run_lanes(X: np.ndarray, P: np.ndarray, PATHS: Any, CFG: np.ndarray, OBS: n
                TAB_A: Any, TAB_B: Any, OBS_STATE: np.ndarray, OBS_PARAMS: np.ndarray, DIAG: np.ndarray, ROWS: np.ndarray, EXTRAS: np.ndarray, FILLED: np.ndarray, CODES: np.ndarray,
                ACTIVE: np.ndarray, CYCLES: np.ndarray, ticks: float) -> None:
     """Every active lane a sample at a time until one ends or fills its chunk (``_run_chunk`` per lane).
-    ``step``, ``law`` and ``update`` are bound per plant, controller and observer."""
-    n_lanes = X.shape[0]
+    ``step`` and ``lane_sample`` (compiled_loop._lane_sample with the law and the observer) are bound."""
     cap = ROWS.shape[1]
-    n_obs = ROWS.shape[2]
-    n_diag = DIAG.shape[1]
     while True:
         stop = False
-        for b in range(n_lanes):
+        for b in range(X.shape[0]):
             if not ACTIVE[b]:
                 continue
             c_lane = _cycles()
-            obs = OBS[b]
-            rows = ROWS[b]
-            extras = EXTRAS[b]
-            diag = DIAG[b]
-            n = FILLED[b]
-            for j in range(n_obs):
-                rows[n, j] = obs[j]
-            beta_est = update(obs, OBS_STATE[b], OBS_PARAMS[b])  # type: ignore[name-defined]  # noqa: F821 - bound per observer
-            beta = obs[K.O_BETA] if TRUE_BETA[b] else beta_est
-            c0 = _cycles()
-            cmd = law(obs, beta, LAW_STATE[b], LAW_PARAMS[b], TAB_A[b], TAB_B[b], diag)  # type: ignore[name-defined]  # noqa: F821 - bound per controller
-            c1 = _cycles()
-            extras[n, 0] = beta_est
-            extras[n, 1] = cmd
-            extras[n, 2] = (c1 - c0) / ticks
-            for j in range(n_diag):
-                extras[n, 3 + j] = diag[j]
-            n += 1
-            FILLED[b] = n
-            # the end conditions on the sample just recorded (obs still holds it)
-            code = COMMAND if not math.isfinite(cmd) else end_code(obs, ENDS[b], LANE[b])
-            if code == GOING:
-                cfg = CFG[b]
-                cfg[K.C_STEER_CMD] = cmd
-                if not step(X[b], P[b], PATHS[b], cfg, obs):  # type: ignore[name-defined]  # noqa: F821 - bound per plant
-                    code = PLANT
+            code = lane_sample(b, OBS, ROWS, EXTRAS, DIAG, FILLED, OBS_STATE, OBS_PARAMS, TRUE_BETA, LAW_STATE, LAW_PARAMS, TAB_A, TAB_B, ENDS,  # type: ignore[name-defined]  # noqa: F821
+                               LANE, CFG, ticks)
+            if code == GOING and not step(X[b], P[b], PATHS[b], CFG[b], OBS[b]):  # type: ignore[name-defined]  # noqa: F821 - bound per plant
+                code = PLANT
             CYCLES[b] += _cycles() - c_lane
             if code != GOING:
                 CODES[b] = code
                 ACTIVE[b] = False
                 stop = True
-            elif n == cap:
+            elif FILLED[b] == cap:
                 stop = True
         if stop:
             return
@@ -132,7 +108,12 @@ _RUNNERS: dict[Any, Any] = {}
 
 def lane_runner(step: Any, law: Any, update: Any) -> Any:
     """:func:`_run_lanes` bound to a plant's step kernel, a law and an observer update (plain functions)."""
-    return bind_loop(_run_lanes, _RUNNERS, step, law, update)
+    key = (step, law, update)
+    if key not in _RUNNERS:
+        # the step kernel's own name carries its model (every model's template is ``_step``)
+        label = f"{step.py_func.__qualname__.split('__')[1]}__{label_of(law)}__{label_of(update)}"
+        _RUNNERS[key] = bind(_run_lanes, label, step=step, lane_sample=bind_lane_sample(law, update))
+    return _RUNNERS[key]
 
 
 class _Lane:

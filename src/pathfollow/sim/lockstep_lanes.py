@@ -15,17 +15,16 @@ runs the same three parts), so a run's trace equals that of the same run alone w
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
 
-from pathfollow.jit import bind, compiled, label_of
+from pathfollow.jit import bind, label_of
 from pathfollow.sim import integrators_lanes as IL
 from pathfollow.sim import kernel as K
-from pathfollow.sim.compiled_loop import _cycles
+from pathfollow.sim.compiled_loop import _cycles, bind_lane_sample
 from pathfollow.sim.kernel_lanes import gather_advance
-from pathfollow.sim.loop import COMMAND, GOING, PLANT, end_code
+from pathfollow.sim.loop import GOING, PLANT
 
 
 def _run_lanes_vector(X: np.ndarray, P: np.ndarray, PATHS: Any, CFG: np.ndarray, OBS: np.ndarray, ENDS: np.ndarray, LANE: np.ndarray, TRUE_BETA: np.ndarray,
@@ -34,43 +33,21 @@ def _run_lanes_vector(X: np.ndarray, P: np.ndarray, PATHS: Any, CFG: np.ndarray,
                       GO: np.ndarray, WX: np.ndarray, WP: np.ndarray, CTRL: np.ndarray, K1: np.ndarray, K2: np.ndarray, K3: np.ndarray, K4: np.ndarray,
                       TMP: np.ndarray, WS: np.ndarray, U0: np.ndarray, U_MID: np.ndarray, U1: np.ndarray, SPEED: np.ndarray, DT: np.ndarray,
                       ACT: np.ndarray, LANES: np.ndarray) -> None:
-    """Every active lane a sample at a time until one ends or fills its chunk (module docstring); ``law``,
-    ``update``, ``speed_target`` and ``observe_finite`` are bound."""
-    n_lanes = X.shape[0]
+    """Every active lane a sample at a time until one ends or fills its chunk (module docstring);
+    ``lane_sample`` (compiled_loop._lane_sample with the law and the observer), ``speed_target`` and
+    ``observe_finite`` are bound."""
     cap = ROWS.shape[1]
-    n_obs = ROWS.shape[2]
-    n_diag = DIAG.shape[1]
     while True:
         stop = False
         n_go = 0
-        for b in range(n_lanes):
+        for b in range(X.shape[0]):
             if not ACTIVE[b]:
                 continue
             c_lane = _cycles()
-            obs = OBS[b]
-            rows = ROWS[b]
-            extras = EXTRAS[b]
-            diag = DIAG[b]
-            n = FILLED[b]
-            for j in range(n_obs):
-                rows[n, j] = obs[j]
-            beta_est = update(obs, OBS_STATE[b], OBS_PARAMS[b])  # type: ignore[name-defined]  # noqa: F821 - bound per observer
-            beta = obs[K.O_BETA] if TRUE_BETA[b] else beta_est
-            c0 = _cycles()
-            cmd = law(obs, beta, LAW_STATE[b], LAW_PARAMS[b], TAB_A[b], TAB_B[b], diag)  # type: ignore[name-defined]  # noqa: F821 - bound per controller
-            c1 = _cycles()
-            extras[n, 0] = beta_est
-            extras[n, 1] = cmd
-            extras[n, 2] = (c1 - c0) / ticks
-            for j in range(n_diag):
-                extras[n, 3 + j] = diag[j]
-            n += 1
-            FILLED[b] = n
-            code = COMMAND if not math.isfinite(cmd) else end_code(obs, ENDS[b], LANE[b])
+            code = lane_sample(b, OBS, ROWS, EXTRAS, DIAG, FILLED, OBS_STATE, OBS_PARAMS, TRUE_BETA, LAW_STATE, LAW_PARAMS, TAB_A, TAB_B, ENDS,  # type: ignore[name-defined]  # noqa: F821
+                               LANE, CFG, ticks)
             if code == GOING:
-                cfg = CFG[b]
-                cfg[K.C_STEER_CMD] = cmd
-                speed_target(PATHS[b], cfg, obs)  # type: ignore[name-defined]  # noqa: F821 - bound
+                speed_target(PATHS[b], CFG[b], OBS[b])  # type: ignore[name-defined]  # noqa: F821 - bound
                 GO[n_go] = b
                 n_go += 1
             else:
@@ -109,7 +86,7 @@ def lanes_runner(step: Any, law: Any, update: Any) -> Any:
     if key not in _RUNNERS:
         observe_finite, speed_target = K.kernel_parts(step)
         label = f"{step.py_func.__qualname__.split('__')[1]}__{label_of(law)}__{label_of(update)}"
-        _RUNNERS[key] = bind(_run_lanes_vector, label, law=compiled(law), update=compiled(update), speed_target=speed_target,
+        _RUNNERS[key] = bind(_run_lanes_vector, label, lane_sample=bind_lane_sample(law, update), speed_target=speed_target,
                              observe_finite=observe_finite)
     return _RUNNERS[key]
 
