@@ -18,6 +18,10 @@ Interrupted (Ctrl-C, also while the LocalCluster starts), a LocalCluster started
 at once: Dask's shutdown messages are silenced and the worker processes it started are killed
 (psutil, a dependency of distributed), then the cluster is closed with short timeouts. A graceful
 close took 4-6 s and printed Dask's tracebacks (``Nanny failed to start``, ``Status.init``).
+Dask's ``sync`` has a race of its own on Ctrl-C: the interrupt schedules its ``cancel`` on the event loop
+thread, which raises ``NameError`` there when the call had not started yet, and tornado logs that with a
+traceback before this thread can silence anything (1 interrupt in about 20 here). That one record is dropped
+by a logging filter installed before the first Dask call (:class:`SyncCancelRace`); every other is kept.
 """
 
 from __future__ import annotations
@@ -105,7 +109,24 @@ def probe_scheduler(address: str) -> str:
     return address
 
 
+class SyncCancelRace(logging.Filter):
+    """Drops tornado's log of distributed's ``sync.<locals>.cancel`` failing with ``NameError`` (its ``future``
+    not assigned yet: the interrupt came before the call started). A bug of distributed (2026.11), harmless:
+    there is nothing to cancel. Any other record passes."""
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        exc = record.exc_info[1] if record.exc_info else None
+        return not (isinstance(exc, NameError) and "sync.<locals>.cancel" in record.getMessage())
+
+
+def _filter_sync_cancel_race() -> None:
+    logger = logging.getLogger("tornado.application")
+    if not any(isinstance(f, SyncCancelRace) for f in logger.filters):
+        logger.addFilter(SyncCancelRace())
+
+
 def _connect(scheduler: str | None, n_workers: int | None):
+    _filter_sync_cancel_race()  # before the first Dask call: the race's record comes from the loop's thread
     try:
         import dask
         from distributed import Client, LocalCluster
