@@ -34,7 +34,7 @@ from gymnasium.vector.utils import batch_space
 from pathfollow.errors import ValidationError
 from pathfollow.sim import kernel as K
 from pathfollow.sim import loop as L
-from pathfollow.sim.kernel_lanes import LanesWork, gather_advance
+from pathfollow.sim.kernel_lanes import LanesWork, gather_advance, observe_lanes
 from pathfollow.sim.lockstep_lanes import is_lanes_step
 from pathfollow.envs import vector_step as V
 from pathfollow.envs.path_follow import FAILURES, MEASUREMENT_FIELDS, OBS_BOUND, PathFollowEnv
@@ -47,8 +47,8 @@ def _compiled_step(kernel_step, update):
     if key not in _STEPS:
         label = f"{kernel_step.py_func.__qualname__.split('__')[1]}__{label_of(update)}"
         if is_lanes_step(kernel_step):  # sim.plant_kernel = "lanes": the going cars' plant in vectorised blocks
-            observe_finite, speed_target = K.kernel_parts(kernel_step)
-            _STEPS[key] = bind(V._vector_step_lanes, label, update=compiled(update), speed_target=speed_target, observe_finite=observe_finite,
+            _, speed_target = K.kernel_parts(kernel_step)
+            _STEPS[key] = bind(V._vector_step_lanes, label, update=compiled(update), speed_target=speed_target, observe_lanes=observe_lanes,
                                gather_advance=gather_advance)
         else:
             _STEPS[key] = bind(V._vector_step, label, step=kernel_step, update=compiled(update))

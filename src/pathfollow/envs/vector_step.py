@@ -28,7 +28,6 @@ import numpy as np
 from numba import njit
 
 from pathfollow.sim import kernel as K
-from pathfollow.sim.integrators_lanes import A_GO
 from pathfollow.sim.loop import COMMAND, GOING, L_PROGRESS, PLANT, end_code
 
 # layout of a lane's environment state (ENV rows)
@@ -124,7 +123,7 @@ def _vector_step_lanes(actions, active, X, P, path2d, CFG, OBS, ENDS, LANE, OBS_
     """:func:`_vector_step` with the plant of every going lane advanced at once in vectorised blocks
     (``sim.plant_kernel = "lanes"``): the same three parts per lane as the one-car lanes step kernel, so
     each env's observations and rewards equal a single env's with that kernel bit for bit; ``speed_target``,
-    ``observe_finite``, ``advance``, ``fill_row`` and ``update`` bound."""
+    ``observe_lanes``, ``gather_advance`` and ``update`` bound."""
     n_go = 0
     for b in range(X.shape[0]):
         if not active[b]:
@@ -145,10 +144,7 @@ def _vector_step_lanes(actions, active, X, P, path2d, CFG, OBS, ENDS, LANE, OBS_
     for slot in range(n_go):
         b = GO[slot]
         obs = OBS[b]
-        ok = CTRL[slot, A_GO] > 0.5
-        if ok:
-            ok = observe_finite(X[b], P[b], path2d, CFG[b], obs)  # noqa: F821 - bound per model
-        if not ok:
+        if not observe_lanes(X[b], path2d, CFG[b], obs, CTRL[slot]):  # noqa: F821 - bound
             codes[b] = PLANT
             continue
         rewards[b], code = _score(obs, ENV[b], ENDS[b], LANE[b], q, T_PREV[b])

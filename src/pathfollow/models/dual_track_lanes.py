@@ -131,7 +131,7 @@ def _load(i, fz_static, long_transfer, lat, fz0, load_exponent):
     return fz, exp_select(load_exponent * ((fz - fz0) * (1.0 / fz0)))
 
 
-@njit(fastmath=FASTMATH, error_model="numpy")
+@njit(fastmath=FASTMATH, error_model="numpy", inline="always")
 def _leaves(c, lanes, XS, STEER, PS, WS):
     """Loop 1 over block ``c``: the sines, cosines, exponentials and smooth signs, and the wheel loads
     (derivative_into's expressions). 1a vectorises (elementary.sincos_select, exp_select, the saturated
@@ -220,7 +220,7 @@ def _wheel(front, left, vx, vy, r, mu, radius, inertia, xi, half, cs, sn, t_driv
     return d_slip_ratio, d_lateral_slip, d_omega, fxb, fyb, xi * fyb - yi * fxb
 
 
-@njit(fastmath=FASTMATH, error_model="numpy")
+@njit(fastmath=FASTMATH, error_model="numpy", inline="always")
 def _body(c, lanes, XS, SPEED, PS, WS, DX):
     """Loop 2 over block ``c``: the rest of derivative_into, branch-free (vectorises)."""
     xo = flat_index(0, c * D.N_STATES, 0)

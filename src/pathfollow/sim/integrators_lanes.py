@@ -41,7 +41,11 @@ A_MAX_RATE = 6
 A_TAU = 7
 A_T = 8  # in: the period's start time; out: the time reached
 A_GO = 9  # in: 1 to advance this car; out: 1 where every state stayed finite
-N_CTRL = 10
+# out, written by kernel_lanes.gather_advance (not by advance_lanes): the right-hand side's dvx/dt and dvy/dt
+# at the period's end, from which the observation's ax and ay come
+A_DVX = 10
+A_DVY = 11
+N_CTRL = 12
 
 
 class LaneWork:

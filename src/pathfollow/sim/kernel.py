@@ -89,6 +89,18 @@ def pack_path(path: Any) -> np.ndarray:
 
 
 def _observe(x: np.ndarray, p: np.ndarray, path2d: np.ndarray, cfg: np.ndarray, obs: np.ndarray) -> None:
+    u = np.empty(2)
+    u[0] = obs[O_STEER]
+    u[1] = cfg[C_SPEED_TARGET]
+    out = outputs(obs[O_T], x, u, p)  # type: ignore[name-defined]  # noqa: F821 - bound per model
+    observe_outputs(x, path2d, cfg, obs, out[OUT_VX], out[OUT_VY], out[OUT_YAW_RATE], out[OUT_BETA], out[OUT_AY], out[OUT_AX])
+
+
+@njit  # not cached on its own: numba would check only this file; the bound kernels that call it are (jit.bind)
+def observe_outputs(x: np.ndarray, path2d: np.ndarray, cfg: np.ndarray, obs: np.ndarray, vx: float, vy: float, yaw_rate: float, beta: float,
+                    ay: float, ax: float) -> None:
+    """The observation of the state ``x`` on the path, given the model's outputs at it (the lanes plant
+    computes those for a block of cars at once)."""
     px = path2d[0]
     py = path2d[1]
     ph = path2d[2]
@@ -102,11 +114,6 @@ def _observe(x: np.ndarray, p: np.ndarray, path2d: np.ndarray, cfg: np.ndarray, 
     lf = cfg[C_LF]
     idx = int(obs[O_INDEX])
     idx_f = int(obs[O_INDEX_FRONT])
-    t = obs[O_T]
-    u = np.empty(2)
-    u[0] = obs[O_STEER]
-    u[1] = cfg[C_SPEED_TARGET]
-    out = outputs(t, x, u, p)  # type: ignore[name-defined]  # noqa: F821 - bound per model
     xx = x[STATE_X]
     yy = x[STATE_Y]
     yaw = x[STATE_YAW]
@@ -117,16 +124,14 @@ def _observe(x: np.ndarray, p: np.ndarray, path2d: np.ndarray, cfg: np.ndarray, 
     fy = yy + lf * math.sin(yaw)
     s_f, e_f, i_f, _ = project_point(px, py, ds, length, closed, fx, fy, idx_f, window)
     he_f = wrap(yaw - interp_heading(ph, ds, closed, turn, s_f))
-    vx = out[OUT_VX]
-    vy = out[OUT_VY]
     obs[O_X] = xx
     obs[O_Y] = yy
     obs[O_YAW] = yaw
     obs[O_VX] = vx
     obs[O_VY] = vy
-    obs[O_YAW_RATE] = out[OUT_YAW_RATE]
-    obs[O_AY] = out[OUT_AY]
-    obs[O_BETA] = out[OUT_BETA]
+    obs[O_YAW_RATE] = yaw_rate
+    obs[O_AY] = ay
+    obs[O_BETA] = beta
     obs[O_S] = s
     obs[O_E] = e
     obs[O_HEADING_ERROR] = he
@@ -137,9 +142,18 @@ def _observe(x: np.ndarray, p: np.ndarray, path2d: np.ndarray, cfg: np.ndarray, 
     obs[O_E_FRONT] = e_f
     obs[O_HEADING_ERROR_FRONT] = he_f
     obs[O_S_FRONT] = s_f
-    obs[O_AX] = out[OUT_AX]
+    obs[O_AX] = ax
     obs[O_INDEX] = i
     obs[O_INDEX_FRONT] = i_f
+
+
+@njit  # not cached on its own: numba would check only this file; the bound kernels that call it are (jit.bind)
+def all_finite(obs: np.ndarray) -> bool:
+    """Whether every observation is finite (a period that ends otherwise is the plant's failure)."""
+    for k in range(N_OBS):
+        if not math.isfinite(obs[k]):
+            return False
+    return True
 
 
 @njit  # not cached on its own: numba would check only this file; the bound kernels that call it are (jit.bind)
@@ -152,10 +166,7 @@ def speed_target_into(path2d: np.ndarray, cfg: np.ndarray, obs: np.ndarray) -> N
 def _observe_finite(x: np.ndarray, p: np.ndarray, path2d: np.ndarray, cfg: np.ndarray, obs: np.ndarray) -> bool:
     # after a period that stayed finite: observe, and fail where an observation is not finite
     observe(x, p, path2d, cfg, obs)  # type: ignore[name-defined]  # noqa: F821 - bound per model
-    for k in range(N_OBS):
-        if not math.isfinite(obs[k]):
-            return False
-    return True
+    return all_finite(obs)
 
 
 def _step(x: np.ndarray, p: np.ndarray, path2d: np.ndarray, cfg: np.ndarray, obs: np.ndarray) -> bool:

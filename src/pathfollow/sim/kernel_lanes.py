@@ -9,6 +9,7 @@ compiled chunk runner) computes its car exactly as a lockstep batch computes it 
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -16,7 +17,7 @@ from numba import njit
 
 from pathfollow.jit import bind
 from pathfollow.models import dual_track as D
-from pathfollow.models.dual_track_lanes import LANE_BLOCK, N_SCRATCH, lanes_apply
+from pathfollow.models.dual_track_lanes import LANE_BLOCK, N_SCRATCH, derivative_lanes, lanes_apply
 from pathfollow.sim import integrators_lanes as IL
 from pathfollow.sim import kernel as K
 from pathfollow.sim.integrators import EXACT_ACTUATOR
@@ -84,6 +85,11 @@ def gather_advance(n_go: int, GO: np.ndarray, X: np.ndarray, P: np.ndarray, CFG:
         if slot >= n_go:
             CTRL[slot, IL.A_GO] = 0.0
     IL.advance_lanes(n_blocks, LANES, WX, WP, CTRL, K1, K2, K3, K4, TMP, WS, U0, U_MID, U1, SPEED, DT, ACT)
+    # the outputs at the period's end from one more vectorised right-hand side (the scalar observation's
+    # dual_track.outputs evaluates the scalar one per car), at the applied angle and the speed target held
+    for slot in range(n_blocks * LANE_BLOCK):
+        U0[slot] = CTRL[slot, IL.A_STEER]
+    derivative_lanes(n_blocks, LANES[0], WX, U0, SPEED, WP, K1, WS)
     for slot in range(n_go):
         b = GO[slot]
         c, j = divmod(slot, LANE_BLOCK)
@@ -94,6 +100,23 @@ def gather_advance(n_go: int, GO: np.ndarray, X: np.ndarray, P: np.ndarray, CFG:
         obs = OBS[b]
         obs[K.O_T] = CTRL[slot, IL.A_T]
         obs[K.O_STEER] = CTRL[slot, IL.A_STEER]
+        CTRL[slot, IL.A_DVX] = K1[xo + D.S_VX * LANE_BLOCK]
+        CTRL[slot, IL.A_DVY] = K1[xo + D.S_VY * LANE_BLOCK]
+
+
+@njit  # not cached on its own: numba would check only this file; the bound kernels that call it are (jit.bind)
+def observe_lanes(x: np.ndarray, path2d: np.ndarray, cfg: np.ndarray, obs: np.ndarray, row: np.ndarray) -> bool:
+    """The observation after :func:`gather_advance` of the car whose control row is ``row``, with
+    ``dual_track.outputs``' formulas on its end state and the derivative gather_advance kept; False where
+    the period failed or an observation is not finite (the run's ``PLANT`` end)."""
+    if row[IL.A_GO] <= 0.5:
+        return False
+    vx = x[D.S_VX]
+    vy = x[D.S_VY]
+    r = x[D.S_R]
+    beta = math.atan2(vy, max(vx, D.MIN_BETA_SPEED))
+    K.observe_outputs(x, path2d, cfg, obs, vx, vy, r, beta, row[IL.A_DVY] + vx * r, row[IL.A_DVX] - vy * r)
+    return K.all_finite(obs)
 
 
 class LanesWork:
@@ -115,12 +138,10 @@ def _step_lanes(x: np.ndarray, p: np.ndarray, path2d: np.ndarray, cfg: np.ndarra
                    np.empty(n_x), np.empty(D.N_PARAMS * LANE_BLOCK), CTRL, np.empty(n_x), np.empty(n_x), np.empty(n_x), np.empty(n_x), np.empty(n_x),
                    np.empty(N_SCRATCH * LANE_BLOCK), cars.copy(), cars.copy(), cars.copy(), cars.copy(), cars.copy(), cars.copy(),
                    np.full(1, LANE_BLOCK, dtype=np.int64))
-    ok = CTRL[0, IL.A_GO] > 0.5
-    if ok:
-        ok = observe_finite(x, p, path2d, cfg, obs)  # type: ignore[name-defined]  # noqa: F821 - bound per model
-    return ok  # type: ignore[no-any-return]
+    return observe_lanes(x, path2d, cfg, obs, CTRL[0])  # type: ignore[no-any-return]
 
 
 def make_step_lanes(label: str, observe_finite: Any) -> Any:
-    """The one-car step kernel of the lanes plant, observing through ``observe_finite``."""
-    return bind(_step_lanes, f"{label}_lanes", speed_target=K.speed_target_into, observe_finite=observe_finite)
+    """The one-car step kernel of the lanes plant (``observe_finite``, the model's, is not used: the lanes
+    plant observes through :func:`observe_lanes`; the argument keeps make_kernel's step factory signature)."""
+    return bind(_step_lanes, f"{label}_lanes", speed_target=K.speed_target_into)

@@ -5,7 +5,8 @@ going lane at once: per sample,
 
     for every active lane b:  record OBS[b] -> observer update -> law (timed) -> end_code -> speed target
     the going lanes, gathered into blocks (sim/integrators_lanes.advance_lanes): one control period each
-    for every going lane b:   its state back, its time and steer, observe (and fail where not finite)
+    for every going lane b:   its state back, its time and steer, observe (and fail where not finite), with
+                              the outputs (ax, ay) from one more vectorised right-hand side
 
 which is the single-case sequence per lane (the one-car lanes step kernel, :mod:`pathfollow.sim.kernel_lanes`,
 runs the same three parts), so a run's trace equals that of the same run alone with ``plant_kernel =
@@ -20,10 +21,9 @@ from typing import Any
 import numpy as np
 
 from pathfollow.jit import bind, label_of
-from pathfollow.sim import integrators_lanes as IL
 from pathfollow.sim import kernel as K
 from pathfollow.sim.compiled_loop import _cycles, bind_lane_sample
-from pathfollow.sim.kernel_lanes import gather_advance
+from pathfollow.sim.kernel_lanes import gather_advance, observe_lanes
 from pathfollow.sim.loop import GOING, PLANT
 
 
@@ -34,8 +34,8 @@ def _run_lanes_vector(X: np.ndarray, P: np.ndarray, PATHS: Any, CFG: np.ndarray,
                       TMP: np.ndarray, WS: np.ndarray, U0: np.ndarray, U_MID: np.ndarray, U1: np.ndarray, SPEED: np.ndarray, DT: np.ndarray,
                       ACT: np.ndarray, LANES: np.ndarray) -> None:
     """Every active lane a sample at a time until one ends or fills its chunk (module docstring);
-    ``lane_sample`` (compiled_loop._lane_sample with the law and the observer), ``speed_target`` and
-    ``observe_finite`` are bound."""
+    ``lane_sample`` (compiled_loop._lane_sample with the law and the observer) and ``speed_target`` are
+    bound; the observation is :func:`~pathfollow.sim.kernel_lanes.observe_lanes`."""
     cap = ROWS.shape[1]
     while True:
         stop = False
@@ -60,11 +60,7 @@ def _run_lanes_vector(X: np.ndarray, P: np.ndarray, PATHS: Any, CFG: np.ndarray,
             gather_advance(n_go, GO, X, P, CFG, OBS, WX, WP, CTRL, K1, K2, K3, K4, TMP, WS, U0, U_MID, U1, SPEED, DT, ACT, LANES)
             for slot in range(n_go):
                 b = GO[slot]
-                obs = OBS[b]
-                ok = CTRL[slot, IL.A_GO] > 0.5
-                if ok:
-                    ok = observe_finite(X[b], P[b], PATHS[b], CFG[b], obs)  # type: ignore[name-defined]  # noqa: F821 - bound per model
-                if not ok:
+                if not observe_lanes(X[b], PATHS[b], CFG[b], OBS[b], CTRL[slot]):
                     CODES[b] = PLANT
                     ACTIVE[b] = False
                     stop = True
@@ -84,10 +80,9 @@ def lanes_runner(step: Any, law: Any, update: Any) -> Any:
     """:func:`_run_lanes_vector` bound to a lanes step kernel's parts, a law and an observer update."""
     key = (step, law, update)
     if key not in _RUNNERS:
-        observe_finite, speed_target = K.kernel_parts(step)
+        _, speed_target = K.kernel_parts(step)
         label = f"{step.py_func.__qualname__.split('__')[1]}__{label_of(law)}__{label_of(update)}"
-        _RUNNERS[key] = bind(_run_lanes_vector, label, lane_sample=bind_lane_sample(law, update), speed_target=speed_target,
-                             observe_finite=observe_finite)
+        _RUNNERS[key] = bind(_run_lanes_vector, label, lane_sample=bind_lane_sample(law, update), speed_target=speed_target)
     return _RUNNERS[key]
 
 
