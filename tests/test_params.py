@@ -48,3 +48,23 @@ def test_params_are_frozen_and_documented():
 def test_sim_config_validation(changes, field):
     with pytest.raises(ValidationError, match=field):
         SimConfig(**changes)
+
+
+def test_replace_checks_what_it_changes_and_equals_a_fresh_construction():
+    """replace() checks only the changed fields and then the cross-field checks (the rest were checked when
+    the object was made): the copy equals the object built from scratch, coerced the same way."""
+    import dataclasses
+
+    import numpy as np
+
+    sim = SimConfig()
+    new = sim.replace(initial_offset=np.float32(0.25), seed=3, control_dt=0.02)
+    fresh = SimConfig(**{**dataclasses.asdict(sim), "initial_offset": 0.25, "seed": 3, "control_dt": 0.02})
+    assert new == fresh and type(new.initial_offset) is float and new is not sim and sim.initial_offset == SimConfig().initial_offset
+    assert C_CLASS.replace(mass=1500) == VehicleParams(**{**dataclasses.asdict(C_CLASS), "mass": 1500.0})
+    assert type(C_CLASS.replace(mass=1500).mass) is float
+    with pytest.raises(ValidationError, match="sim.control_dt"):  # a cross-field check (a whole multiple of plant_dt)
+        sim.replace(control_dt=0.0105)
+    with pytest.raises(ValidationError, match="sim.initial_heading"):
+        sim.replace(initial_heading=2.0)
+    assert sim == SimConfig()  # a refused replace leaves the original as it was

@@ -9,6 +9,7 @@ name trivial, as scikit-learn's ``set_params`` does for estimators.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import math
 import numbers
@@ -180,27 +181,38 @@ class Params:
 
     def __post_init__(self) -> None:
         for f in dataclasses.fields(self):
-            check = f.metadata.get("check")
-            value = getattr(self, f.name)
-            if check is not None:
-                # ints (and numpy's real scalars) are accepted where floats are expected; store Python floats,
-                # so the parameters stay JSON (a case's key and record) whatever the caller computed them with
-                if _is_real(value) and not isinstance(value, (int, float)) or isinstance(value, int) and not isinstance(value, bool):
-                    if f.type in ("float", float):
-                        object.__setattr__(self, f.name, float(value))
-                        value = float(value)
-                check(f"{self.kind}.{f.name}", value)
+            self._check_field(f, getattr(self, f.name))
         self.validate()
+
+    def _check_field(self, f: dataclasses.Field, value: Any) -> None:
+        """``value`` checked as field ``f`` and stored (a float field's int as a float)."""
+        check = f.metadata.get("check")
+        if check is not None:
+            # ints (and numpy's real scalars) are accepted where floats are expected; store Python floats,
+            # so the parameters stay JSON (a case's key and record) whatever the caller computed them with
+            if _is_real(value) and not isinstance(value, (int, float)) or isinstance(value, int) and not isinstance(value, bool):
+                if f.type in ("float", float):
+                    value = float(value)
+            check(f"{self.kind}.{f.name}", value)
+        object.__setattr__(self, f.name, value)
 
     def validate(self) -> None:
         """Cross-field checks; override in subclasses."""
 
     def replace(self: T, **changes: Any) -> T:
-        names = {f.name for f in dataclasses.fields(self)}
+        """A copy with ``changes``: each changed field checked as at construction, then the cross-field
+        checks (the unchanged fields were checked when ``self`` was made; an episode's reset changes 3 of 26)."""
+        fields = {f.name: f for f in dataclasses.fields(self)}
         for key, value in changes.items():
-            if key not in names:
-                raise unknown_name(f"{self.kind}.{key}", value, "parameter", names, sort=True, name=key)
-        return dataclasses.replace(self, **changes)
+            if key not in fields:
+                raise unknown_name(f"{self.kind}.{key}", value, "parameter", set(fields), sort=True, name=key)
+            if not fields[key].init:
+                return dataclasses.replace(self, **changes)  # dataclasses' own error
+        new = copy.copy(self)
+        for key, value in changes.items():
+            new._check_field(fields[key], value)
+        new.validate()
+        return new
 
     def to_dict(self) -> dict[str, Any]:
         return {f.name: getattr(self, f.name) for f in dataclasses.fields(self)}

@@ -138,7 +138,7 @@ def _step_lanes(x: np.ndarray, p: np.ndarray, path2d: np.ndarray, cfg: np.ndarra
                    np.empty(n_x), np.empty(D.N_PARAMS * LANE_BLOCK), CTRL, np.empty(n_x), np.empty(n_x), np.empty(n_x), np.empty(n_x), np.empty(n_x),
                    np.empty(N_SCRATCH * LANE_BLOCK), cars.copy(), cars.copy(), cars.copy(), cars.copy(), cars.copy(), cars.copy(),
                    np.full(1, LANE_BLOCK, dtype=np.int64))
-    return observe_lanes(x, path2d, cfg, obs, CTRL[0])  # type: ignore[no-any-return]
+    return observe_lanes(x, path2d, cfg, obs, CTRL[0])
 
 
 def make_step_lanes(label: str, observe_finite: Any) -> Any:

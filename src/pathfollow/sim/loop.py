@@ -177,10 +177,17 @@ def _initial_observation(run: Run, path: ReferencePath, config: SimConfig, x0: f
     cfg[K.C_SPEED_PREVIEW_S] = SPEED_PREVIEW_S
     cfg[K.C_SPEED_TARGET] = path.speed_at(pr.s + SPEED_PREVIEW_M + SPEED_PREVIEW_S * run.speed0)
     run.observe(run.x, run.p, run.path2d, cfg, obs)
-    # compile (or load) the step kernel now, taking no plant step, so wall time is the loop alone
-    warm_cfg = cfg.copy()
-    warm_cfg[K.C_N_SUB] = 0
-    run.kernel_step(run.x.copy(), run.p.copy(), run.path2d, warm_cfg, obs.copy())
+    # compile (or load) the step kernel now, taking no plant step, so wall time is the loop alone (once a
+    # process: after that the call only costs an episode's reset its time)
+    if run.external is not None or run.kernel_step not in _WARM:
+        warm_cfg = cfg.copy()
+        warm_cfg[K.C_N_SUB] = 0
+        run.kernel_step(run.x.copy(), run.p.copy(), run.path2d, warm_cfg, obs.copy())
+        if run.external is None:  # (an external plant's step is its run's own)
+            _WARM.add(run.kernel_step)
+
+
+_WARM: set[Any] = set()  # the compiled step kernels this process has called once
 
 
 def start_failure(run: Run) -> tuple[str, str] | None:
