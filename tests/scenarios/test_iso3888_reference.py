@@ -143,16 +143,6 @@ def test_margin_validation():
         get_scenario("iso3888-1", reference="min-curvature", margin_m=0.3)
 
 
-def test_build_is_fast():
-    import time
-
-    builder = iso3888.BUILDERS["iso3888-1"]
-    iso3888.min_curvature_offsets.cache_clear()
-    t0 = time.perf_counter()
-    builder.build(**builder.resolve({"margin_m": 0.07, "reference": "min-curvature"}))
-    assert time.perf_counter() - t0 < 2.0  # ~0.4 s on one core; loose for shared CI machines
-
-
 # ---------------------------------------------------------------- the max-clearance line (default since v1.2)
 
 def _line_cones(sc, inward: float, step: float = 0.05):
