@@ -21,6 +21,7 @@ from pathfollow.models import tyres as T
 from pathfollow.params.magic_formula import TINY_SLIP
 from pathfollow.params.tyres import TIRE_A, TIRE_B
 from pathfollow.params.vehicle import C_CLASS
+from tests.models.test_elementary import elementwise
 
 B = DL.LANE_BLOCK
 # |lanes - scalar| <= REL * (max |row| over the cars) + ABS, per derivative row (observed: <= 1e-15 relative)
@@ -31,21 +32,10 @@ ABS = 1e-300
 # --- atan_select, sin_select -------------------------------------------------------------------------
 
 
-def _elementwise(fn):
-    """``fn`` over an array in a compiled loop (as the plant inlines it; the select forms vectorise there)."""
-    @njit(error_model="numpy")
-    def apply(xs):
-        out = np.empty_like(xs)
-        for i in range(xs.size):
-            out[i] = fn(xs[i])
-        return out
-    return apply
-
-
-_atan = _elementwise(elementary.atan)
-_atan_select = _elementwise(elementary.atan_select)
-_sin = _elementwise(elementary.sin)
-_sin_select = _elementwise(elementary.sin_select)
+_atan = elementwise(elementary.atan)
+_atan_select = elementwise(elementary.atan_select)
+_sin = elementwise(elementary.sin)
+_sin_select = elementwise(elementary.sin_select)
 
 
 def _assert_bits_equal(xs, got, ref):

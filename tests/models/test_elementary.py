@@ -10,9 +10,10 @@ from pathfollow.params import magic_formula as mf
 from pathfollow.params.tyres import TIRE_A, TIRE_B
 
 
-def _elementwise(fn):
-    """``fn`` applied to each element in compiled code (the inlined form the plant uses)."""
-    @njit
+def elementwise(fn):
+    """``fn`` applied to each element in compiled code (the inlined form the plant uses, with its error
+    model; the select forms vectorise there)."""
+    @njit(error_model="numpy")
     def apply(xs):
         out = np.empty_like(xs)
         for i in range(xs.size):
@@ -21,8 +22,8 @@ def _elementwise(fn):
     return apply
 
 
-_atan_all = _elementwise(elementary.atan)
-_sin_all = _elementwise(elementary.sin)
+_atan_all = elementwise(elementary.atan)
+_sin_all = elementwise(elementary.sin)
 
 
 def _ulps(got, ref):

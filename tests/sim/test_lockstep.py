@@ -68,15 +68,21 @@ STATUS = {"completed": "completed", "off-path": "off-path", "spun": "spun", "dur
           "initial-off-path": "off-path"}
 
 
-@functools.lru_cache(maxsize=None)
-def _single() -> dict:
-    """Each run of the mix alone through simulate() (its loop as sim.loop picks it): the truth."""
+def singles(items: list[BatchRun]) -> dict:
+    """Each run of ``items`` alone through simulate() (its loop as sim.loop picks it), with its controller's
+    and observer's final state, by tag: the truth a batch is held to."""
     out = {}
-    for item in _mix():
+    for item in items:
         result = simulate(item.path, item.controller, item.plant, item.config, observer=item.observer, nominal_vehicle=item.nominal_vehicle,
                           faults=list(item.faults))
         out[item.tag] = (result, _final_state(item))
     return out
+
+
+@functools.lru_cache(maxsize=None)
+def _single() -> dict:
+    """The mix's runs alone: the truth."""
+    return singles(_mix())
 
 
 def _final_state(item: BatchRun):

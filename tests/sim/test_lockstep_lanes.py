@@ -30,8 +30,8 @@ from tests.sim.test_lockstep import (
     _assert_same,
     _batch,
     _case_run,
-    _final_state,
     _straight,
+    singles,
 )
 
 # the first run in a fresh numba cache compiles the lanes step kernel and a chunk runner and a lanes runner per law: ~85 s
@@ -74,12 +74,7 @@ STATUS = {"completed": "completed", "off-path": "off-path", "duration": "complet
 @functools.cache
 def _single() -> dict:
     """Each run of the mix alone through simulate() with the same (lanes) config: the truth."""
-    out = {}
-    for item in _mix():
-        result = simulate(item.path, item.controller, item.plant, item.config, observer=item.observer, nominal_vehicle=item.nominal_vehicle,
-                          faults=list(item.faults))
-        out[item.tag] = (result, _final_state(item))
-    return out
+    return singles(_mix())
 
 
 def test_the_mix_ends_every_way_at_different_times():

@@ -313,6 +313,14 @@ def derivative(t, x, u, p):
     return dx
 
 
+@njit(fastmath=FASTMATH, error_model="numpy", inline="always")
+def body_outputs(vx, vy, r, dvx, dvy):
+    """(beta, ay, ax) of the body from its velocities and their rates (``outputs`` beyond the states; the
+    lanes plant's observation computes its rates for a block of cars at once). Inlined: its caller's
+    floating-point flags apply."""
+    return math.atan2(vy, max(vx, MIN_BETA_SPEED)), dvy + vx * r, dvx - vy * r
+
+
 @njit(fastmath=FASTMATH, error_model="numpy")
 def outputs(t, x, u, p):
     dx = derivative(t, x, u, p)
@@ -323,9 +331,7 @@ def outputs(t, x, u, p):
     out[0] = vx
     out[1] = vy
     out[2] = r
-    out[3] = math.atan2(vy, max(vx, MIN_BETA_SPEED))
-    out[4] = dx[S_VY] + vx * r
-    out[5] = dx[S_VX] - vy * r
+    out[3], out[4], out[5] = body_outputs(vx, vy, r, dx[S_VX], dx[S_VY])
     return out
 
 

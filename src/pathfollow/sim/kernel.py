@@ -186,7 +186,7 @@ def make_kernel(model: Any, integrator: str = DEFAULT_INTEGRATOR, step_factory: 
     ``step(x, p, path2d, cfg, obs) -> ok`` advances one control period with the
     command and speed target in ``cfg`` and then observes. Few, array-only
     arguments keep numba's per-call dispatch cost near one microsecond.
-    ``step_factory(label, observe_finite)``, where given, makes the step in place of the scalar one:
+    ``step_factory(label)``, where given, makes the step in place of the scalar one:
     ``sim.plant_kernel = "lanes"``'s :func:`pathfollow.sim.kernel_lanes.make_step_lanes` (the car in a block
     of the vectorised plant; :func:`kernel_parts` gives a lockstep batch the parts around its own advance).
     """
@@ -198,7 +198,7 @@ def make_kernel(model: Any, integrator: str = DEFAULT_INTEGRATOR, step_factory: 
     observe = bind(_observe, label, outputs=model.outputs)
     observe_finite = bind(_observe_finite, label, observe=observe)
     if step_factory is not None:
-        step = step_factory(label, observe_finite)
+        step = step_factory(label)
     else:
         advance = make_advance_model(model, integrator)
         step = bind(_step, label, advance=advance, observe_finite=observe_finite, speed_target=speed_target_into)

@@ -9,7 +9,6 @@ compiled chunk runner) computes its car exactly as a lockstep batch computes it 
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 import numpy as np
@@ -107,15 +106,15 @@ def gather_advance(n_go: int, GO: np.ndarray, X: np.ndarray, P: np.ndarray, CFG:
 @njit  # not cached on its own: numba would check only this file; the bound kernels that call it are (jit.bind)
 def observe_lanes(x: np.ndarray, path2d: np.ndarray, cfg: np.ndarray, obs: np.ndarray, row: np.ndarray) -> bool:
     """The observation after :func:`gather_advance` of the car whose control row is ``row``, with
-    ``dual_track.outputs``' formulas on its end state and the derivative gather_advance kept; False where
-    the period failed or an observation is not finite (the run's ``PLANT`` end)."""
+    ``dual_track.body_outputs`` on its end state and the rates gather_advance kept; False where the period
+    failed or an observation is not finite (the run's ``PLANT`` end)."""
     if row[IL.A_GO] <= 0.5:
         return False
     vx = x[D.S_VX]
     vy = x[D.S_VY]
     r = x[D.S_R]
-    beta = math.atan2(vy, max(vx, D.MIN_BETA_SPEED))
-    K.observe_outputs(x, path2d, cfg, obs, vx, vy, r, beta, row[IL.A_DVY] + vx * r, row[IL.A_DVX] - vy * r)
+    beta, ay, ax = D.body_outputs(vx, vy, r, row[IL.A_DVX], row[IL.A_DVY])
+    K.observe_outputs(x, path2d, cfg, obs, vx, vy, r, beta, ay, ax)
     return K.all_finite(obs)
 
 
@@ -141,7 +140,6 @@ def _step_lanes(x: np.ndarray, p: np.ndarray, path2d: np.ndarray, cfg: np.ndarra
     return observe_lanes(x, path2d, cfg, obs, CTRL[0])
 
 
-def make_step_lanes(label: str, observe_finite: Any) -> Any:
-    """The one-car step kernel of the lanes plant (``observe_finite``, the model's, is not used: the lanes
-    plant observes through :func:`observe_lanes`; the argument keeps make_kernel's step factory signature)."""
+def make_step_lanes(label: str) -> Any:
+    """The one-car step kernel of the lanes plant (it observes through :func:`observe_lanes`)."""
     return bind(_step_lanes, f"{label}_lanes", speed_target=K.speed_target_into)
