@@ -14,11 +14,23 @@ Ctrl-C: :func:`install_sigterm` (the console script calls it first) turns it int
 :class:`Terminated`, a KeyboardInterrupt, so the same paths run: finished cases stay committed,
 a run's staging folder is removed, pools and clusters are taken down; the command exits 143.
 Without it the process died at once and left the staging folder with a partial trace.
+
+Not inside an import, nor inside LLVM's bindings. An interrupt raised while a module imports leaves
+it half made (``module 'numba' has no attribute 'core'`` later), and one raised inside a C
+extension's import comes out as that extension's ImportError (``numba._devicearray failed to
+import``: exit 1 and a traceback, not 130). One raised while the handler runs in llvmlite's binding
+layer, or in numba's code generator that drives it (a cache load's object-cache callback, a module
+handed to the JIT engine), can leave a C object half handed over, owned by two sides or filled half
+(a buffer's pointer set, its length not yet): the process then segfaulted (exit -11 before any
+message; CI, a sweep interrupted while its parent loaded the compiled kernels). There the handler
+records the interrupt and has it delivered again :data:`REDELIVER_S` later, until it lands outside
+(the import done, the library loaded); :func:`check` raises it as well.
 """
 
 from __future__ import annotations
 
 import contextlib
+import os
 import signal
 import sys
 import threading
@@ -39,22 +51,71 @@ def word(exc: BaseException) -> str:
     return "terminated" if isinstance(exc, Terminated) else "interrupted"
 
 
+REDELIVER_S = 0.01  # a deferred interrupt is delivered again this often
+_UNSAFE_PARTS = (os.path.join(f"{os.sep}llvmlite", "binding", ""), os.path.join(f"{os.sep}numba", "core", "codegen.py"), "<frozen importlib._bootstrap")
+_DEFERRED: list[type[KeyboardInterrupt]] = []  # recorded where raising was unsafe, not raised yet
+_REDELIVERED = [0]  # deliveries the timer has sent and the handler has not seen
+
+
+def unsafe_to_raise(frame) -> bool:
+    """Whether ``frame`` or a frame that called it is an import, llvmlite's code or numba's code generator."""
+    while frame is not None:
+        name = frame.f_code.co_filename
+        if any(part in name for part in _UNSAFE_PARTS):
+            return True
+        frame = frame.f_back
+    return False
+
+
+def _redeliver(signum: int) -> None:
+    if signal.getsignal(signum) in (_on_sigint, _on_sigterm):  # (else, a guard ended: the default handler takes it)
+        _REDELIVERED[0] += 1
+    os.kill(os.getpid(), signum)
+
+
+def _interrupt(kind: type[KeyboardInterrupt], signum: int, frame) -> None:
+    """Record ``kind``; raise it (or a deferred Terminated) unless ``frame`` is where raising is unsafe."""
+    redelivery = _REDELIVERED[0] > 0
+    if redelivery:
+        _REDELIVERED[0] -= 1
+        if not _DEFERRED:  # check() has raised it meanwhile
+            return
+    else:
+        PENDING.append(kind)  # also seen after a C extension swallowed it (CasADi checks signals during a solve)
+    if unsafe_to_raise(frame):
+        if kind not in _DEFERRED:
+            _DEFERRED.append(kind)
+        timer = threading.Timer(REDELIVER_S, _redeliver, (signum,))
+        timer.daemon = True
+        timer.start()
+        return
+    kinds = [*_DEFERRED, kind]
+    _DEFERRED.clear()
+    raise Terminated if Terminated in kinds else KeyboardInterrupt
+
+
 def _on_sigint(signum, frame):
-    PENDING.append(KeyboardInterrupt)
-    raise KeyboardInterrupt
+    _interrupt(KeyboardInterrupt, signum, frame)
 
 
 def _on_sigterm(signum, frame):
-    PENDING.append(Terminated)  # also seen after a C extension swallowed it (CasADi checks signals during a solve)
-    raise Terminated
+    _interrupt(Terminated, signum, frame)
 
 
 def check() -> None:
     """Raise the KeyboardInterrupt (or Terminated) that arrived, and was swallowed, since the guard began."""
     if PENDING:
-        kind = Terminated if Terminated in PENDING else KeyboardInterrupt
+        kind = Terminated if Terminated in PENDING or Terminated in _DEFERRED else KeyboardInterrupt
         PENDING.clear()
+        _DEFERRED.clear()
         raise kind
+
+
+def forget() -> None:
+    """Drop what was recorded (a forked worker's copy of its parent's, or a command that handled it)."""
+    PENDING.clear()
+    _DEFERRED.clear()
+    _REDELIVERED[0] = 0
 
 
 def _unraisable(unraisable) -> None:
@@ -105,7 +166,7 @@ def guard():
         yield
     finally:
         signal.signal(signal.SIGINT, signal.default_int_handler)
-        PENDING.clear()
+        forget()
 
 
 def finished() -> None:

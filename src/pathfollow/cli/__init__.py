@@ -183,7 +183,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 1
     finally:
         warnings.showwarning = previous
-        interrupts.PENDING.clear()  # an interrupt handled here: a later command in this process starts afresh
+        interrupts.forget()  # an interrupt handled here: a later command in this process starts afresh
 
 
 # a write the system refused: disk full, quota, file size limit, read-only or failing medium

@@ -63,7 +63,7 @@ def _serve(conn, reduce: Reduce | None, registrations: dict, parent_pid: int | N
     its parent dies (killed included)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the parent decides when to stop
     interrupts.default_sigterm()  # the parent's terminate() must end a forked worker, not raise in it
-    interrupts.PENDING.clear()  # a forked copy of an interrupt the parent recorded is the parent's: else the first
+    interrupts.forget()  # a forked copy of an interrupt the parent recorded is the parent's: else the first
     # case's sample check raised it here, a KeyboardInterrupt traceback per worker (SIGINT 0.7 s into a sweep)
     parent_pid = os.getppid() if parent_pid is None else parent_pid
     _die_with_parent(parent_pid)
