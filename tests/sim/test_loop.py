@@ -120,6 +120,44 @@ def test_start_puts_the_car_on_the_path_at_its_offset_heading_and_speed():
     assert L.start_failure(run) is None
 
 
+def test_a_prepared_start_is_the_fresh_start_and_is_used_only_where_it_fits():
+    """An env's episodes start from the first episode's Prepared (kernel, packed car and path, end
+    conditions): each start equals a start from nothing, array for array, at any offset, heading and seed."""
+    path = ReferencePath.from_curvature(np.array([0.0, 40.0, 80.0, 160.0]), np.array([0.0, 0.01, -0.02, 0.0]), np.array([12.0, 15.0, 18.0, 14.0]))
+    plant = PlantSetup(model="dual-track")
+    base = SimConfig(initial_offset=0.3, initial_heading=0.02, seed=1, stall_time=9.0)
+    first = L.start(path, plant, base)
+    arrays = ("x", "p", "path2d", "cfg", "obs", "ends", "lane")
+
+    def assert_same_start(run, fresh):
+        for name in arrays:
+            np.testing.assert_array_equal(getattr(run, name), getattr(fresh, name), err_msg=name)
+        assert run.actuator == fresh.actuator and run.speed0 == fresh.speed0 and run.kernel_step is fresh.kernel_step
+
+    for offset, heading, seed in [(-0.4, 0.05, 7), (0.0, 0.0, 0), (1.2, -0.1, 3)]:
+        config = base.replace(initial_offset=offset, initial_heading=heading, seed=seed)
+        again = L.start(path, plant, config, prepared=first.prepared)
+        assert again.prepared is first.prepared
+        assert_same_start(again, L.start(path, plant, config))
+        assert again.obs[K.O_E] == pytest.approx(offset, abs=1e-6)
+        # each run owns the arrays it writes into
+        assert all(getattr(again, name) is not getattr(first, name) for name in ("x", "p", "cfg", "obs", "ends", "lane"))
+    # another path, car or configuration field: prepared afresh
+    for other in [(straight(160.0, 15.0), plant, base), (path, PlantSetup(model="linear-single-track"), base),
+                  (path, plant, base.replace(control_dt=0.02)), (path, plant, base.replace(max_lateral_error=3.0)),
+                  (path, plant, base.replace(initial_speed=10.0))]:
+        run = L.start(*other, prepared=first.prepared)
+        assert run.prepared is not first.prepared and not first.prepared.fits(*other)
+        assert_same_start(run, L.start(*other))
+    # a fault writes into its run's copy of the car, never into what the next episode starts from
+    packed = plant.pack()
+    run = L.start(path, plant, base, faults=[parse_fault("split-mu")], prepared=first.prepared)
+    for _ in range(20):
+        assert L.step(run, 0.01)
+    assert not np.array_equal(run.p, packed)
+    np.testing.assert_array_equal(first.prepared.p, packed)
+
+
 def test_step_is_one_control_period_through_the_actuator():
     path = straight(200.0, 20.0)
     config = SimConfig(control_dt=0.02)

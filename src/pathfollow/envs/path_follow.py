@@ -135,6 +135,7 @@ class PathFollowEnv(gym.Env):
             self.action_space = gym.spaces.Box(-bound, bound, shape=(1,), dtype=np.float64)
         self.observation_space = gym.spaces.Box(-OBS_BOUND, OBS_BOUND, shape=(len(MEASUREMENT_FIELDS),), dtype=np.float64)
         self._run: L.Run | None = None
+        self._prepared: L.Prepared | None = None  # what every episode's start shares (sim.loop.prepare)
         self._o = None
 
     # ------------------------------------------------------------------ gymnasium API
@@ -148,7 +149,9 @@ class PathFollowEnv(gym.Env):
         self.config = sim.replace(initial_offset=offset, initial_heading=heading, seed=run_seed)
         if self._run is not None:  # an episode left unfinished
             L.close(self._run)
-        run = self._run = L.start(self.path, self._plant, self.config, observer=self._observer, nominal_vehicle=c.nominal_vehicle, faults=self._faults)
+        run = self._run = L.start(self.path, self._plant, self.config, observer=self._observer, nominal_vehicle=c.nominal_vehicle, faults=self._faults,
+                                  prepared=self._prepared)  # (the kernel, the packed car and path: as the last episode's)
+        self._prepared = run.prepared
         o = run.obs.tolist()
         self._t0 = o[K.O_T]
         self._progress = 0.0

@@ -28,6 +28,7 @@ duration); timeout (``t >= max_time`` or ``n_max`` samples).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from typing import TYPE_CHECKING, Any, Sequence
 
@@ -71,7 +72,7 @@ N_LANE = 5
 class Run:
     """One run between :func:`start` and :func:`close`: the kernel, its arrays, the faults and the end state."""
 
-    __slots__ = ("observe", "kernel_step", "x", "p", "path2d", "cfg", "obs", "actuator", "speed0", "external", "faults", "ends", "lane")
+    __slots__ = ("observe", "kernel_step", "x", "p", "path2d", "cfg", "obs", "actuator", "speed0", "external", "faults", "ends", "lane", "prepared")
     observe: Any  # compiled observe(x, p, path2d, cfg, obs), or the external plant's
     kernel_step: Any  # compiled step(x, p, path2d, cfg, obs) -> ok, or the external plant's
     x: np.ndarray  # plant state
@@ -85,6 +86,7 @@ class Run:
     faults: tuple[Fault[Any], ...]
     ends: np.ndarray  # end conditions (E_* layout)
     lane: np.ndarray  # running state of the end conditions (progress, stall mark, sample count)
+    prepared: Prepared  # what another start on the same path, plant and configuration can reuse
 
 
 def default_max_time(path: ReferencePath, speed: float) -> float:
@@ -107,56 +109,63 @@ def end_conditions(path: ReferencePath, config: SimConfig, speed0: float) -> np.
     return ends
 
 
-def start(path: ReferencePath, plant: PlantSetup, config: SimConfig, *, controller: Any = None, observer: Any = None, nominal_vehicle: VehicleParams = C_CLASS,
-          faults: Sequence[Fault[Any]] = ()) -> Run:
-    """Compile (or load) the kernel, pack the plant, reset controller (None: an outside agent), observer and
-    faults, and observe the initial state: on the first path point, aligned, at the profile's first speed."""
-    run = Run()
-    model = get_model(plant.model)
-    run.p = plant.pack()
-    run.external = None
-    if is_external(model):
-        from pathfollow.sim.external import ExternalKernel
+class Prepared:
+    """What :func:`start` computes that no run's start changes, for one path, plant and configuration (its
+    start's offset, heading and seed aside): the kernel, the packed plant and path, the kernel configuration
+    but the speed target, the end conditions. An env that resets the same car on the same path again and
+    again starts each episode from it (``start(..., prepared=run.prepared)``)."""
 
-        run.external = ExternalKernel(model.build(plant))
-        run.observe, run.kernel_step = run.external.observe, run.external.step
-    else:
+    __slots__ = ("path", "plant", "key", "model", "external", "observe", "kernel_step", "p", "path2d", "cfg", "actuator", "speed0", "heading0", "ends")
+    path: ReferencePath
+    plant: PlantSetup
+    key: tuple[Any, ...]  # the configuration's fields but the start's (_START_FIELDS)
+    model: Any
+    external: bool  # an external plant: its kernel is built per run
+    observe: Any
+    kernel_step: Any
+    p: np.ndarray  # the packed plant (each run takes a copy)
+    path2d: np.ndarray
+    cfg: np.ndarray  # the kernel configuration but C_SPEED_TARGET (each run takes a copy)
+    actuator: tuple[float, float, float]
+    speed0: float
+    heading0: float
+    ends: np.ndarray
+
+    def fits(self, path: ReferencePath, plant: PlantSetup, config: SimConfig) -> bool:
+        return self.path is path and self.plant is plant and self.key == _start_key(config)
+
+
+_START_FIELDS = ("initial_offset", "initial_heading", "seed")  # the fields a run's start reads; prepare reads none of them
+
+
+def _start_key(config: SimConfig) -> tuple[Any, ...]:
+    return tuple(getattr(config, name) for name in _PREPARE_FIELDS)
+
+
+_PREPARE_FIELDS = tuple(f.name for f in dataclasses.fields(SimConfig) if f.name not in _START_FIELDS)
+
+
+def prepare(path: ReferencePath, plant: PlantSetup, config: SimConfig) -> Prepared:
+    """The kernel compiled (or loaded), the plant and path packed, and what else :class:`Prepared` holds."""
+    prep = Prepared()
+    prep.path, prep.plant, prep.key = path, plant, _start_key(config)
+    model = prep.model = get_model(plant.model)
+    prep.p = plant.pack()
+    prep.external = is_external(model)
+    if not prep.external:  # (an external plant's kernel is its run's own: built in start)
         from pathfollow.sim.kernel_lanes import make_step_lanes, resolve
 
-        lanes = resolve(model, config.integrator, run.p, config.plant_kernel) == "lanes"
+        lanes = resolve(model, config.integrator, prep.p, config.plant_kernel) == "lanes"
         # (two arguments for the scalar kernel: the studies wrap make_kernel with that signature)
-        run.observe, run.kernel_step = K.make_kernel(model, config.integrator, make_step_lanes) if lanes else K.make_kernel(model, config.integrator)
-    rng = np.random.default_rng(config.seed)
-    context = ControlContext(path=path, vehicle=nominal_vehicle, control_dt=config.control_dt)
-    if controller is not None:
-        controller.reset(context)
-    if observer is not None:
-        observer.reset(context)
-    run.faults = tuple(faults)
-    for f in run.faults:
-        f.reset(rng, context, run.p, plant)
+        prep.observe, prep.kernel_step = K.make_kernel(model, config.integrator, make_step_lanes) if lanes else K.make_kernel(model, config.integrator)
     vehicle = plant.vehicle
-    run.actuator = [vehicle.max_steer_angle, vehicle.max_steer_rate, vehicle.steering_time_constant]
-    run.speed0 = float(path.speed[0]) if config.initial_speed < 0 else config.initial_speed
-    x0, y0 = path.position(0.0, config.initial_offset)
-    yaw0: float = path.heading_at(0.0) + config.initial_heading  # type: ignore[assignment]  # at a scalar s: a scalar
-    if run.external is not None:
-        run.x = run.external.start(float(x0), float(y0), float(yaw0), run.speed0)
-    else:
-        run.x = model.initial_state(float(x0), float(y0), float(yaw0), run.speed0, run.p).astype(float)
-    _initial_observation(run, path, config, float(x0), float(y0), yaw0, vehicle.cg_to_front_axle)
-    run.ends = end_conditions(path, config, run.speed0)
-    # no progress yet; STALL_DISTANCE must be gained within stall_time, again and again
-    run.lane = np.array([0.0, run.obs[K.O_S], STALL_DISTANCE, float(run.obs[K.O_T]) + run.ends[E_STALL_TIME], 0.0])
-    return run
-
-
-def _initial_observation(run: Run, path: ReferencePath, config: SimConfig, x0: float, y0: float, yaw0: float, lf: float) -> None:
-    """The kernel's configuration vector and the observation of the initial state."""
-    run.path2d = K.pack_path(path)
+    prep.actuator = (vehicle.max_steer_angle, vehicle.max_steer_rate, vehicle.steering_time_constant)
+    prep.speed0 = float(path.speed[0]) if config.initial_speed < 0 else config.initial_speed
+    prep.heading0 = float(path.heading_at(0.0))  # (at a scalar s: a scalar)
+    prep.path2d = K.pack_path(path)
     # the window covers the travel of one sample plus a margin: O(1) per step
-    travel = 1.5 * max(float(np.max(path.speed)), run.speed0, 1.0) * config.control_dt
-    cfg = run.cfg = np.zeros(K.N_CFG)
+    travel = 1.5 * max(float(np.max(path.speed)), prep.speed0, 1.0) * config.control_dt
+    cfg = prep.cfg = np.zeros(K.N_CFG)
     cfg[K.C_N_SUB] = config.substeps
     cfg[K.C_DT] = config.plant_dt
     cfg[K.C_DS] = path.ds
@@ -164,8 +173,62 @@ def _initial_observation(run: Run, path: ReferencePath, config: SimConfig, x0: f
     cfg[K.C_CLOSED] = 1.0 if path.closed else 0.0
     cfg[K.C_TURN] = path.total_turn
     cfg[K.C_WINDOW] = path.window_segments(travel + 1.5)
-    cfg[K.C_LF] = lf
-    cfg[K.C_MAX_ANGLE], cfg[K.C_MAX_RATE], cfg[K.C_TAU] = run.actuator
+    cfg[K.C_LF] = vehicle.cg_to_front_axle
+    cfg[K.C_MAX_ANGLE], cfg[K.C_MAX_RATE], cfg[K.C_TAU] = prep.actuator
+    cfg[K.C_SPEED_PREVIEW_M] = SPEED_PREVIEW_M
+    cfg[K.C_SPEED_PREVIEW_S] = SPEED_PREVIEW_S
+    prep.ends = end_conditions(path, config, prep.speed0)
+    return prep
+
+
+def start(path: ReferencePath, plant: PlantSetup, config: SimConfig, *, controller: Any = None, observer: Any = None, nominal_vehicle: VehicleParams = C_CLASS,
+          faults: Sequence[Fault[Any]] = (), prepared: Prepared | None = None) -> Run:
+    """Compile (or load) the kernel, pack the plant, reset controller (None: an outside agent), observer and
+    faults, and observe the initial state: on the first path point, aligned, at the profile's first speed.
+    ``prepared``: an earlier run's ``run.prepared``, used where it fits this path, plant and configuration."""
+    if prepared is None or not prepared.fits(path, plant, config):
+        prepared = prepare(path, plant, config)
+    run = Run()
+    run.prepared = prepared
+    run.p = prepared.p.copy()  # (a fault may write into its run's copy)
+    run.external = None
+    if prepared.external:
+        from pathfollow.sim.external import ExternalKernel
+
+        run.external = ExternalKernel(prepared.model.build(plant))
+        run.observe, run.kernel_step = run.external.observe, run.external.step
+    else:
+        run.observe, run.kernel_step = prepared.observe, prepared.kernel_step
+    context = ControlContext(path=path, vehicle=nominal_vehicle, control_dt=config.control_dt)
+    if controller is not None:
+        controller.reset(context)
+    if observer is not None:
+        observer.reset(context)
+    run.faults = tuple(faults)
+    if run.faults:
+        rng = np.random.default_rng(config.seed)
+        for f in run.faults:
+            f.reset(rng, context, run.p, plant)
+    run.actuator = list(prepared.actuator)
+    run.speed0 = prepared.speed0
+    x0, y0 = path.position(0.0, config.initial_offset)
+    yaw0 = prepared.heading0 + config.initial_heading
+    if run.external is not None:
+        run.x = run.external.start(float(x0), float(y0), float(yaw0), run.speed0)
+    else:
+        run.x = prepared.model.initial_state(float(x0), float(y0), float(yaw0), run.speed0, run.p).astype(float)
+    _initial_observation(run, path, prepared, float(x0), float(y0), yaw0)
+    run.ends = prepared.ends.copy()
+    # no progress yet; STALL_DISTANCE must be gained within stall_time, again and again
+    run.lane = np.array([0.0, run.obs[K.O_S], STALL_DISTANCE, float(run.obs[K.O_T]) + run.ends[E_STALL_TIME], 0.0])
+    return run
+
+
+def _initial_observation(run: Run, path: ReferencePath, prepared: Prepared, x0: float, y0: float, yaw0: float) -> None:
+    """The kernel's configuration vector and the observation of the initial state."""
+    run.path2d = prepared.path2d
+    cfg = run.cfg = prepared.cfg.copy()
+    lf = cfg[K.C_LF]
     obs = run.obs = np.zeros(K.N_OBS)
     # the car starts at s = 0: search there, so a path that passes the start again later
     # (an overlapping loop) cannot claim the start
@@ -173,8 +236,6 @@ def _initial_observation(run: Run, path: ReferencePath, config: SimConfig, x0: f
     pf = path.project(x0 + lf * math.cos(yaw0), y0 + lf * math.sin(yaw0), s_hint=0.0)
     obs[K.O_INDEX] = pr.index
     obs[K.O_INDEX_FRONT] = pf.index
-    cfg[K.C_SPEED_PREVIEW_M] = SPEED_PREVIEW_M
-    cfg[K.C_SPEED_PREVIEW_S] = SPEED_PREVIEW_S
     cfg[K.C_SPEED_TARGET] = path.speed_at(pr.s + SPEED_PREVIEW_M + SPEED_PREVIEW_S * run.speed0)
     run.observe(run.x, run.p, run.path2d, cfg, obs)
     # compile (or load) the step kernel now, taking no plant step, so wall time is the loop alone (once a
