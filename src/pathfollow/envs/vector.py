@@ -85,6 +85,8 @@ class PathFollowVectorEnv(gym.vector.VectorEnv):
         self.render_mode = None
         self._mode = mode
         self._ended = np.zeros(num_envs, dtype=np.bool_)  # the episode ended: NEXT_STEP resets it on the next step
+        self._all = np.ones(num_envs, dtype=np.bool_)  # (every env: the step's mask where none resets, the status mask)
+        self._running, self._no_message = np.full(num_envs, "running", dtype=object), np.full(num_envs, "", dtype=object)  # templates, copied per step
         self._obs = np.zeros((num_envs, len(MEASUREMENT_FIELDS)))  # the observation box: one value per Measurement field
         self._compiled = not first._faults and not getattr(first._plant, "external", False) and _is_native(first._plant.model) and (
             first._observer is None or hasattr(first._observer, "compiled"))
@@ -106,26 +108,30 @@ class PathFollowVectorEnv(gym.vector.VectorEnv):
     def step(self, actions):
         n = self.num_envs
         actions = np.asarray(actions, dtype=np.float64).reshape(n, -1)[:, 0].copy()
-        resetting = self._ended.copy() if self._mode == AutoresetMode.NEXT_STEP else np.zeros(n, dtype=np.bool_)
-        if self._mode == AutoresetMode.DISABLED and self._ended.any():
-            raise RuntimeError(f"PathFollowVectorEnv: envs {np.flatnonzero(self._ended).tolist()} ended; reset them (options={{'reset_mask': ...}})")
-        for i in np.flatnonzero(resetting):
-            self._reset_env(int(i), None)
-        active = ~resetting
+        ended_before = self._ended
+        if self._mode == AutoresetMode.DISABLED and ended_before.any():
+            raise RuntimeError(f"PathFollowVectorEnv: envs {np.flatnonzero(ended_before).tolist()} ended; reset them (options={{'reset_mask': ...}})")
+        resetting = ended_before.any() and self._mode == AutoresetMode.NEXT_STEP
+        active = self._all
+        if resetting:
+            active = ~ended_before  # (before the resets clear self._ended)
+            for i in np.flatnonzero(ended_before):
+                self._reset_env(int(i), None)
         rewards, codes = np.zeros(n), np.zeros(n, dtype=np.int64)
         if self._compiled:
             self._step_compiled(actions, active, rewards, codes)
         else:
             self._step_python(actions, active, rewards, codes)
         terminated, truncated = np.zeros(n, dtype=np.bool_), np.zeros(n, dtype=np.bool_)
-        status, message = np.full(n, "running", dtype=object), np.full(n, "", dtype=object)
-        for i in np.flatnonzero(codes != L.GOING):
-            status[i], message[i], penalty = self._finish(int(i), int(codes[i]))
-            rewards[i] -= penalty
-            truncated[i] = codes[i] in L.TRUNCATING
-            terminated[i] = not truncated[i]
+        status, message = self._running.copy(), self._no_message.copy()
+        if codes.any():  # (GOING is 0)
+            for i in np.flatnonzero(codes):
+                status[i], message[i], penalty = self._finish(int(i), int(codes[i]))
+                rewards[i] -= penalty
+                truncated[i] = codes[i] in L.TRUNCATING
+                terminated[i] = not truncated[i]
         ended = terminated | truncated
-        info: dict[str, Any] = {"status": status, "_status": np.ones(n, dtype=np.bool_), "message": message, "_message": ended.copy()}
+        info: dict[str, Any] = {"status": status, "_status": self._all.copy(), "message": message, "_message": ended.copy()}
         observations = self._obs.copy()
         if self._mode == AutoresetMode.SAME_STEP and ended.any():
             final_obs = np.full(n, None, dtype=object)
