@@ -140,7 +140,6 @@ except KeyboardInterrupt:
     for _ in range(12):
         delay = rng.uniform(0.0, 0.8)
         t0 = time.monotonic()
-        env = {**os.environ}
-        proc = subprocess.run([sys.executable, "-c", PRELUDE + script, str(delay)], capture_output=True, text=True, timeout=120, env=env)
+        proc = subprocess.run([sys.executable, "-c", PRELUDE + script, str(delay)], capture_output=True, text=True, timeout=120)
         assert proc.returncode == 130 and proc.stdout.strip() == "interrupted", (delay, proc.returncode, proc.stdout, proc.stderr[-3000:])
         assert time.monotonic() - t0 < 30

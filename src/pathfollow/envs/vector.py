@@ -47,8 +47,7 @@ def _compiled_step(kernel_step, update):
     if key not in _STEPS:
         label = f"{kernel_step.py_func.__qualname__.split('__')[1]}__{label_of(update)}"
         if is_lanes_step(kernel_step):  # sim.plant_kernel = "lanes": the going cars' plant in vectorised blocks
-            _, speed_target = K.kernel_parts(kernel_step)
-            _STEPS[key] = bind(V._vector_step_lanes, label, update=compiled(update), speed_target=speed_target, observe_lanes=observe_lanes,
+            _STEPS[key] = bind(V._vector_step_lanes, label, update=compiled(update), speed_target=K.speed_target_into, observe_lanes=observe_lanes,
                                gather_advance=gather_advance)
         else:
             _STEPS[key] = bind(V._vector_step, label, step=kernel_step, update=compiled(update))

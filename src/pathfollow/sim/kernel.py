@@ -208,8 +208,9 @@ def make_kernel(model: Any, integrator: str = DEFAULT_INTEGRATOR, step_factory: 
 
 
 def kernel_parts(step: Any) -> tuple[Any, Any]:
-    """(observe_finite, speed_target) of a step kernel :func:`make_kernel` made: what a lockstep batch
-    calls around its own plant advance."""
+    """(observe_finite, speed_target) of a step kernel :func:`make_kernel` made. The lanes step's observation
+    is :func:`pathfollow.sim.kernel_lanes.observe_lanes`, and its speed target is always :func:`speed_target_into`,
+    which the lanes batch and vector env bind directly."""
     return _PARTS[step]
 
 

@@ -80,9 +80,8 @@ def lanes_runner(step: Any, law: Any, update: Any) -> Any:
     """:func:`_run_lanes_vector` bound to a lanes step kernel's parts, a law and an observer update."""
     key = (step, law, update)
     if key not in _RUNNERS:
-        _, speed_target = K.kernel_parts(step)
         label = f"{step.py_func.__qualname__.split('__')[1]}__{label_of(law)}__{label_of(update)}"
-        _RUNNERS[key] = bind(_run_lanes_vector, label, lane_sample=bind_lane_sample(law, update), speed_target=speed_target)
+        _RUNNERS[key] = bind(_run_lanes_vector, label, lane_sample=bind_lane_sample(law, update), speed_target=K.speed_target_into)
     return _RUNNERS[key]
 
 

@@ -138,11 +138,11 @@ class Prepared:
 _START_FIELDS = ("initial_offset", "initial_heading", "seed")  # the fields a run's start reads; prepare reads none of them
 
 
+_PREPARE_FIELDS = tuple(f.name for f in dataclasses.fields(SimConfig) if f.name not in _START_FIELDS)
+
+
 def _start_key(config: SimConfig) -> tuple[Any, ...]:
     return tuple(getattr(config, name) for name in _PREPARE_FIELDS)
-
-
-_PREPARE_FIELDS = tuple(f.name for f in dataclasses.fields(SimConfig) if f.name not in _START_FIELDS)
 
 
 def prepare(path: ReferencePath, plant: PlantSetup, config: SimConfig) -> Prepared:
