@@ -14,23 +14,26 @@ import numpy as np
 
 from pathfollow.controllers.base import ControlContext, Measurement
 from pathfollow.controllers.registry import controller_class, controller_names, make_controller
+from pathfollow.controllers.sta_rate.params import LAW_0_4_0
 from pathfollow.params.vehicle import C_CLASS
 from pathfollow.paths.reference_path import ReferencePath
 
 
-# median compute-time targets (issue 10: sta-rate <= 5 us, its options included; issue 24: the preview plan
-# <= 10 us median, <= 25 us p99)
-TARGETS_US = {"sta-rate": 5.0, "sta-rate+est": 5.0, "sta-rate+filter": 5.0, "sta-rate+preview": 10.0, "sta-rate+horizon": 10.0, "sta-rate+reference": 10.0}
-TARGETS_P99_US = {"sta-rate+preview": 25.0, "sta-rate+horizon": 25.0, "sta-rate+reference": 25.0}
+# median compute-time targets (issue 10: sta-rate <= 5 us, its options included; issue 24: sta-rate with its
+# reference and preview plans <= 10 us median, <= 25 us p99)
+TARGETS_US = {"sta-rate": 5.0, "sta-rate@swerve": 10.0, "sta-rate-0.4.0": 5.0, "sta-rate+est": 5.0, "sta-rate+filter": 5.0,
+              "sta-rate+preview": 10.0}
+TARGETS_P99_US = {"sta-rate": 25.0, "sta-rate@swerve": 25.0, "sta-rate+preview": 25.0}
 # non-default variants timed beside the registered defaults: label -> (controller, parameters)
-VARIANTS = {"sta-rate+est": ("sta-rate", {"understeer_estimation": True}),
+VARIANTS = {"sta-rate@swerve": ("sta-rate", {}),
+            "sta-rate-0.4.0": ("sta-rate", LAW_0_4_0),
+            "sta-rate+est": ("sta-rate", {"understeer_estimation": True}),
             "sta-rate+filter": ("sta-rate", {"filter_time_ay": 0.02, "filter_time_error": 0.05}),
-            "sta-rate+preview": ("sta-rate", {"rate_feasible_preview": True}),
-            "sta-rate+horizon": ("sta-rate", {"horizon_curvature": True}),
-            "sta-rate+reference": ("sta-rate", {"feasible_reference": True})}
+            "sta-rate+preview": ("sta-rate", {"rate_feasible_preview": True, **LAW_0_4_0})}
 # variants timed on their own path: the preview's cost grows with its horizon, which grows with the range of
-# eq. 8's steer over the path; on curves of +-1/20 m that range is the whole angle range (the horizon cap)
-WORST_CASE_PATH = {"sta-rate+preview", "sta-rate+reference"}  # (the reference is planned where the swerve's steps ask more than J)
+# eq. 8's steer over the path; on curves of +-1/20 m that range is the whole angle range (the horizon cap); the
+# default's reference is planned where the swerve's steps ask more than J
+WORST_CASE_PATH = {"sta-rate+preview", "sta-rate@swerve"}
 
 
 def measurements(n: int) -> list[Measurement]:
@@ -48,7 +51,7 @@ def main(n: int = 5000) -> None:
     ctx = ControlContext(path=path, vehicle=C_CLASS, control_dt=0.01)
     ms = measurements(n)
     perf = time.perf_counter_ns
-    print(f"{'controller':14s} {'median_us':>10s} {'p99_us':>10s}  calls")
+    print(f"{'controller':16s} {'median_us':>10s} {'p99_us':>10s}  calls")
     runs = [(name, controller_class(name)()) for name in controller_names()]
     runs += [(label, make_controller(name, gains)) for label, (name, gains) in VARIANTS.items()]
     swerve = ReferencePath.from_curvature(np.array([0.0, 100.0, 1000.0, 1100.0, 2000.0]), np.array([1 / 20.0, 1 / 20.0, -1 / 20.0, -1 / 20.0, 0.0]), 15.0)
@@ -62,13 +65,13 @@ def main(n: int = 5000) -> None:
             t0 = perf()
             ctl.compute(m)
             times[i] = (perf() - t0) * 1e-3
-        print(f"{name:14s} {np.median(times):10.2f} {np.percentile(times, 99):10.2f}  {len(calls)}")
+        print(f"{name:16s} {np.median(times):10.2f} {np.percentile(times, 99):10.2f}  {len(calls)}")
         if name in TARGETS_US:
             verdict = "ok" if np.median(times) <= TARGETS_US[name] else "OVER"
-            print(f"{'':14s} target median <= {TARGETS_US[name]:g} us: {verdict}")
+            print(f"{'':16s} target median <= {TARGETS_US[name]:g} us: {verdict}")
         if name in TARGETS_P99_US:
             verdict = "ok" if np.percentile(times, 99) <= TARGETS_P99_US[name] else "OVER"
-            print(f"{'':14s} target p99 <= {TARGETS_P99_US[name]:g} us: {verdict}")
+            print(f"{'':16s} target p99 <= {TARGETS_P99_US[name]:g} us: {verdict}")
 
 
 if __name__ == "__main__":

@@ -1,7 +1,8 @@
 """Experiment (issue 24, not part of the package): sta-rate on the deviation from a feasible reference.
 
-What it prints, for sta-rate as it is and with ``feasible_reference`` (controllers/sta_rate/reference_plan.py;
-docs/paper-notes.md 5.12), dual-track tyre A, eq. 14, the `sto` observer, default gains otherwise:
+What it prints, for sta-rate's 0.4.0 law, with ``feasible_reference`` alone (controllers/sta_rate/reference_plan.py;
+docs/paper-notes.md 5.12) and as it is now (the default of 5.13: with the clearance and the horizon curvature),
+dual-track tyre A, eq. 14, the `sto` observer, default gains otherwise:
 
 - the training courses (the tuner's: curvy and slaloms, which have the lane-change-like curvature rates curvy
   lacks): verdict, max |e|, cones, share of the time at the rate limit;
@@ -10,7 +11,7 @@ docs/paper-notes.md 5.12), dual-track tyre A, eq. 14, the `sto` observer, defaul
 - the reference's own peak offset from the path on each course (what the plan gives up before any tracking
   error), and the path's largest a_y rate V^3*|rho'| against J = Km*g*R.
 
-Findings (2026-12-24): paper-notes 5.12.
+Findings (2026-12-24, 2026-12-25): paper-notes 5.12, 5.13.
 
 Run: PYTHONPATH=src python studies/experiment_sta_rate_reference.py [--cells] [--share 1.0] (about a minute)
 """
@@ -23,7 +24,7 @@ import numpy as np
 
 import pathfollow as pf
 from pathfollow.controllers.sta_rate import reference_plan
-from pathfollow.controllers.sta_rate.params import SuperTwistingRateParams
+from pathfollow.controllers.sta_rate.params import LAW_0_4_0, SuperTwistingRateParams
 from pathfollow.experiments.case import resolve
 from pathfollow.models import design_model as dm
 from pathfollow.params.vehicle import C_CLASS
@@ -60,12 +61,14 @@ def main() -> None:
         demand = float(np.max(np.abs(np.diff(speed**2 * np.asarray(path.curvature))) / path.ds * speed[:-1]))
         jerk = reference_plan.jerk_limit(speed, gain, C_CLASS.wheelbase, k_us, rate, args.share)
         _, offset, _ = reference_plan.plan(path.curvature, speed, float(path.ds), bool(path.closed), jerk)
-        base = pf.run(scenario, "sta-rate", reading="eq14", scenario_params=params or None)
+        base = pf.run(scenario, "sta-rate", reading="eq14", scenario_params=params or None, gains=LAW_0_4_0)
         on = pf.run(scenario, "sta-rate", reading="eq14", scenario_params=params or None,
-                    gains={"feasible_reference": True, "reference_jerk_share": args.share})
+                    gains={**LAW_0_4_0, "feasible_reference": True, "reference_clearance": False, "reference_jerk_share": args.share})
+        now = pf.run(scenario, "sta-rate", reading="eq14", scenario_params=params or None, gains={"reference_jerk_share": args.share})
         print(f"{label(scenario, params):32s} path asks {demand:6.1f} m/s^3 (J {float(np.min(jerk)):.2f}), reference leaves it by {np.max(np.abs(offset)):.3f} m")
-        print(f"{'':32s} default:   {cell(base)}")
+        print(f"{'':32s} 0.4.0 law: {cell(base)}")
         print(f"{'':32s} reference: {cell(on)}")
+        print(f"{'':32s} default (5.13: + clearance, horizon curvature): {cell(now)}")
 
 
 if __name__ == "__main__":

@@ -49,3 +49,47 @@ def cached_floats(namespace: str, source_file: str, key: Any, compute: Callable[
     except OSError:
         pass  # a read-only home: compute each time
     return value
+
+
+_ARRAYS: dict[str, tuple] = {}  # this process's arrays, by key digest (a sweep resets the same plan many times)
+_ARRAYS_MAX = 64
+
+
+def cached_arrays(namespace: str, source_file: str, key: Any, arrays: Sequence[Any], compute: Callable[[], Sequence[Any]]) -> tuple:
+    """``compute()`` (a few float arrays), remembered in this process and on disk (``.npz``) under ``namespace``
+    for ``key`` (JSON-able), the bytes of ``arrays`` (the inputs) and the content of ``source_file``; the arrays
+    come back bit for bit, read-only. An exception of ``compute`` is raised as it is and nothing is stored."""
+    import numpy as np
+
+    h = hashlib.sha256(json.dumps([_source_digest(source_file), key], sort_keys=True, default=repr).encode())
+    for a in arrays:
+        a = np.ascontiguousarray(a)
+        h.update(repr((a.dtype.str, a.shape)).encode())
+        h.update(a.tobytes())
+    name = h.hexdigest()[:32]
+    hit = _ARRAYS.get(name)
+    if hit is not None:
+        return hit
+    path = cache_dir() / namespace / f"{name}.npz"
+    value: tuple | None = None
+    try:
+        with np.load(path) as d:
+            value = tuple(d[f"a{i}"] for i in range(len(d.files)))
+    except (OSError, ValueError, KeyError, EOFError):
+        value = None
+    if value is None:
+        value = tuple(np.array(v, dtype=float) for v in compute())
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
+            with os.fdopen(fd, "wb") as fh:
+                np.savez(fh, **{f"a{i}": v for i, v in enumerate(value)})
+            os.replace(tmp, path)
+        except OSError:
+            pass  # a read-only home: compute each time
+    for v in value:
+        v.setflags(write=False)
+    if len(_ARRAYS) >= _ARRAYS_MAX:
+        _ARRAYS.pop(next(iter(_ARRAYS)))
+    _ARRAYS[name] = value
+    return value

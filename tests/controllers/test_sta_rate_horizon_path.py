@@ -29,7 +29,7 @@ K = np.array([0.0, 0.0, 1 / 60, 1 / 60, -1 / 60, -1 / 60, 0.0, 0.0])
 
 def _controller(gains):
     path = ReferencePath.from_curvature(S, K, V)
-    ctl = make_controller("sta-rate", gains)
+    ctl = make_controller("sta-rate", {"feasible_reference": False, **gains})  # the path's own curvature, not a reference's
     ctl.reset(context(path, control_dt=T))
     return ctl, path
 
@@ -56,9 +56,9 @@ def test_law_with_it_is_the_law_fed_the_horizon_curvature():
     assert on.diagnostics()[0] == pytest.approx(off.diagnostics()[0], abs=1e-9)  # sigma
 
 
-def test_off_by_default_and_off_is_inert():
-    assert sta_rate.SuperTwistingRateParams().horizon_curvature is False
-    ctl, _ = _controller({})
+def test_on_by_default_and_off_is_inert():
+    assert sta_rate.SuperTwistingRateParams().horizon_curvature is True  # paper-notes 5.13
+    ctl, _ = _controller({"horizon_curvature": False})
     assert ctl._packed[sta_rate.P_HORIZON_PATH] == 0.0
 
 

@@ -143,9 +143,10 @@ def test_a_held_sample_steps_from_the_last_command_not_from_the_stale_steer():
     assert abs(fresh - held) <= RATE * T * (1 + 1e-9)
 
 
-@pytest.mark.parametrize("scenario, bound", [("dlc-120", 0.25), ("slalom", 0.06)])
+@pytest.mark.parametrize("scenario, bound", [("dlc-120", 0.25), ("slalom", 0.10)])
 def test_holds_when_three_samples_in_ten_are_lost(scenario, bound):
-    """dropout 0.3 (each lost sample the last one held). Measured: dlc-120 0.209 m, slalom 0.043 m;
+    """dropout 0.3 (each lost sample the last one held). Measured: dlc-120 0.220 m (clean 0.193), slalom 0.081 m
+    (clean 0.082: the reference keeps the cones' clearance, paper-notes 5.13); the 0.4.0 law 0.210 and 0.043 m;
     stepping from the held (stale) steer gave 0.876 and 0.277 m."""
     out = run_case(_case(scenario, faults=("dropout:probability=0.3",))).metrics
     assert out["status"] == "completed" and out["max_abs_lateral_error_m"] < bound

@@ -19,6 +19,7 @@ from pathfollow.controllers.sta_rate import delay as D
 from pathfollow.controllers.sta_rate import gain_ratio as G
 from pathfollow.controllers.sta_rate import latency as L
 from pathfollow.controllers.sta_rate.law import N_PACKED, P_LAG, P_LATENCY
+from pathfollow.controllers.sta_rate.params import LAW_0_4_0
 from pathfollow.controllers.sta_rate.lag import LAST_COMMAND, LAST_STEER, N_SLOTS as LAG_SLOTS, SENT, SHARE, lag_step
 from pathfollow.experiments.case import Case, run_case
 from pathfollow.models import design_model as dm
@@ -195,14 +196,17 @@ def _case(scenario, gains=None, faults=()):
 def test_handling_under_latency_finds_it_and_holds(latency):
     """Dual-track, eq. 14, the observer's sideslip. Measured: the previous law (the reading taken as
     the present) limit-cycles at the rate limit from 10 ms on (18-80 % of the time); compensated, the
-    delay is found and the steer stays off the rate limit, max |e| within 5 cm of the run without latency."""
-    plain = run_case(_case("handling")).metrics
-    out = run_case(_case("handling", faults=(f"delay:latency={latency}",)))
-    m = out.metrics
-    assert m["verdict"] == "pass", m.get("verdict_reason")
-    assert m["share_at_rate_limit"] < 0.01
-    assert m["max_abs_lateral_error_m"] <= plain["max_abs_lateral_error_m"] + 0.05
-    assert out.result["measurement_delay"][-1] == pytest.approx(latency)
+    delay is found and the steer stays off the rate limit. Max |e| against the run without latency: the 0.4.0
+    law's +0.013 / +0.041 m at 10 / 30 ms, the default's +0.023 / +0.076 m (the path term read over a horizon
+    that grows with the delay: paper-notes 5.11's price under latency)."""
+    for gains, extra in (({}, 0.09), (LAW_0_4_0, 0.05)):
+        plain = run_case(_case("handling", gains)).metrics
+        out = run_case(_case("handling", gains, faults=(f"delay:latency={latency}",)))
+        m = out.metrics
+        assert m["verdict"] == "pass", m.get("verdict_reason")
+        assert m["share_at_rate_limit"] < 0.01
+        assert m["max_abs_lateral_error_m"] <= plain["max_abs_lateral_error_m"] + extra
+        assert out.result["measurement_delay"][-1] == pytest.approx(latency)
     old = run_case(_case("handling", {"latency_compensation": False}, faults=(f"delay:latency={latency}",))).metrics
     assert old["verdict"] == "fail" and old["verdict_reason"] == "oscillation"
 

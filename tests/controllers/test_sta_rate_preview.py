@@ -94,7 +94,7 @@ def test_ramp_closed_form(slope_ratio):
 
 def _tables(path, k_us):
     """The controller's packed steer tables (L*rho behind V^2*rho's slope) and eq. 8's steer."""
-    ctl = make_controller("sta-rate", {"rate_feasible_preview": True})
+    ctl = make_controller("sta-rate", {"rate_feasible_preview": True, "feasible_reference": False})  # eq. 8 on the path itself
     ctl.reset(context(path, control_dt=T))
     tay, n = ctl._ff_slope_ay, len(ctl._ff_slope)
     return ctl, tay, n

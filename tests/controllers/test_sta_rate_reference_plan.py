@@ -122,7 +122,7 @@ def _controller(gains, path):
 def test_a_feasible_path_plans_nothing_and_the_law_is_unchanged():
     path = ReferencePath.from_curvature(np.array([0.0, 100.0, 200.0, 300.0]), np.array([0.0, 0.0, 0.005, 0.005]), 15.0)  # 0.17 m/s^3
     assert rp.windows(path.curvature, path.speed, float(path.ds), J) == []
-    on, off = _controller({"feasible_reference": True}, path), _controller({}, path)
+    on, off = _controller({"feasible_reference": True}, path), _controller({"feasible_reference": False}, path)
     n = len(on._ff_slope)
     assert np.array_equal(on._ff_slope, off._ff_slope) and np.array_equal(on._ff_slope_ay[:AT_REFERENCE * n], off._ff_slope_ay[:AT_REFERENCE * n])
     assert not np.any(on._ff_slope_ay[AT_REFERENCE * n:])
@@ -152,9 +152,9 @@ def test_the_law_with_it_is_the_law_fed_the_deviation():
         assert got[0] == pytest.approx(want[0], abs=1e-12) and got[1] == pytest.approx(want[1], abs=1e-9)  # command, sigma
 
 
-def test_off_by_default_and_off_is_inert():
-    assert sta_rate.SuperTwistingRateParams().feasible_reference is False
-    ctl = _controller({}, _path())
+def test_on_by_default_and_off_is_inert():
+    assert sta_rate.SuperTwistingRateParams().feasible_reference is True  # paper-notes 5.13
+    ctl = _controller({"feasible_reference": False}, _path())
     assert ctl._packed[sta_rate.P_REFERENCE] == 0.0
     assert not np.any(ctl._ff_slope_ay[AT_REFERENCE * len(ctl._ff_slope):])
 
@@ -166,12 +166,14 @@ def test_compiled_equals_python_with_it_on():
 
 def test_closed_loop_keeps_eq14_and_leaves_the_rate_limit_on_iso3888_at_100():
     """ISO 3888-1 at 100 km/h asks 88 m/s^3 of a_y: on the path the law sits at the rate limit 40 % of the time
-    (a limit cycle); on the reference, 2 %."""
+    (a limit cycle); on the reference, 2 % (the reference of least offset, within J everywhere: no clearance, which
+    raises J where the cones ask it; the path term at the car, as measured in paper-notes 5.12)."""
     def run(gains):
         return run_case(Case(scenario="iso3888-1", scenario_params={"speed_kmh": 100.0}, controller="sta-rate", gains=gains, plant="dual-track",
                              vehicle=C_CLASS, tire="A"))
 
-    on, off = run({"feasible_reference": True}), run({})
+    plain = {"horizon_curvature": False, "reference_clearance": False}
+    on, off = run({**plain, "feasible_reference": True}), run({**plain, "feasible_reference": False})
     cmd, steer = on.result.columns["steer_cmd"], on.result.columns["steer"]
     assert np.all(np.abs(cmd) <= A + 1e-12)
     assert np.max(np.abs(cmd - steer)) <= R * T * (1 + 1e-9) + 1e-12
@@ -211,7 +213,7 @@ def test_the_gains_report_refuses_a_reference_beyond_the_rate():
     too_much = sta_rate_report(sta_rate.SuperTwistingRateParams(feasible_reference=True, reference_jerk_share=1.5))
     assert ok["reference"]["satisfied"] and ok["verdict"]
     assert not too_much["reference"]["satisfied"] and not too_much["verdict"]
-    assert sta_rate_report(sta_rate.SuperTwistingRateParams(reference_jerk_share=1.5))["verdict"]  # off: not part of the verdict
+    assert sta_rate_report(sta_rate.SuperTwistingRateParams(feasible_reference=False, reference_jerk_share=1.5))["verdict"]  # off: not part of the verdict
 
 
 def test_a_closed_path_is_planned_across_its_seam():

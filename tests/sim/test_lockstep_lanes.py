@@ -24,6 +24,7 @@ from pathfollow.paths.reference_path import ReferencePath
 from pathfollow.sim import kernel_lanes, lockstep
 from pathfollow.sim.config import SimConfig
 from pathfollow.sim.lockstep import BatchRun
+from pathfollow.controllers.sta_rate.params import LAW_0_4_0
 from pathfollow.sim.plant import PlantSetup
 from pathfollow.sim.simulator import simulate
 from tests.sim.test_lockstep import (
@@ -55,7 +56,7 @@ def _mix() -> list[BatchRun]:
     dlc = functools.partial(Case, scenario="dlc-120", sim=LANES)
     return [
         _case_run(dlc(controller="sta-rate"), "completed"),
-        _case_run(dlc(controller="sta-rate", gains={"lam": 3.0, "c": 6.0, "k1": 20.0}), "off-path"),
+        _case_run(dlc(controller="sta-rate", gains={"lam": 3.0, "c": 6.0, "k1": 20.0, **LAW_0_4_0}), "off-path"),
         _case_run(dlc(controller="sta-rate", vehicle=Case().vehicle.replace(friction=0.6), tire="B"), "low-mu"),
         _case_run(dlc(controller="sta-rate", sim=LANES.replace(duration=2.5)), "duration"),
         _straight((20.0, 0.0), LANES.replace(stall_time=3.0), "stall"),

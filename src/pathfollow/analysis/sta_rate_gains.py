@@ -202,6 +202,22 @@ def reference_report(p, vehicle: VehicleParams, speeds_kmh) -> dict[str, Any]:
         "statement": "J(V) = share*R*min(Km*g, V^2/(L + K*V^2)): eq. 8's steer rate along the reference is at most share*R; within R when share <= 1",
         "enabled": bool(p.feasible_reference), "front_axle_limit_from_kmh": 3.6 * crossover**0.5, "rows": rows,
         "satisfied": bool(p.reference_jerk_share <= 1.0 + 1e-12),
+        "clearance": clearance_report(p),
+    }
+
+
+def clearance_report(p) -> dict[str, Any]:
+    """The reference's clearance (controllers/sta_rate/clearance.py): where the path's obstacles cannot be cleared
+    within J, J x share for the least share that clears them; the car then needs a gain ratio b >= share*Km for
+    eq. 8's steer rate along the reference to stay within R. Stated, not part of the verdict (a fallback)."""
+    from pathfollow.controllers.sta_rate.reference_plan import escalation
+
+    shares = escalation(p.gain_ratio_max / p.gain_ratio_min)
+    return {
+        "statement": "the reference keeps the path's own smallest clearance to its obstacles; where J cannot, J x share "
+                     "for the least share that can (else no clearance): within R for a car whose gain ratio b >= share*Km",
+        "enabled": bool(p.feasible_reference and p.reference_clearance), "shares": list(shares),
+        "gain_ratio_needed": [share * p.gain_ratio_min for share in shares],
     }
 
 
@@ -297,5 +313,8 @@ def format_sta_rate_report(r: dict[str, Any]) -> str:
     lines.append(f"Feasible reference ({'on' if ref['enabled'] else 'off'}): {ref['statement']} -> {'yes' if ref['satisfied'] else 'NO'}"
                  f" (J {min(x['jerk_limit_mps3'] for x in ref['rows']):.3g}-{max(x['jerk_limit_mps3'] for x in ref['rows']):.3g} m/s^3 over the speeds,"
                  f" the front axle's limit from {ref['front_axle_limit_from_kmh']:.3g} km/h)")
+    cl = ref["clearance"]
+    lines.append(f"Reference clearance ({'on' if cl['enabled'] else 'off'}): {cl['statement']}; shares "
+                 + ", ".join(f"{x:g} (b >= {b:g})" for x, b in zip(cl["shares"], cl["gain_ratio_needed"])))
     lines.append(f"Verdict for the configured gains: {'HOLDS' if r['verdict'] else 'does NOT hold'} (conditions, latency loop, preview and budget over {r['speeds'][0]['speed_kmh']:g}-{r['speeds'][-1]['speed_kmh']:g} km/h)")
     return "\n".join(lines)

@@ -26,14 +26,18 @@ INPUTS = Measurement._fields[1:]  # t is the FMU's communication point
 
 
 def save_path(path: ReferencePath, filename: Path | BinaryIO) -> None:
-    np.savez(filename, x=path.x, y=path.y, heading=path.heading, curvature=path.curvature, speed=path.speed,
-             ds=path.ds, closed=path.closed, name=path.name)
+    arrays: dict[str, Any] = {"x": path.x, "y": path.y, "heading": path.heading, "curvature": path.curvature, "speed": path.speed,
+                              "ds": path.ds, "closed": path.closed, "name": path.name}
+    if path.obstacles is not None:
+        arrays["obstacles"] = path.obstacles
+    np.savez(filename, **arrays)
 
 
 def load_path(filename: Path) -> ReferencePath:
     with np.load(filename) as d:
         return ReferencePath(d["x"].copy(), d["y"].copy(), d["heading"].copy(), d["curvature"].copy(), d["speed"].copy(),
-                             float(d["ds"]), bool(d["closed"]), str(d["name"]))
+                             float(d["ds"]), bool(d["closed"]), str(d["name"]),
+                             obstacles=d["obstacles"].copy() if "obstacles" in d.files else None)
 
 
 class ControllerRuntime:

@@ -15,6 +15,7 @@ Lateral error is positive when the point is left of the path (ISO 8855).
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 from dataclasses import dataclass
@@ -193,6 +194,7 @@ class ReferencePath:
     closed: bool = False
     name: str = "path"
     fit: Any = None  # PathFit: how the loader read measured points (tolerance, deviations), None for a built path
+    obstacles: np.ndarray | None = None  # (N, 2) world-frame points beside the path the car's body must clear (a course's cones)
 
     def __post_init__(self) -> None:
         n = self.x.shape[0]
@@ -206,6 +208,14 @@ class ReferencePath:
             if not np.all(np.isfinite(arr)):
                 raise ValidationError(f"path.{field}", "non-finite", "all values must be finite")
             arr.setflags(write=False)
+        if self.obstacles is not None:
+            pts = np.ascontiguousarray(self.obstacles, dtype=float)
+            if pts.ndim != 2 or pts.shape[1] != 2:
+                raise ValidationError("path.obstacles", pts.shape, "must be an (N, 2) array of x, y points")
+            if not np.all(np.isfinite(pts)):
+                raise ValidationError("path.obstacles", "non-finite", "all points must be finite")
+            pts.setflags(write=False)
+            object.__setattr__(self, "obstacles", pts)
         top = float(np.max(self.speed))
         if top > limits.MAX_SPEED + 1e-9:
             raise ValidationError("path.speed", f"{top * 3.6:g} km/h", limits.speed_kmh_text())
@@ -305,7 +315,12 @@ class ReferencePath:
         sp = np.broadcast_to(np.asarray(speed, dtype=float), self.x.shape).copy()
         if np.any(sp < 0):
             raise ValidationError("path.speed", float(sp.min()), "speeds must be >= 0")
-        return ReferencePath(self.x.copy(), self.y.copy(), self.heading.copy(), self.curvature.copy(), sp, self.ds, self.closed, self.name, self.fit)
+        return ReferencePath(self.x.copy(), self.y.copy(), self.heading.copy(), self.curvature.copy(), sp, self.ds, self.closed, self.name, self.fit,
+                             self.obstacles)
+
+    def with_obstacles(self, points) -> "ReferencePath":
+        """This path with ``points`` ((N, 2), world frame; None: none) as the points its car's body must clear."""
+        return dataclasses.replace(self, obstacles=None if points is None else np.asarray(points, dtype=float))
 
     def to_frame(self):
         import pandas as pd

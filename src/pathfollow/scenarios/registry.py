@@ -37,7 +37,19 @@ def _builder(name: str) -> ScenarioBuilder:
 
 @functools.lru_cache(maxsize=64)
 def _build_cached(name: str, frozen_params: tuple[tuple[str, Any], ...]) -> Scenario:
-    return _builder(name).build(**dict(frozen_params))
+    return with_cones_on_path(_builder(name).build(**dict(frozen_params)))
+
+
+def with_cones_on_path(scenario: Scenario) -> Scenario:
+    """The scenario with its cones also on its path (``ReferencePath.obstacles``), where a controller can read them."""
+    if scenario.cones is None or scenario.path.obstacles is not None:
+        return scenario
+    import dataclasses
+
+    import numpy as np
+
+    points = np.column_stack((np.asarray(scenario.cones.x, dtype=float), np.asarray(scenario.cones.y, dtype=float)))
+    return dataclasses.replace(scenario, path=scenario.path.with_obstacles(points))
 
 
 def get_scenario(name: str, **params: Any) -> Scenario:

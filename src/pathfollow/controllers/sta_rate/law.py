@@ -92,6 +92,7 @@ from pathfollow.controllers.sta_rate.preview import ff_slope_at, plan_rate
 from pathfollow.controllers.sta_rate.horizon_path import curvature_at_horizon
 from pathfollow.controllers.sta_rate import reference_plan, tables
 from pathfollow.controllers.sta_rate.reference_plan import deviation
+from pathfollow.controllers.sta_rate.clearance import clearance_rows
 
 
 def implicit_twist(sigma: float, w: float, k1: float, k2: float, horizon: float, dt: float) -> tuple[float, float]:
@@ -317,6 +318,16 @@ class SuperTwistingRateController(Controller):
                         "understeer_gradient": "rad*s^2/m", "steering_lag_share": "1", "measurement_delay": "s"}
     needs_beta = True
 
+    def _clearance(self, path, vehicle) -> tuple:
+        """(rows, shares) of the reference's clearance (clearance.py; no rows: none asked or no obstacles)."""
+        p = self.params
+        if not p.reference_clearance or path.obstacles is None:
+            return None, (1.0,)
+        rows, _kept = clearance_rows(path.x, path.y, path.heading, path.obstacles, width=float(vehicle.width), length=float(vehicle.length),
+                                     front_from_cg=float(vehicle.cg_to_front_axle + vehicle.front_overhang),
+                                     stride=max(int(round(reference_plan.PLAN_STRIDE_M / path.ds)), 1))
+        return rows, reference_plan.escalation(p.gain_ratio_max / p.gain_ratio_min)
+
     def reset(self, context) -> None:
         super().reset(context)
         v = context.vehicle
@@ -330,7 +341,7 @@ class SuperTwistingRateController(Controller):
         speed = np.maximum(path.speed, p.min_speed)  # floored once, for J and the tables
         jerk = reference_plan.jerk_limit(speed, p.gain_ratio_min * g, float(v.wheelbase), float(dm.understeer_gradient(coef)), limits[1],
                                          p.reference_jerk_share)
-        plan = reference_plan.plan(path.curvature, speed, path.ds, path.closed, jerk) if p.feasible_reference else None
+        plan = reference_plan.plan_cached(path.curvature, speed, path.ds, path.closed, jerk, *self._clearance(path, v)) if p.feasible_reference else None
         self._ff_slope, self._ff_slope_ay = tables.path_tables(path, float(v.wheelbase), speed, plan)
         ff = (float(path.ds), float(path.length), 1.0 if path.closed else 0.0)
         # the estimator starts at the design model (Table I): K of eq. 8 and

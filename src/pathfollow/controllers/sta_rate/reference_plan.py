@@ -97,7 +97,7 @@ def _trapezoids(values: np.ndarray, ds: float) -> np.ndarray:
 
 
 def plan_window(curvature: np.ndarray, speed: np.ndarray, ds: float, stride: int, kappa_before: float, step_before: float,
-                join_end: bool, jerk):
+                join_end: bool, jerk, rows=None):
     """The QP of the module docstring on one window of the path's samples (``curvature``, ``speed``, ``jerk``:
     n = m*stride + 1 samples ``ds`` apart). Returns (rho_f - rho, e_r, e_r') on those samples.
 
@@ -139,20 +139,30 @@ def plan_window(curvature: np.ndarray, speed: np.ndarray, ds: float, stride: int
     if join_end:  # back on the path at the last sample: offset, heading and curvature
         a_eq = np.vstack((e_of_z[-1], q_of_z[-1], cum[-1]))
         b_eq = np.array([-e_free[-1], -q_free[-1], k[-1]])
-    z = _solve(p, q, lbx, ubx, a_eq, b_eq)
+    a_in = l_in = u_in = None
+    if rows is not None and len(rows[0]):  # clearance rows: lower <= e_r[i] + arm*e_r'[i] <= upper
+        idx, arm, lower, upper = rows
+        a_in = e_of_z[idx] + arm[:, None] * q_of_z[idx]
+        free = e_free[idx] + arm * q_free[idx]
+        l_in, u_in = lower - free, upper - free
+    z = _solve(p, q, lbx, ubx, a_eq, b_eq, a_in, l_in, u_in)
     dk = d_of_z @ z - k
     return dk, e_of_z @ z + e_free, q_of_z @ z + q_free
 
 
-def plan(curvature, speed, ds: float, closed: bool, jerk):
+def plan(curvature, speed, ds: float, closed: bool, jerk, rows=None, shares=(1.0,)):
     """(rho_f - rho, e_r, e_r') on every path sample: zero where the path is feasible. ``jerk``: J, a number or
     one per sample (:func:`jerk_limit`). A closed path is planned from the sample farthest from any infeasible
-    step (the seam included), so that no window straddles the seam, and turned back."""
+    step (the seam included), so that no window straddles the seam, and turned back.
+
+    ``rows``: clearance rows (:func:`pathfollow.controllers.sta_rate.clearance.clearance_rows`: sample index,
+    arm, lower, upper; lower <= e_r + arm*e_r' <= upper). A window is planned with its rows at the first of
+    ``shares`` x J that keeps them all; where none does, without them at J (the reference of no clearance)."""
     k = np.asarray(curvature, dtype=float)
     v = np.asarray(speed, dtype=float)
     jerk = np.array(np.broadcast_to(np.asarray(jerk, dtype=float), v.shape))
     if not closed:
-        return _plan_windows(k, v, ds, False, jerk)
+        return _plan_windows(k, v, ds, False, jerk, rows, shares)
     n = len(k)
     step_next = jerk * ds / v**3  # from sample i to i + 1, the last to the first
     bad = np.flatnonzero(np.abs(np.roll(k, -1) - k) > step_next * (1.0 + 1e-9))
@@ -161,11 +171,39 @@ def plan(curvature, speed, ds: float, closed: bool, jerk):
     idx = np.arange(n)
     gap = np.min(np.minimum(np.abs(idx[:, None] - bad[None, :]), n - np.abs(idx[:, None] - bad[None, :])), axis=1)
     start = int(np.argmax(gap))  # the loop's new first sample
-    out = _plan_windows(np.roll(k, -start), np.roll(v, -start), ds, True, np.roll(jerk, -start))
+    if rows is not None:
+        rows = ((np.asarray(rows[0]) - start) % n, *rows[1:])
+    out = _plan_windows(np.roll(k, -start), np.roll(v, -start), ds, True, np.roll(jerk, -start), rows, shares)
     return tuple(np.roll(x, start) for x in out)
 
 
-def _plan_windows(k, v, ds: float, closed: bool, jerk):
+def plan_cached(curvature, speed, ds: float, closed: bool, jerk, rows=None, shares=(1.0,)):
+    """:func:`plan`, remembered in the process and on disk (pathfollow.cache) by its inputs' bytes, this file and
+    CasADi's version: a sweep resets the same plan for every case of a path and speed (0.1-0.4 s each on
+    ISO 3888-1 and dlc-120). The tables come back bit for bit."""
+    from importlib.metadata import version
+
+    from pathfollow.cache import cached_arrays
+
+    v = np.asarray(speed, dtype=float)
+    j = np.broadcast_to(np.asarray(jerk, dtype=float), v.shape)
+    inputs = [np.asarray(curvature, dtype=float), v, j] + ([] if rows is None else [np.asarray(r) for r in rows])
+    key = {"ds": float(ds), "closed": bool(closed), "rows": rows is not None, "shares": [float(x) for x in shares],
+           "casadi": version("casadi")}
+    return cached_arrays("sta-rate-reference", __file__, key, inputs, lambda: plan(curvature, speed, ds, closed, jerk, rows, shares))
+
+
+def escalation(top: float) -> tuple[float, ...]:
+    """J's shares tried for a window with clearance rows: 1.5^k up to ``top`` (the gain band's KM/Km), and ``top``."""
+    out = [1.0]
+    while out[-1] * 1.5 < top * (1.0 - 1e-9):
+        out.append(out[-1] * 1.5)
+    if top > out[-1] * (1.0 + 1e-9):
+        out.append(float(top))
+    return tuple(out)
+
+
+def _plan_windows(k, v, ds: float, closed: bool, jerk, rows=None, shares=(1.0,)):
     """:func:`plan` on a path whose seam (if closed) lies outside every window."""
     n = len(k)
     stride = max(int(round(PLAN_STRIDE_M / ds)), 1)
@@ -182,13 +220,26 @@ def _plan_windows(k, v, ds: float, closed: bool, jerk):
         # at an open path's start the car is on the path along it, at its curvature: the reference starts there too
         before, step_before = (float(k[0]), 0.0) if (i0 == 0 and not closed) else (float(k[i0 - 1]), float(jerk[i0 - 1] * ds / v[i0 - 1] ** 3))
         join_end = closed or i1 < n - 1
-        out = plan_window(k[take], v[take], ds, stride, before, step_before, join_end, jerk[take])
+        local = None
+        if rows is not None:
+            inside = (rows[0] >= i0) & (rows[0] <= i1 - pad)
+            local = tuple(r[inside] for r in rows)
+            local = (local[0] - i0, *local[1:])
+        out = None
+        for share in (shares if local is not None and len(local[0]) else ()):
+            try:
+                out = plan_window(k[take], v[take], ds, stride, before, step_before, join_end, share * jerk[take], local)
+                break
+            except ControllerError:  # the clearance and this J cannot both hold here
+                continue
+        if out is None:
+            out = plan_window(k[take], v[take], ds, stride, before, step_before, join_end, jerk[take])
         end = i1 + 1 - pad
         dk[i0:end], er[i0:end], eq[i0:end] = (x[:end - i0] for x in out)
     return dk, er, eq
 
 
-def _solve(p, q, lbx, ubx, a_eq, b_eq):
+def _solve(p, q, lbx, ubx, a_eq, b_eq, a_in=None, l_in=None, u_in=None):
     """min 1/2 z'Pz + q'z on lbx <= z <= ubx, a_eq z = b_eq: a dense active-set QP (DAQP through CasADi)."""
     import casadi as ca
 
@@ -196,10 +247,13 @@ def _solve(p, q, lbx, ubx, a_eq, b_eq):
     h = ca.DM(p)
     spec = {"h": h.sparsity()}
     args = {"h": h, "g": ca.DM(q), "lbx": ca.DM(lbx), "ubx": ca.DM(ubx)}
-    if a_eq is not None:
-        am = ca.DM(a_eq)
+    blocks = [(a_eq, b_eq, b_eq)] if a_eq is not None else []
+    if a_in is not None:
+        blocks.append((a_in, l_in, u_in))
+    if blocks:
+        am = ca.DM(np.vstack([b[0] for b in blocks]))
         spec["a"] = am.sparsity()
-        args.update(a=am, lba=ca.DM(b_eq), uba=ca.DM(b_eq))
+        args.update(a=am, lba=ca.DM(np.concatenate([b[1] for b in blocks])), uba=ca.DM(np.concatenate([b[2] for b in blocks])))
     # DAQP's default of 1,000 active-set iterations is short for a window of 700 samples with most rate bounds active
     solver = ca.conic("reference_plan", "daqp", spec, {"error_on_fail": False, "print_time": False, "daqp": {"iter_limit": 100000}})
     out = solver(**args)
@@ -207,6 +261,9 @@ def _solve(p, q, lbx, ubx, a_eq, b_eq):
     feasible = np.all(np.isfinite(z)) and np.all(z >= lbx - 1e-6) and np.all(z <= ubx + 1e-6)
     if a_eq is not None and feasible:  # a plan that misses its joins is no plan (checked: DAQP may report success)
         feasible = bool(np.max(np.abs(a_eq @ z - b_eq) / np.maximum(np.abs(a_eq).sum(axis=1), 1e-300)) <= 1e-6)
+    if a_in is not None and feasible:
+        scale = np.maximum(np.abs(a_in).sum(axis=1), 1e-300)
+        feasible = bool(np.all((a_in @ z - l_in) / scale >= -1e-6) and np.all((u_in - a_in @ z) / scale >= -1e-6))
     if not solver.stats().get("success", False) or not feasible:
         raise ControllerError(f"sta-rate's feasible reference: the QP over {n} samples failed (DAQP status {solver.stats().get('return_status')})")
     return z

@@ -1,0 +1,74 @@
+"""Clearance rows for ``sta-rate``'s feasible reference (option ``reference_clearance``; docs/paper-notes.md 5.13).
+
+Why. The feasible reference (reference_plan.py) leaves the path where the path asks more a_y rate than J, and
+minimises its offset in least squares without knowing what lies beside the path. On a course of cones that
+the path passes closely (ISO 3888-1's min-curvature line keeps 5 cm to its cone lines, a slalom passes each
+cone), a smoothed weave cuts towards the cones: on ISO 3888-1 at 80 km/h the law tracked the reference within
+1-2 cm where it struck them, so the reference itself took the car there.
+
+What. Points the body must clear (``ReferencePath.obstacles``: a course's cones) become linear rows of the
+reference's QP. The body is the design car's rectangle (``width`` b, ``length``, ``front_from_cg`` to the front
+bumper), centred on the reference at a path sample i and turned with it by e_r' from the path's heading. A
+point at (a, d) in the path's frame at sample i (a ahead, d to the left), alongside the body
+(-(length - front_from_cg) <= a <= front_from_cg), is cleared by
+
+    e_r(i) + a*e_r'(i) <= d - b/2 - c     for a point on the left (d > 0),
+    e_r(i) + a*e_r'(i) >= d + b/2 + c     on the right,
+
+the body's edge at the point's station, with c the clearance kept. Rule, no constant: c is the path's own
+smallest clearance over all rows (min |d| - b/2, at least 0), so the reference never comes closer to any point
+than the path comes to its closest one; where the path itself is closer than c to a point, the row only keeps
+the reference from coming closer than the path (bound 0). Rows every ``stride`` samples (the QP's grid) and
+only for points within ``reach`` of the body's side (farther ones cannot bind: the reference leaves the path
+by decimetres).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+REACH_M = 1.0  # m beside the body: rows for points nearer than this (the reference's offsets are decimetres)
+
+
+def alongside(x, y, heading, points, *, width: float, length: float, front_from_cg: float, stride: int = 1, reach: float = REACH_M):
+    """Every (sample, point) pair with the point alongside the body at the sample (every ``stride``-th) and within
+    ``reach`` of its side: (sample index, arm a, across d, free |d| - b/2) as arrays."""
+    pts = np.asarray(points, dtype=float).reshape(-1, 2)
+    at = np.arange(0, len(x), max(int(stride), 1))
+    if pts.shape[0] == 0 or at.size == 0:
+        return np.zeros(0, dtype=np.int64), np.zeros(0), np.zeros(0), np.zeros(0)
+    c, s = np.cos(np.asarray(heading)[at]), np.sin(np.asarray(heading)[at])
+    dx = pts[None, :, 0] - np.asarray(x)[at, None]
+    dy = pts[None, :, 1] - np.asarray(y)[at, None]
+    arm = dx * c[:, None] + dy * s[:, None]
+    across = -dx * s[:, None] + dy * c[:, None]
+    free = np.abs(across) - 0.5 * width
+    i, j = np.nonzero((arm >= -(length - front_from_cg)) & (arm <= front_from_cg) & (free <= reach))
+    return at[i].astype(np.int64), arm[i, j], across[i, j], free[i, j]
+
+
+def clearance_rows(x, y, heading, points, *, width: float, length: float, front_from_cg: float, stride: int = 1,
+                   reach: float = REACH_M):
+    """(rows, c): rows = (sample index, arm a, lower, upper), one per point alongside the body at every
+    ``stride``-th sample (lower = -inf for a point on the left, upper = +inf on the right), and c the clearance
+    kept (module docstring). ``points``: (N, 2) world-frame positions."""
+    idx, arm, across, free = alongside(x, y, heading, points, width=width, length=length, front_from_cg=front_from_cg,
+                                       stride=stride, reach=reach)
+    if idx.size == 0:
+        return (idx, arm, free, free), 0.0
+    kept = max(float(free.min()), 0.0)
+    room = np.maximum(free - kept, 0.0)
+    left = across > 0.0
+    return (idx, arm, np.where(left, -np.inf, -room), np.where(left, room, np.inf)), kept
+
+
+def clearance_of(x, y, heading, points, e_r, e_r_slope, *, width: float, length: float, front_from_cg: float,
+                 stride: int = 1, reach: float = REACH_M) -> float:
+    """The smallest clearance of the body on a reference (offset ``e_r`` and slope ``e_r_slope`` on every sample)
+    to the points alongside it, as the rows measure it: min of |d| - b/2 - side*(e_r + a*e_r') (inf: none)."""
+    idx, arm, across, free = alongside(x, y, heading, points, width=width, length=length, front_from_cg=front_from_cg,
+                                       stride=stride, reach=reach)
+    if idx.size == 0:
+        return float("inf")
+    edge = np.asarray(e_r)[idx] + arm * np.asarray(e_r_slope)[idx]
+    return float(np.min(free - np.sign(across) * edge))
