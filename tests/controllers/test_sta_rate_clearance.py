@@ -175,3 +175,14 @@ def test_in_closed_loop_it_is_what_clears_iso3888_1s_cones_at_80_kmh():
     on, off = run({}), run({"reference_clearance": False})
     assert off["completed"] and off["cone_hits"] >= 1
     assert on["verdict"] == "pass" and on["cone_hits"] == 0
+
+
+def test_far_points_make_no_rows_and_many_points_stay_cheap():
+    """20,000 points scattered 30-300 m beside a 40 m path add no row to those of the two near ones."""
+    x, y, h = _straight()
+    near = np.array([(10.0, 1.5), (20.0, -1.2)])
+    rng = np.random.default_rng(3)
+    far = np.column_stack((rng.uniform(-300.0, 300.0, 20000), rng.choice([-1.0, 1.0], 20000) * rng.uniform(30.0, 300.0, 20000)))
+    a, ka = _rows(x, y, h, near)
+    b, kb = _rows(x, y, h, np.vstack((far[:10000], near, far[10000:])))
+    assert ka == kb and all(np.array_equal(u, v) for u, v in zip(a, b))

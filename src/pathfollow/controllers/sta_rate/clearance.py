@@ -32,19 +32,30 @@ REACH_M = 1.0  # m beside the body: rows for points nearer than this (the refere
 
 def alongside(x, y, heading, points, *, width: float, length: float, front_from_cg: float, stride: int = 1, reach: float = REACH_M):
     """Every (sample, point) pair with the point alongside the body at the sample (every ``stride``-th) and within
-    ``reach`` of its side: (sample index, arm a, across d, free |d| - b/2) as arrays."""
+    ``reach`` of its side: (sample index, arm a, across d, free |d| - b/2) as arrays. Blocks of samples against
+    the points inside each block's box, so that a long path with many points stays small in memory."""
     pts = np.asarray(points, dtype=float).reshape(-1, 2)
     at = np.arange(0, len(x), max(int(stride), 1))
-    if pts.shape[0] == 0 or at.size == 0:
+    out: list[tuple] = []
+    radius = max(front_from_cg, length - front_from_cg) + 0.5 * width + reach  # no point beyond this can make a row
+    for lo in range(0, at.size if pts.shape[0] else 0, 256):
+        i = at[lo:lo + 256]
+        xi, yi, hi = np.asarray(x)[i], np.asarray(y)[i], np.asarray(heading)[i]
+        box = ((pts[:, 0] >= xi.min() - radius) & (pts[:, 0] <= xi.max() + radius)
+               & (pts[:, 1] >= yi.min() - radius) & (pts[:, 1] <= yi.max() + radius))
+        near_pts = pts[box]
+        if near_pts.shape[0] == 0:
+            continue
+        c, s = np.cos(hi)[:, None], np.sin(hi)[:, None]
+        dx, dy = near_pts[None, :, 0] - xi[:, None], near_pts[None, :, 1] - yi[:, None]
+        arm = dx * c + dy * s
+        across = -dx * s + dy * c
+        free = np.abs(across) - 0.5 * width
+        r, j = np.nonzero((arm >= -(length - front_from_cg)) & (arm <= front_from_cg) & (free <= reach))
+        out.append((i[r].astype(np.int64), arm[r, j], across[r, j], free[r, j]))
+    if not out:
         return np.zeros(0, dtype=np.int64), np.zeros(0), np.zeros(0), np.zeros(0)
-    c, s = np.cos(np.asarray(heading)[at]), np.sin(np.asarray(heading)[at])
-    dx = pts[None, :, 0] - np.asarray(x)[at, None]
-    dy = pts[None, :, 1] - np.asarray(y)[at, None]
-    arm = dx * c[:, None] + dy * s[:, None]
-    across = -dx * s[:, None] + dy * c[:, None]
-    free = np.abs(across) - 0.5 * width
-    i, j = np.nonzero((arm >= -(length - front_from_cg)) & (arm <= front_from_cg) & (free <= reach))
-    return at[i].astype(np.int64), arm[i, j], across[i, j], free[i, j]
+    return tuple(np.concatenate([o[k] for o in out]) for k in range(4))
 
 
 def clearance_rows(x, y, heading, points, *, width: float, length: float, front_from_cg: float, stride: int = 1,
