@@ -2,9 +2,9 @@
 
 Why. The feasible reference (reference_plan.py) leaves the path where the path asks more a_y rate than J, and
 minimises its offset in least squares without knowing what lies beside the path. On a course of cones that
-the path passes closely (ISO 3888-1's min-curvature line keeps 5 cm to its cone lines, a slalom passes each
-cone), a smoothed weave cuts towards the cones: on ISO 3888-1 at 80 km/h the law tracked the reference within
-1-2 cm where it struck them, so the reference itself took the car there.
+the path passes closely (ISO 3888-1's default line keeps about 0.12 m to its cones at 80 km/h, a slalom's
+path 0.10 m to each cone), a smoothed weave cuts towards the cones: on ISO 3888-1 at 80 km/h the law tracked the
+reference within 1-2 cm where it struck them, so the reference itself took the car there.
 
 What. Points the body must clear (``ReferencePath.obstacles``: a course's cones) become linear rows of the
 reference's QP. The body is the design car's rectangle (``width`` b, ``length``, ``front_from_cg`` to the front
