@@ -32,7 +32,7 @@ car settle at entry and finish the manoeuvre.
 The lane-centre line (``reference="centre"``) asks for far more lateral
 acceleration than any car's grip at the standards' speeds (figures in
 docs/iso3888.md): the standards expect the driver to use the lane widths.
-``reference="min-curvature"`` (the default) does that. The car's body is taken as a segment of width b centred on the
+``reference="min-curvature"`` (the default in v1.1; ``"max-clearance"``, iso3888_clearance.py, is the default now) does that. The car's body is taken as a segment of width b centred on the
 line and square to it (length ignored); its lateral extent is
 b/2*cos(heading) <= b/2 either side, so keeping line +- b/2 inside every
 lane's cone lines with ``margin_m`` to spare, from b/2 before each lane to
