@@ -186,3 +186,15 @@ def test_far_points_make_no_rows_and_many_points_stay_cheap():
     a, ka = _rows(x, y, h, near)
     b, kb = _rows(x, y, h, np.vstack((far[:10000], near, far[10000:])))
     assert ka == kb and all(np.array_equal(u, v) for u, v in zip(a, b))
+
+
+def test_the_gains_report_states_the_clearances_shares_and_the_gain_each_needs():
+    from pathfollow.analysis.sta_rate_gains import format_sta_rate_report, sta_rate_report
+    from pathfollow.controllers.sta_rate.params import SuperTwistingRateParams
+
+    got = sta_rate_report(SuperTwistingRateParams(gain_ratio_min=1.2, gain_ratio_max=3.0))["reference"]["clearance"]
+    assert got["enabled"] and got["shares"] == list(rp.escalation(2.5)) == [1.0, 1.5, 2.25, 2.5]
+    assert got["gain_ratio_needed"] == pytest.approx([1.2, 1.8, 2.7, 3.0])
+    assert not sta_rate_report(SuperTwistingRateParams(reference_clearance=False))["reference"]["clearance"]["enabled"]
+    assert not sta_rate_report(SuperTwistingRateParams(feasible_reference=False))["reference"]["clearance"]["enabled"]
+    assert "Reference clearance (on)" in format_sta_rate_report(sta_rate_report())
