@@ -28,26 +28,35 @@ def _source_digest(source_file: str) -> str:
         return "nosource"
 
 
+def _key_digest(source_file: str, key: Any):
+    """The running SHA-256 of an entry's key: the content of the source file that computes it and ``key`` (JSON)."""
+    return hashlib.sha256(json.dumps([_source_digest(source_file), key], sort_keys=True, default=repr).encode())
+
+
+def _store(path: Path, mode: str, write: Callable[[Any], None]) -> None:
+    """``write(file)`` into ``path`` atomically (a temporary file beside it, then renamed); an unwritable cache is
+    skipped: the value is computed again next time."""
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
+        with os.fdopen(fd, mode) as fh:
+            write(fh)
+        os.replace(tmp, path)
+    except OSError:
+        pass  # a read-only home: compute each time
+
+
 def cached_floats(namespace: str, source_file: str, key: Any, compute: Callable[[], Sequence[float]]) -> tuple[float, ...]:
     """``compute()`` (a few floats), remembered on disk under ``namespace`` for ``key`` (JSON-able)
     and the content of ``source_file``; the values come back bit for bit (JSON keeps 17 digits).
     An exception of ``compute`` is raised as it is and nothing is stored."""
-    blob = json.dumps([_source_digest(source_file), key], sort_keys=True, default=repr)
-    name = hashlib.sha256(blob.encode()).hexdigest()[:24]
-    path = cache_dir() / namespace / f"{name}.json"
+    path = cache_dir() / namespace / f"{_key_digest(source_file, key).hexdigest()[:24]}.json"
     try:
         return tuple(float(v) for v in json.loads(path.read_text())["value"])
     except (OSError, ValueError, KeyError, TypeError):
         pass
     value = tuple(float(v) for v in compute())
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
-        with os.fdopen(fd, "w") as fh:
-            json.dump({"value": value, "key": key}, fh, default=repr)
-        os.replace(tmp, path)
-    except OSError:
-        pass  # a read-only home: compute each time
+    _store(path, "w", lambda fh: json.dump({"value": value, "key": key}, fh, default=repr))
     return value
 
 
@@ -61,7 +70,7 @@ def cached_arrays(namespace: str, source_file: str, key: Any, arrays: Sequence[A
     come back bit for bit, read-only. An exception of ``compute`` is raised as it is and nothing is stored."""
     import numpy as np
 
-    h = hashlib.sha256(json.dumps([_source_digest(source_file), key], sort_keys=True, default=repr).encode())
+    h = _key_digest(source_file, key)
     for a in arrays:
         a = np.ascontiguousarray(a)
         h.update(repr((a.dtype.str, a.shape)).encode())
@@ -78,15 +87,8 @@ def cached_arrays(namespace: str, source_file: str, key: Any, arrays: Sequence[A
     except (OSError, ValueError, KeyError, EOFError):
         value = None
     if value is None:
-        value = tuple(np.array(v, dtype=float) for v in compute())
-        try:
-            path.parent.mkdir(parents=True, exist_ok=True)
-            fd, tmp = tempfile.mkstemp(dir=path.parent, suffix=".tmp")
-            with os.fdopen(fd, "wb") as fh:
-                np.savez(fh, **{f"a{i}": v for i, v in enumerate(value)})
-            os.replace(tmp, path)
-        except OSError:
-            pass  # a read-only home: compute each time
+        computed = value = tuple(np.array(v, dtype=float) for v in compute())
+        _store(path, "wb", lambda fh: np.savez(fh, **{f"a{i}": v for i, v in enumerate(computed)}))
     for v in value:
         v.setflags(write=False)
     if len(_ARRAYS) >= _ARRAYS_MAX:

@@ -13,8 +13,6 @@ from __future__ import annotations
 
 from typing import Any
 
-import numpy as np
-
 from pathfollow.errors import ValidationError, unknown_name
 
 KMH = 3.6
@@ -82,7 +80,8 @@ def build_path_and_cones(case: Any):
             from pathfollow.scenarios.base import Cones
 
             cones = Cones.from_csv(case.cones_file)
-        return _with_cones(_user_path(case, path), cones), cones
+        path = _user_path(case, path)
+        return (path if cones is None else cones.on_path(path)), cones
     if case.cones_file is not None:
         raise ValidationError("cones_file", case.cones_file, "cones go with a path file; a scenario brings its own")
     if case.scenario is None:
@@ -100,14 +99,7 @@ def build_path_and_cones(case: Any):
         path = smooth_path(path, case.path_smoothing)
     if case.path_smoothing or case.speed_profile is not None:
         path = _user_path(case, path)
-    return _with_cones(path, scenario.cones), scenario.cones
-
-
-def _with_cones(path, cones):
-    """The path with the case's cones as the points its car must clear (``ReferencePath.obstacles``), kept if it has them."""
-    if cones is None or path.obstacles is not None:
-        return path
-    return path.with_obstacles(np.column_stack((np.asarray(cones.x, dtype=float), np.asarray(cones.y, dtype=float))))
+    return (path if scenario.cones is None else scenario.cones.on_path(path)), scenario.cones
 
 
 def _user_path(case: Any, path):

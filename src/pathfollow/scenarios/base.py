@@ -79,6 +79,13 @@ class Cones:
     def __len__(self) -> int:
         return int(self.x.shape[0])
 
+    def on_path(self, path):
+        """``path`` with these cones as the points its car's body must clear (``ReferencePath.obstacles``), where
+        a controller reads them; a path that has obstacles already keeps its own."""
+        if path.obstacles is not None:
+            return path
+        return path.with_obstacles(np.column_stack((np.asarray(self.x, dtype=float), np.asarray(self.y, dtype=float))))
+
     @classmethod
     def from_csv(cls, filename) -> "Cones":
         """Cones from a CSV with columns x, y, side ('left'/'right') and optional gate, section (as ``scenario export`` writes them)."""

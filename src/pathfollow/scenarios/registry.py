@@ -41,15 +41,12 @@ def _build_cached(name: str, frozen_params: tuple[tuple[str, Any], ...]) -> Scen
 
 
 def with_cones_on_path(scenario: Scenario) -> Scenario:
-    """The scenario with its cones also on its path (``ReferencePath.obstacles``), where a controller can read them."""
+    """The scenario with its cones also on its path (:meth:`Cones.on_path`), where a controller can read them."""
     if scenario.cones is None or scenario.path.obstacles is not None:
         return scenario
     import dataclasses
 
-    import numpy as np
-
-    points = np.column_stack((np.asarray(scenario.cones.x, dtype=float), np.asarray(scenario.cones.y, dtype=float)))
-    return dataclasses.replace(scenario, path=scenario.path.with_obstacles(points))
+    return dataclasses.replace(scenario, path=scenario.cones.on_path(scenario.path))
 
 
 def get_scenario(name: str, **params: Any) -> Scenario:
