@@ -15,17 +15,23 @@ against the same case at 1 ms (the accuracy study of issue 27 item 1 is another 
 of the figure the 2 ms run buys). The load average before and after is printed: on a shared machine the
 wall time stretches with it.
 
-    PYTHONPATH=src nice python benchmarks/bench_lockstep.py [--workers 2] [--cases 1000] [--lanes 8] [--plant-dt 0.001 0.002]
+Plans: sta-rate plans its reference at reset, once per path and speed (0.3-0.6 s on dlc-120), and remembers
+it in the process and on disk. ``cold`` runs with an empty cache (a fresh directory): the 10 speeds' plans
+are inside the clock, as in a user's first sweep; ``warm`` runs again on the plans the cold run left.
+
+    PYTHONPATH=src nice python benchmarks/bench_lockstep.py [--workers 2] [--cases 1000] [--lanes 8] [--plant-dt 0.001 0.002] [--plans cold warm]
 """
 
 from __future__ import annotations
 
 import argparse
 import os
+import tempfile
 import time
 
 import numpy as np
 
+from pathfollow import cache
 from pathfollow.experiments.case import Case
 from pathfollow.experiments.executor import precompile, run_cases
 from pathfollow.experiments.sweep import sweep_points
@@ -50,8 +56,11 @@ def figures(output) -> dict:
     return {**{k: m[k] for k in KEEP}, "samples": output.result.n_samples}
 
 
-def run(cases, workers: int, lanes: int) -> tuple[float, list]:
+def run(cases, workers: int, lanes: int, cold_plans: bool = False) -> tuple[float, list]:
     precompile(cases[:1], lanes=lanes)  # compiled code loaded (or built) before the clock starts
+    if cold_plans:  # what a reset computes and remembers (sta-rate's reference plans): none on disk or in memory
+        os.environ["PATHFOLLOW_CACHE_DIR"] = tempfile.mkdtemp(prefix="bench-lockstep-cache-")
+        cache._ARRAYS.clear()
     t0 = time.perf_counter()
     results = run_cases(cases, workers=workers, reduce=figures, lanes=lanes)
     wall = time.perf_counter() - t0
@@ -68,6 +77,8 @@ def main() -> None:
     parser.add_argument("--lanes", type=int, default=8)
     parser.add_argument("--plant-dt", type=float, nargs="+", default=[0.001, 0.002])
     parser.add_argument("--plant-kernel", nargs="+", default=["scalar", "lanes"], choices=["scalar", "lanes"])
+    parser.add_argument("--plans", nargs="+", default=["cold", "warm"], choices=["cold", "warm"],
+                        help="cold: no reference plan remembered before the clock (a fresh sweep); warm: the previous run's plans on disk")
     args = parser.parse_args()
     from bench_plant import lanes_step_cost, per_step_cost  # benchmarks/ is this script's own folder
 
@@ -83,15 +94,15 @@ def main() -> None:
             substeps = base.sim.substeps
             # the lanes kernel runs cars in blocks: one car per batch would be a block of padding
             widths = (args.lanes,) if kernel == "lanes" else tuple(dict.fromkeys((1, args.lanes)))
-            for lanes in widths:
+            for lanes, plans in ((w, p) for w in widths for p in args.plans):
                 load = os.getloadavg()[0]
-                wall, results = run(cases, args.workers, lanes)
+                wall, results = run(cases, args.workers, lanes, cold_plans=plans == "cold")
                 # one plant step's cost measured after the run, on the same machine's present load
                 step_us = lanes_step_cost() if kernel == "lanes" else per_step_cost("dual-track")
                 plant_steps = sum(r["samples"] for r in results) * substeps
                 bound = plant_steps * step_us * 1e-6 / args.workers
                 statuses = {s: sum(r["status"] == s for r in results) for s in sorted({r["status"] for r in results})}
-                print(f"plant_dt {1e3 * plant_dt:g} ms, plant_kernel {kernel}, lanes {lanes}: wall {wall:.2f} s ({len(cases) / wall:.0f} cases/s,"
+                print(f"plant_dt {1e3 * plant_dt:g} ms, plant_kernel {kernel}, lanes {lanes}, plans {plans}: wall {wall:.2f} s ({len(cases) / wall:.0f} cases/s,"
                       f" {60 * len(cases) / wall:.0f}/min); plant steps {plant_steps:,} x {step_us:.2f} us / {args.workers} cores = bound {bound:.2f} s;"
                       f" wall / bound {wall / bound:.2f}; load {load:.1f} -> {os.getloadavg()[0]:.1f}; {statuses}")
                 e = np.array([r["max_abs_lateral_error_m"] for r in results], dtype=float)

@@ -8,6 +8,7 @@ unwritable cache only costs the computation, never a run.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import os
@@ -19,6 +20,15 @@ from typing import Any, Callable, Sequence
 def cache_dir() -> Path:
     d = os.environ.get("PATHFOLLOW_CACHE_DIR")
     return Path(d) if d else Path.home() / ".cache" / "pathfollow"
+
+
+@functools.lru_cache(maxsize=None)
+def package_version(name: str) -> str:
+    """An installed distribution's version, read once per process (importlib.metadata parses the package's
+    metadata file on every call: 1.1 ms, more than a cached plan's whole lookup)."""
+    from importlib.metadata import version
+
+    return version(name)
 
 
 def _source_digest(source_file: str) -> str:

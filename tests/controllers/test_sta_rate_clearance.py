@@ -198,3 +198,38 @@ def test_the_gains_report_states_the_clearances_shares_and_the_gain_each_needs()
     assert not sta_rate_report(SuperTwistingRateParams(reference_clearance=False))["reference"]["clearance"]["enabled"]
     assert not sta_rate_report(SuperTwistingRateParams(feasible_reference=False))["reference"]["clearance"]["enabled"]
     assert "Reference clearance (on)" in format_sta_rate_report(sta_rate_report())
+
+
+def test_a_paths_rows_are_computed_once_per_path_object_and_are_its_rows():
+    path = resolve(Case(scenario="iso3888-1", scenario_params={"speed_kmh": 80.0}, controller="sta-rate")).path
+    body = dict(width=W, length=LENGTH, front_from_cg=FRONT, stride=5)
+    rows, kept = cl.path_clearance_rows(path, **body)
+    plain, plain_kept = cl.clearance_rows(path.x, path.y, path.heading, path.obstacles, **body)
+    assert kept == plain_kept and all(np.array_equal(a, b) for a, b in zip(rows, plain)) and len(rows[0]) > 0
+    assert cl.path_clearance_rows(path, **body)[0] is rows  # remembered: the same arrays
+    assert all(not r.flags.writeable for r in rows)
+    assert cl.path_clearance_rows(path, **{**body, "stride": 1})[0] is not rows  # another body or grid: its own rows
+    moved = path.with_obstacles(path.obstacles + np.array([0.0, 0.05]))  # another path object: its own rows
+    assert not np.array_equal(cl.path_clearance_rows(moved, **body)[0][2], rows[2])
+
+
+def test_the_qp_through_bound_arrays_is_the_plain_casadi_call_bit_for_bit():
+    import casadi as ca
+
+    rng = np.random.default_rng(3)
+    m = 40
+    e = rng.normal(size=(120, m))
+    p = e.T @ e + 1e-6 * np.eye(m)
+    q = rng.normal(size=m) * 2000.0  # the free optimum lies far outside the box
+    lbx, ubx = -np.ones(m), np.ones(m)
+    a_eq, b_eq = rng.normal(size=(2, m)), np.array([0.3, -0.2])
+    a_in, l_in, u_in = rng.normal(size=(5, m)), np.full(5, -np.inf), np.full(5, 0.5)
+    z = rp._solve(p, q, lbx, ubx, a_eq, b_eq, a_in, l_in, u_in)
+    am = np.vstack((a_eq, a_in))
+    spec = {"h": ca.DM(p).sparsity(), "a": ca.DM(am).sparsity()}
+    solver = ca.conic("plain", "daqp", spec, {"error_on_fail": False, "print_time": False, "daqp": {"iter_limit": 100000}})
+    out = solver(h=ca.DM(p), g=ca.DM(q), a=ca.DM(am), lba=ca.DM(np.r_[b_eq, l_in]), uba=ca.DM(np.r_[b_eq, u_in]), lbx=ca.DM(lbx), ubx=ca.DM(ubx))
+    assert np.array_equal(z, np.asarray(out["x"]).ravel())
+    assert np.any(np.abs(z) >= 1.0 - 1e-9)  # some bounds active: not the unconstrained optimum
+    with pytest.raises(rp.ControllerError):  # no z within the bounds meets these joins: an error, not a wrong plan
+        rp._solve(p, q, lbx, ubx, np.vstack((np.ones(m), np.ones(m))), np.array([0.0, 1.0]))

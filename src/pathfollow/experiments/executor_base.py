@@ -104,7 +104,12 @@ def precompile(cases: Sequence[Case], *, lanes: int = 1) -> None:
         except ValidationError:  # an unknown plant is that case's error, reported by its worker
             pass
     # the compiled loop's code per plant, controller and observer: a two-sample run of the first such case
-    compiled = {(c.plant, c.controller, c.observer, c.sim.use_true_beta, c.sim.plant_kernel): c for c in cases if c.sim.loop != "python" and not c.faults}
+    # the first case of each kind: what its reset computes (a path, sta-rate's reference plan) is the first
+    # worker's first group's (executor_affinity), inherited by the forked workers, not a plan nobody reuses
+    compiled: dict = {}
+    for c in cases:
+        if c.sim.loop != "python" and not c.faults:
+            compiled.setdefault((c.plant, c.controller, c.observer, c.sim.use_true_beta, c.sim.plant_kernel), c)
     for case in compiled.values():
         _warm_compiled_loop(case, lanes)
 

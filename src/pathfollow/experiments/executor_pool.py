@@ -30,6 +30,7 @@ from typing import Any, Iterator, Sequence
 
 from pathfollow import interrupts
 from pathfollow.experiments.case import Case
+from pathfollow.experiments.executor_affinity import affinity_queues, take
 from pathfollow.experiments.executor_base import Outcome, Reduce, WorkerDied, run_one, transportable
 from pathfollow.experiments.executor_lockstep import LANES, block_size, lockstep_case, run_block
 
@@ -67,6 +68,7 @@ def _serve(conn, reduce: Reduce | None, registrations: dict, parent_pid: int | N
     # case's sample check raised it here, a KeyboardInterrupt traceback per worker (SIGINT 0.7 s into a sweep)
     parent_pid = os.getppid() if parent_pid is None else parent_pid
     _die_with_parent(parent_pid)
+    _one_blas_thread()
     if registrations:  # a spawned worker: the parent's run-time controllers
         from pathfollow.experiments.executor_base import register_in_worker
 
@@ -90,6 +92,17 @@ def _serve(conn, reduce: Reduce | None, registrations: dict, parent_pid: int | N
         for index, result, wall in answers:
             if not _answer(conn, index, result, wall):
                 return
+
+
+def _one_blas_thread() -> None:
+    """The worker's BLAS on one thread. A forked worker inherits OpenBLAS with a thread per core, and the pool
+    runs a worker per core: a worker's matrix products (sta-rate's reference plan at a reset) took the other
+    worker's core. 1,000 dlc-120 cases with no plan on disk: 9.2-9.7 s, 6.6-7.8 s on one thread."""
+    try:
+        from threadpoolctl import threadpool_limits
+    except ImportError:  # an install without it: the pool still runs, oversubscribed where it multiplies matrices
+        return
+    threadpool_limits(limits=1, user_api="blas")
 
 
 def _answer(conn, index: int, result, wall: float) -> bool:
@@ -150,18 +163,14 @@ def _context(start_method: str | None = None):
     return mp.get_context(start_method or ("fork" if "fork" in methods else "spawn"))
 
 
-def _dispatch(pool: list[_Worker], queue: deque[int], solo: deque[int], cases: Sequence[Case], attempts: list[int], blockable: list[bool],
-              size: int) -> None:
+def _dispatch(pool: list[_Worker], queues: list[deque[int]], solo: deque[int], cases: Sequence[Case], attempts: list[int],
+              blockable: list[bool], size: int) -> None:
     """Keep every worker's pipe at PREFETCH messages while the queues last: a retry alone, else a block of
-    the next cases that go to lockstep (up to ``size``), else the next case alone."""
-    for w in pool:
-        while w.tasks < PREFETCH and (solo or queue):
-            if solo:
-                block = [solo.popleft()]
-            else:
-                block = [queue.popleft()]
-                while blockable[block[0]] and queue and blockable[queue[0]] and len(block) < size:
-                    block.append(queue.popleft())
+    the next cases that go to lockstep (up to ``size``, from the worker's own queue, else the back of the
+    longest: executor_affinity), else the next case alone."""
+    for k, w in enumerate(pool):
+        while w.tasks < PREFETCH and (solo or any(queues)):
+            block = [solo.popleft()] if solo else take(queues, k, size, blockable.__getitem__)
             for i in block:
                 attempts[i] += 1
             w.blocks.append(list(block))
@@ -179,17 +188,18 @@ def _dispatch(pool: list[_Worker], queue: deque[int], solo: deque[int], cases: S
 def iter_pool(cases: Sequence[Case], *, workers: int, reduce: Reduce | None = None, start_method: str | None = None,
               registrations: dict | None = None, lanes: int = LANES) -> Iterator[Outcome]:
     ctx = _context(start_method)
-    queue: deque[int] = deque(range(len(cases)))
+    n_workers = min(workers, len(cases))
+    queues = affinity_queues(cases, n_workers)  # cases that share a set-up, to one worker (executor_affinity)
     solo: deque[int] = deque()  # cases retried alone after their worker died
     attempts = [0] * len(cases)
     blockable = [lanes > 1 and lockstep_case(c) for c in cases]
     size = block_size(sum(blockable), workers)
     pending = len(cases)
-    pool = [_Worker(ctx, reduce, registrations, cases, lanes) for _ in range(min(workers, len(cases)))]
+    pool = [_Worker(ctx, reduce, registrations, cases, lanes) for _ in range(n_workers)]
     clean = False
     try:
         while pending:
-            _dispatch(pool, queue, solo, cases, attempts, blockable, size)
+            _dispatch(pool, queues, solo, cases, attempts, blockable, size)
             busy = [w for w in pool if w.tasks]
             ready = set(wait([w.conn for w in busy] + [w.process.sentinel for w in busy]))
             finished = []
@@ -213,7 +223,7 @@ def iter_pool(cases: Sequence[Case], *, workers: int, reduce: Reduce | None = No
                 for block in reversed(w.blocks):
                     for j in reversed(block):
                         attempts[j] -= 1
-                        queue.appendleft(j)
+                        queues[k].appendleft(j)
                 w.blocks.clear()
                 code = w.process.exitcode
                 w.stop(now=True)
@@ -223,7 +233,7 @@ def iter_pool(cases: Sequence[Case], *, workers: int, reduce: Reduce | None = No
                         solo.append(i)
                     else:
                         finished.append(Outcome(i, WorkerDied(attempts[i], f"exit code {code}"), 0.0, attempts[i]))
-            _dispatch(pool, queue, solo, cases, attempts, blockable, size)  # workers compute while the consumer commits what finished
+            _dispatch(pool, queues, solo, cases, attempts, blockable, size)  # workers compute while the consumer commits what finished
             for outcome in finished:
                 pending -= 1
                 yield outcome

@@ -25,6 +25,8 @@ by decimetres).
 
 from __future__ import annotations
 
+import weakref
+
 import numpy as np
 
 REACH_M = 1.0  # m beside the body: rows for points nearer than this (the reference's offsets are decimetres)
@@ -83,3 +85,21 @@ def clearance_of(x, y, heading, points, e_r, e_r_slope, *, width: float, length:
         return float("inf")
     edge = np.asarray(e_r)[idx] + arm * np.asarray(e_r_slope)[idx]
     return float(np.min(free - np.sign(across) * edge))
+
+
+_PATH_ROWS: weakref.WeakKeyDictionary = weakref.WeakKeyDictionary()  # path -> {body and stride: (rows, c)}
+
+
+def path_clearance_rows(path, *, width: float, length: float, front_from_cg: float, stride: int = 1):
+    """:func:`clearance_rows` of a path's own samples and ``obstacles``, remembered per path object while it
+    lives (the scenario registry hands every case of a sweep the same path: 0.4 ms a reset on ISO 3888-1);
+    the arrays read-only."""
+    memo = _PATH_ROWS.setdefault(path, {})
+    key = (float(width), float(length), float(front_from_cg), int(stride))
+    if key not in memo:
+        rows, kept = clearance_rows(path.x, path.y, path.heading, path.obstacles, width=width, length=length,
+                                    front_from_cg=front_from_cg, stride=stride)
+        for r in rows:
+            r.setflags(write=False)
+        memo[key] = (rows, kept)
+    return memo[key]

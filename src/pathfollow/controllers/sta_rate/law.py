@@ -92,7 +92,7 @@ from pathfollow.controllers.sta_rate.preview import ff_slope_at, plan_rate
 from pathfollow.controllers.sta_rate.horizon_path import curvature_at_horizon
 from pathfollow.controllers.sta_rate import reference_plan, tables
 from pathfollow.controllers.sta_rate.reference_plan import deviation
-from pathfollow.controllers.sta_rate.clearance import clearance_rows
+from pathfollow.controllers.sta_rate.clearance import path_clearance_rows
 
 
 def implicit_twist(sigma: float, w: float, k1: float, k2: float, horizon: float, dt: float) -> tuple[float, float]:
@@ -323,9 +323,9 @@ class SuperTwistingRateController(Controller):
         p = self.params
         if not p.reference_clearance or path.obstacles is None:
             return None, (1.0,)
-        rows, _kept = clearance_rows(path.x, path.y, path.heading, path.obstacles, width=float(vehicle.width), length=float(vehicle.length),
-                                     front_from_cg=float(vehicle.cg_to_front_axle + vehicle.front_overhang),
-                                     stride=max(int(round(reference_plan.PLAN_STRIDE_M / path.ds)), 1))
+        rows, _kept = path_clearance_rows(path, width=float(vehicle.width), length=float(vehicle.length),
+                                          front_from_cg=float(vehicle.cg_to_front_axle + vehicle.front_overhang),
+                                          stride=max(int(round(reference_plan.PLAN_STRIDE_M / path.ds)), 1))
         return rows, reference_plan.escalation(p.gain_ratio_max / p.gain_ratio_min)
 
     def reset(self, context) -> None:

@@ -181,15 +181,13 @@ def plan_cached(curvature, speed, ds: float, closed: bool, jerk, rows=None, shar
     """:func:`plan`, remembered in the process and on disk (pathfollow.cache) by its inputs' bytes, this file and
     CasADi's version: a sweep resets the same plan for every case of a path and speed (0.1-0.4 s each on
     ISO 3888-1 and dlc-120). The tables come back bit for bit."""
-    from importlib.metadata import version
-
-    from pathfollow.cache import cached_arrays
+    from pathfollow.cache import cached_arrays, package_version
 
     v = np.asarray(speed, dtype=float)
     j = np.broadcast_to(np.asarray(jerk, dtype=float), v.shape)
     inputs = [np.asarray(curvature, dtype=float), v, j] + ([] if rows is None else [np.asarray(r) for r in rows])
     key = {"ds": float(ds), "closed": bool(closed), "rows": rows is not None, "shares": [float(x) for x in shares],
-           "casadi": version("casadi")}
+           "casadi": package_version("casadi")}
     return cached_arrays("sta-rate-reference", __file__, key, inputs, lambda: plan(curvature, speed, ds, closed, jerk, rows, shares))
 
 
@@ -244,28 +242,38 @@ def _solve(p, q, lbx, ubx, a_eq, b_eq, a_in=None, l_in=None, u_in=None):
     import casadi as ca
 
     n = len(q)
-    h = ca.DM(p)
-    spec = {"h": h.sparsity()}
-    args = {"h": h, "g": ca.DM(q), "lbx": ca.DM(lbx), "ubx": ca.DM(ubx)}
+    values = {"h": p, "g": q, "lbx": lbx, "ubx": ubx}
+    spec = {"h": ca.Sparsity.dense(n, n)}
     blocks = [(a_eq, b_eq, b_eq)] if a_eq is not None else []
     if a_in is not None:
         blocks.append((a_in, l_in, u_in))
     if blocks:
-        am = ca.DM(np.vstack([b[0] for b in blocks]))
-        spec["a"] = am.sparsity()
-        args.update(a=am, lba=ca.DM(np.concatenate([b[1] for b in blocks])), uba=ca.DM(np.concatenate([b[2] for b in blocks])))
+        am = np.vstack([b[0] for b in blocks])
+        spec["a"] = ca.Sparsity.dense(*am.shape)
+        values.update(a=am, lba=np.concatenate([b[1] for b in blocks]), uba=np.concatenate([b[2] for b in blocks]))
     # DAQP's default of 1,000 active-set iterations is short for a window of 700 samples with most rate bounds active
     solver = ca.conic("reference_plan", "daqp", spec, {"error_on_fail": False, "print_time": False, "daqp": {"iter_limit": 100000}})
-    out = solver(**args)
-    z = np.asarray(out["x"], dtype=float).reshape(n)
+    # the arrays bound to the call (Function.buffer): a DM of the dense Hessian alone cost 50 ms; the same
+    # numbers reach DAQP (every nonzero, column-major; the defaults where no value is given), bit for bit
+    buf, evaluate = solver.buffer()
+    inputs = [np.ascontiguousarray(np.ravel(values[solver.name_in(i)], order="F"), dtype=float) if solver.name_in(i) in values
+              else np.full(solver.nnz_in(i), solver.default_in(i)) for i in range(solver.n_in())]
+    outputs = [np.zeros(solver.nnz_out(i)) for i in range(solver.n_out())]
+    for i, a in enumerate(inputs):
+        buf.set_arg(i, memoryview(a))
+    for i, r in enumerate(outputs):
+        buf.set_res(i, memoryview(r))
+    evaluate()
+    z = outputs[solver.index_out("x")].copy()
     feasible = np.all(np.isfinite(z)) and np.all(z >= lbx - 1e-6) and np.all(z <= ubx + 1e-6)
     if a_eq is not None and feasible:  # a plan that misses its joins is no plan (checked: DAQP may report success)
         feasible = bool(np.max(np.abs(a_eq @ z - b_eq) / np.maximum(np.abs(a_eq).sum(axis=1), 1e-300)) <= 1e-6)
     if a_in is not None and feasible:
         scale = np.maximum(np.abs(a_in).sum(axis=1), 1e-300)
         feasible = bool(np.all((a_in @ z - l_in) / scale >= -1e-6) and np.all((u_in - a_in @ z) / scale >= -1e-6))
-    if not solver.stats().get("success", False) or not feasible:
-        raise ControllerError(f"sta-rate's feasible reference: the QP over {n} samples failed (DAQP status {solver.stats().get('return_status')})")
+    stats = buf.stats()
+    if not stats.get("success", False) or not feasible:
+        raise ControllerError(f"sta-rate's feasible reference: the QP over {n} samples failed (DAQP status {stats.get('return_status')})")
     return z
 
 
