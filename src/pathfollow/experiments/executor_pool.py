@@ -16,6 +16,11 @@ as blocks of up to ``BLOCK_MAX`` in one message and run in lockstep, ``lanes`` a
 answers each case as it finishes (any order within its block). When a worker dies running a block,
 every case of that block it had not answered was running: each is retried once alone (a one-case
 message), so the case that killed it is found and the others are not blamed.
+
+Which worker runs which case (:mod:`executor_affinity`): each worker has its own queue, a contiguous run of the
+cases grouped by their set-up (path and controller), and takes from the back of the longest other queue once
+its own is empty; a dead worker's unsent messages go back to the front of its queue. Each worker's BLAS runs
+on one thread (one worker per core).
 """
 
 from __future__ import annotations
