@@ -42,11 +42,12 @@ def _build_cached(name: str, frozen_params: tuple[tuple[str, Any], ...]) -> Scen
 
 def with_cones_on_path(scenario: Scenario) -> Scenario:
     """The scenario with its cones also on its path (:meth:`Cones.on_path`), where a controller can read them."""
-    if scenario.cones is None or scenario.path.obstacles is not None:
+    if scenario.cones is None:
         return scenario
     import dataclasses
 
-    return dataclasses.replace(scenario, path=scenario.cones.on_path(scenario.path))
+    path = scenario.cones.on_path(scenario.path)  # (a path with obstacles of its own keeps them)
+    return scenario if path is scenario.path else dataclasses.replace(scenario, path=path)
 
 
 def get_scenario(name: str, **params: Any) -> Scenario:

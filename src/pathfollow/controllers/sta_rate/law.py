@@ -325,7 +325,7 @@ class SuperTwistingRateController(Controller):
             return None, (1.0,)
         rows, _kept = path_clearance_rows(path, width=float(vehicle.width), length=float(vehicle.length),
                                           front_from_cg=float(vehicle.cg_to_front_axle + vehicle.front_overhang),
-                                          stride=max(int(round(reference_plan.PLAN_STRIDE_M / path.ds)), 1))
+                                          stride=reference_plan.plan_stride(path.ds))
         return rows, reference_plan.escalation(p.gain_ratio_max / p.gain_ratio_min)
 
     def reset(self, context) -> None:

@@ -89,6 +89,12 @@ def windows(curvature: np.ndarray, speed: np.ndarray, ds: float, jerk) -> list[t
 PLAN_STRIDE_M = 0.5  # m: the QP's grid, every few of the path's samples (0.1 m); the reference is linear between its points
 
 
+def plan_stride(ds: float) -> int:
+    """The QP's grid in path samples ``ds`` apart: every PLAN_STRIDE_M, at least every sample (the clearance rows
+    sit on the same grid)."""
+    return max(int(round(PLAN_STRIDE_M / ds)), 1)
+
+
 def _trapezoids(values: np.ndarray, ds: float) -> np.ndarray:
     """Cumulative trapezoidal integral along axis 0 from 0 (the path's samples ``ds`` apart)."""
     out = np.zeros_like(values, dtype=float)
@@ -204,7 +210,7 @@ def escalation(top: float) -> tuple[float, ...]:
 def _plan_windows(k, v, ds: float, closed: bool, jerk, rows=None, shares=(1.0,)):
     """:func:`plan` on a path whose seam (if closed) lies outside every window."""
     n = len(k)
-    stride = max(int(round(PLAN_STRIDE_M / ds)), 1)
+    stride = plan_stride(ds)
     dk, er, eq = np.zeros(n), np.zeros(n), np.zeros(n)
     spans: list[tuple[int, int]] = []
     for i0, i1 in windows(k, v, ds, jerk):
