@@ -218,6 +218,10 @@ def clearance_report(p) -> dict[str, Any]:
                      "for the least share that can (else no clearance): within R for a car whose gain ratio b >= share*Km",
         "enabled": bool(p.feasible_reference and p.reference_clearance), "shares": list(shares),
         "gain_ratio_needed": [share * p.gain_ratio_min for share in shares],
+        "body_sideslip": bool(p.feasible_reference and p.reference_clearance and p.reference_sideslip),
+        "sideslip_statement": "the rows turn the body by its sideslip along the reference (the design model's rear axle driven by "
+                              "the reference's a_y); at each share the clearances c/1.5^k (k = 1..3) and 0 are tried before "
+                              "the next share",
     }
 
 
@@ -316,5 +320,6 @@ def format_sta_rate_report(r: dict[str, Any]) -> str:
     cl = ref["clearance"]
     lines.append(f"Reference clearance ({'on' if cl['enabled'] else 'off'}): {cl['statement']}; shares "
                  + ", ".join(f"{x:g} (b >= {b:g})" for x, b in zip(cl["shares"], cl["gain_ratio_needed"])))
+    lines.append(f"Body sideslip in the clearance ({'on' if cl['body_sideslip'] else 'off'}): {cl['sideslip_statement']}")
     lines.append(f"Verdict for the configured gains: {'HOLDS' if r['verdict'] else 'does NOT hold'} (conditions, latency loop, preview and budget over {r['speeds'][0]['speed_kmh']:g}-{r['speeds'][-1]['speed_kmh']:g} km/h)")
     return "\n".join(lines)

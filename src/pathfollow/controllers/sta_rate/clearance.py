@@ -21,6 +21,12 @@ than the path comes to its closest one; where the path itself is closer than c t
 the reference from coming closer than the path (bound 0). Rows every ``stride`` samples (the QP's grid) and
 only for points within ``reach`` of the body's side (farther ones cannot bind: the reference leaves the path
 by decimetres).
+
+The body's sideslip (option ``reference_sideslip``, paper-notes 5.14): the body points along the course less
+its sideslip beta, so the rows read e_r + a*(e_r' - beta), with beta the rear axle's response to the
+reference's a_y (body_sideslip.py; reference_plan.plan_window builds it). A body that swings can ask more than
+the softest car can weave at J while keeping c; before J is raised the window then tries the :func:`ladder` of
+smaller clearances c/1.5^k (k = 1..3, J's escalation's ratio) and 0, the body's edge on the point.
 """
 
 from __future__ import annotations
@@ -28,6 +34,9 @@ from __future__ import annotations
 import weakref
 
 import numpy as np
+
+from pathfollow.controllers.sta_rate import reference_plan
+from pathfollow.models import design_model
 
 REACH_M = 1.0  # m beside the body: rows for points nearer than this (the reference's offsets are decimetres)
 
@@ -65,14 +74,32 @@ def clearance_rows(x, y, heading, points, *, width: float, length: float, front_
     """(rows, c): rows = (sample index, arm a, lower, upper), one per point alongside the body at every
     ``stride``-th sample (lower = -inf for a point on the left, upper = +inf on the right), and c the clearance
     kept (module docstring). ``points``: (N, 2) world-frame positions."""
-    idx, arm, across, free = alongside(x, y, heading, points, width=width, length=length, front_from_cg=front_from_cg,
-                                       stride=stride, reach=reach)
+    return _rows_of(*alongside(x, y, heading, points, width=width, length=length, front_from_cg=front_from_cg, stride=stride,
+                               reach=reach))
+
+
+def _rows_of(idx, arm, across, free):
     if idx.size == 0:
         return (idx, arm, free, free), 0.0
     kept = max(float(free.min()), 0.0)
-    room = np.maximum(free - kept, 0.0)
-    left = across > 0.0
-    return (idx, arm, np.where(left, -np.inf, -room), np.where(left, room, np.inf)), kept
+    return (idx, arm, *bounds_keeping(across, free, kept)), kept
+
+
+def bounds_keeping(across, free, kept: float) -> tuple[np.ndarray, np.ndarray]:
+    """(lower, upper) of the rows that keep ``kept`` of clearance (the module docstring's rows; a row the path itself
+    comes closer than ``kept`` keeps the path's own)."""
+    room = np.maximum(np.asarray(free) - kept, 0.0)
+    left = np.asarray(across) > 0.0
+    return np.where(left, -np.inf, -room), np.where(left, room, np.inf)
+
+
+RELAX_RATIO = 1.5  # the clearance ladder's ratio: J's escalation's (reference_plan.escalation)
+
+
+def ladder(kept: float, steps: int = 3) -> tuple[float, ...]:
+    """The smaller clearances tried where a window cannot keep ``kept`` at a share of J: kept/1.5^k, k = 1..steps,
+    then 0 (the body's edge on the point)."""
+    return tuple(kept / RELAX_RATIO**k for k in range(1, steps + 1)) + (0.0,)
 
 
 def clearance_of(x, y, heading, points, e_r, e_r_slope, *, width: float, length: float, front_from_cg: float,
@@ -94,12 +121,39 @@ def path_clearance_rows(path, *, width: float, length: float, front_from_cg: flo
     """:func:`clearance_rows` of a path's own samples and ``obstacles``, remembered per path object while it
     lives (the scenario registry hands every case of a sweep the same path: 0.4 ms a reset on ISO 3888-1);
     the arrays read-only."""
+    return _path_rows(path, width, length, front_from_cg, stride)[:2]
+
+
+def path_relaxed_bounds(path, *, width: float, length: float, front_from_cg: float, stride: int = 1) -> tuple:
+    """The (lower, upper) bounds of :func:`path_clearance_rows`' rows at each clearance of :func:`ladder`,
+    remembered with them."""
+    return _path_rows(path, width, length, front_from_cg, stride)[2]
+
+
+def _path_rows(path, width: float, length: float, front_from_cg: float, stride: int):
     memo = _PATH_ROWS.setdefault(path, {})
     key = (float(width), float(length), float(front_from_cg), int(stride))
     if key not in memo:
-        rows, kept = clearance_rows(path.x, path.y, path.heading, path.obstacles, width=width, length=length,
-                                    front_from_cg=front_from_cg, stride=stride)
-        for r in rows:
+        idx, arm, across, free = alongside(path.x, path.y, path.heading, path.obstacles, width=width, length=length,
+                                           front_from_cg=front_from_cg, stride=stride)
+        rows, kept = _rows_of(idx, arm, across, free)
+        relaxed = tuple(bounds_keeping(across, free, c) for c in ladder(kept)) if idx.size else ()
+        for r in (*rows, *(b for pair in relaxed for b in pair)):
             r.setflags(write=False)
-        memo[key] = (rows, kept)
+        memo[key] = (rows, kept, relaxed)
     return memo[key]
+
+
+def reference_clearance(path, vehicle, top_share: float, sideslip: bool) -> tuple:
+    """What sta-rate's reference plan takes for a path with obstacles (reference_plan.plan's rows, shares, sideslip,
+    relaxed): the design car's rows on the QP's grid, J's escalation up to ``top_share`` (KM/Km) and, with
+    ``sideslip``, the design model's (m, Iz, lf, lr, Cr) with the ladder's bounds (body_sideslip.py)."""
+    body = {"width": float(vehicle.width), "length": float(vehicle.length), "front_from_cg": float(vehicle.cg_to_front_axle + vehicle.front_overhang)}
+    stride = reference_plan.plan_stride(path.ds)
+    rows = path_clearance_rows(path, **body, stride=stride)[0]
+    shares = reference_plan.escalation(top_share)
+    if not sideslip:
+        return rows, shares, None, ()
+    c = design_model.coefficients(vehicle)
+    constants = (c.mass, c.yaw_inertia, c.cg_to_front_axle, c.cg_to_rear_axle, c.axle_stiffness_rear)
+    return rows, shares, constants, path_relaxed_bounds(path, **body, stride=stride)

@@ -92,7 +92,7 @@ from pathfollow.controllers.sta_rate.preview import ff_slope_at, plan_rate
 from pathfollow.controllers.sta_rate.horizon_path import curvature_at_horizon
 from pathfollow.controllers.sta_rate import reference_plan, tables
 from pathfollow.controllers.sta_rate.reference_plan import deviation
-from pathfollow.controllers.sta_rate.clearance import path_clearance_rows
+from pathfollow.controllers.sta_rate.clearance import reference_clearance
 
 
 def implicit_twist(sigma: float, w: float, k1: float, k2: float, horizon: float, dt: float) -> tuple[float, float]:
@@ -319,14 +319,11 @@ class SuperTwistingRateController(Controller):
     needs_beta = True
 
     def _clearance(self, path, vehicle) -> tuple:
-        """(rows, shares) of the reference's clearance (clearance.py; no rows: none asked or no obstacles)."""
+        """(rows, shares, sideslip, relaxed) of the reference's clearance (clearance.reference_clearance)."""
         p = self.params
         if not p.reference_clearance or path.obstacles is None:
-            return None, (1.0,)
-        rows, _kept = path_clearance_rows(path, width=float(vehicle.width), length=float(vehicle.length),
-                                          front_from_cg=float(vehicle.cg_to_front_axle + vehicle.front_overhang),
-                                          stride=reference_plan.plan_stride(path.ds))
-        return rows, reference_plan.escalation(p.gain_ratio_max / p.gain_ratio_min)
+            return None, (1.0,), None, ()
+        return reference_clearance(path, vehicle, p.gain_ratio_max / p.gain_ratio_min, p.reference_sideslip)
 
     def reset(self, context) -> None:
         super().reset(context)

@@ -38,6 +38,7 @@ import math
 
 import numpy as np
 
+from pathfollow.controllers.sta_rate import body_sideslip
 from pathfollow.controllers.sta_rate.preview import table_at
 from pathfollow.controllers.sta_rate.tables import AT_REFERENCE
 from pathfollow.errors import ControllerError
@@ -103,7 +104,7 @@ def _trapezoids(values: np.ndarray, ds: float) -> np.ndarray:
 
 
 def plan_window(curvature: np.ndarray, speed: np.ndarray, ds: float, stride: int, kappa_before: float, step_before: float,
-                join_end: bool, jerk, rows=None):
+                join_end: bool, jerk, rows=None, sideslip=None):
     """The QP of the module docstring on one window of the path's samples (``curvature``, ``speed``, ``jerk``:
     n = m*stride + 1 samples ``ds`` apart). Returns (rho_f - rho, e_r, e_r') on those samples.
 
@@ -148,27 +149,35 @@ def plan_window(curvature: np.ndarray, speed: np.ndarray, ds: float, stride: int
     a_in = l_in = u_in = None
     if rows is not None and len(rows[0]):  # clearance rows: lower <= e_r[i] + arm*e_r'[i] <= upper
         idx, arm, lower, upper = rows
-        a_in = e_of_z[idx] + arm[:, None] * q_of_z[idx]
-        free = e_free[idx] + arm * q_free[idx]
+        slope_of_z, slope_free = q_of_z[idx], q_free[idx]
+        if sideslip is not None:  # the body points along the course less its sideslip, from sample 0 steady on kappa_before
+            beta_of_z = body_sideslip.sideslip_response(v, h, v[:, None] ** 2 * cum, np.zeros(2), sideslip)
+            beta_free = body_sideslip.sideslip_response(v, h, np.zeros(m), body_sideslip.steady_state(kappa_before, float(v[0]), sideslip), sideslip)
+            slope_of_z, slope_free = slope_of_z - lin[idx] @ beta_of_z, slope_free - lin[idx] @ beta_free
+        a_in = e_of_z[idx] + arm[:, None] * slope_of_z
+        free = e_free[idx] + arm * slope_free
         l_in, u_in = lower - free, upper - free
     z = _solve(p, q, lbx, ubx, a_eq, b_eq, a_in, l_in, u_in)
     dk = d_of_z @ z - k
     return dk, e_of_z @ z + e_free, q_of_z @ z + q_free
 
 
-def plan(curvature, speed, ds: float, closed: bool, jerk, rows=None, shares=(1.0,)):
+def plan(curvature, speed, ds: float, closed: bool, jerk, rows=None, shares=(1.0,), sideslip=None, relaxed=()):
     """(rho_f - rho, e_r, e_r') on every path sample: zero where the path is feasible. ``jerk``: J, a number or
     one per sample (:func:`jerk_limit`). A closed path is planned from the sample farthest from any infeasible
     step (the seam included), so that no window straddles the seam, and turned back.
 
     ``rows``: clearance rows (:func:`pathfollow.controllers.sta_rate.clearance.clearance_rows`: sample index,
     arm, lower, upper; lower <= e_r + arm*e_r' <= upper). A window is planned with its rows at the first of
-    ``shares`` x J that keeps them all; where none does, without them at J (the reference of no clearance)."""
+    ``shares`` x J that keeps them all; where none does, without them at J (the reference of no clearance).
+    ``sideslip``: the design model's (m, Iz, lf, lr, Cr) to turn the body by its sideslip in the rows
+    (:func:`plan_window`); ``relaxed``: further (lower, upper) bounds of the same rows, tried in order at each
+    share before the next (clearance.py's ladder of smaller clearances)."""
     k = np.asarray(curvature, dtype=float)
     v = np.asarray(speed, dtype=float)
     jerk = np.array(np.broadcast_to(np.asarray(jerk, dtype=float), v.shape))
     if not closed:
-        return _plan_windows(k, v, ds, False, jerk, rows, shares)
+        return _plan_windows(k, v, ds, False, jerk, rows, shares, sideslip, relaxed)
     n = len(k)
     step_next = jerk * ds / v**3  # from sample i to i + 1, the last to the first
     bad = np.flatnonzero(np.abs(np.roll(k, -1) - k) > step_next * (1.0 + 1e-9))
@@ -179,11 +188,11 @@ def plan(curvature, speed, ds: float, closed: bool, jerk, rows=None, shares=(1.0
     start = int(np.argmax(gap))  # the loop's new first sample
     if rows is not None:
         rows = ((np.asarray(rows[0]) - start) % n, *rows[1:])
-    out = _plan_windows(np.roll(k, -start), np.roll(v, -start), ds, True, np.roll(jerk, -start), rows, shares)
+    out = _plan_windows(np.roll(k, -start), np.roll(v, -start), ds, True, np.roll(jerk, -start), rows, shares, sideslip, relaxed)
     return tuple(np.roll(x, start) for x in out)
 
 
-def plan_cached(curvature, speed, ds: float, closed: bool, jerk, rows=None, shares=(1.0,)):
+def plan_cached(curvature, speed, ds: float, closed: bool, jerk, rows=None, shares=(1.0,), sideslip=None, relaxed=()):
     """:func:`plan`, remembered in the process and on disk (pathfollow.cache) by its inputs' bytes, this file and
     CasADi's version: a sweep resets the same plan for every case of a path and speed (0.1-0.4 s each on
     ISO 3888-1 and dlc-120). The tables come back bit for bit."""
@@ -192,9 +201,13 @@ def plan_cached(curvature, speed, ds: float, closed: bool, jerk, rows=None, shar
     v = np.asarray(speed, dtype=float)
     j = np.broadcast_to(np.asarray(jerk, dtype=float), v.shape)
     inputs = [np.asarray(curvature, dtype=float), v, j] + ([] if rows is None else [np.asarray(r) for r in rows])
+    inputs += [np.asarray(b) for pair in relaxed for b in pair]
     key = {"ds": float(ds), "closed": bool(closed), "rows": rows is not None, "shares": [float(x) for x in shares],
            "casadi": package_version("casadi")}
-    return cached_arrays("sta-rate-reference", __file__, key, inputs, lambda: plan(curvature, speed, ds, closed, jerk, rows, shares))
+    if sideslip is not None:  # only then in the key: the plans cached without it keep their keys
+        key.update(sideslip=[float(x) for x in sideslip], relaxed=len(relaxed))
+    return cached_arrays("sta-rate-reference", __file__, key, inputs,
+                         lambda: plan(curvature, speed, ds, closed, jerk, rows, shares, sideslip, relaxed))
 
 
 def escalation(top: float) -> tuple[float, ...]:
@@ -207,7 +220,7 @@ def escalation(top: float) -> tuple[float, ...]:
     return tuple(out)
 
 
-def _plan_windows(k, v, ds: float, closed: bool, jerk, rows=None, shares=(1.0,)):
+def _plan_windows(k, v, ds: float, closed: bool, jerk, rows=None, shares=(1.0,), sideslip=None, relaxed=()):
     """:func:`plan` on a path whose seam (if closed) lies outside every window."""
     n = len(k)
     stride = plan_stride(ds)
@@ -224,15 +237,15 @@ def _plan_windows(k, v, ds: float, closed: bool, jerk, rows=None, shares=(1.0,))
         # at an open path's start the car is on the path along it, at its curvature: the reference starts there too
         before, step_before = (float(k[0]), 0.0) if (i0 == 0 and not closed) else (float(k[i0 - 1]), float(jerk[i0 - 1] * ds / v[i0 - 1] ** 3))
         join_end = closed or i1 < n - 1
-        local = None
+        ladder: list[tuple] = []  # the window's rows, with each set of bounds to try at a share
         if rows is not None:
             inside = (rows[0] >= i0) & (rows[0] <= i1 - pad)
-            local = tuple(r[inside] for r in rows)
-            local = (local[0] - i0, *local[1:])
+            if inside.any():
+                ladder = [(rows[0][inside] - i0, rows[1][inside], lo[inside], up[inside]) for lo, up in ((rows[2], rows[3]), *relaxed)]
         out = None
-        for share in (shares if local is not None and len(local[0]) else ()):
+        for share, local in ((share, local) for share in (shares if ladder else ()) for local in ladder):
             try:
-                out = plan_window(k[take], v[take], ds, stride, before, step_before, join_end, share * jerk[take], local)
+                out = plan_window(k[take], v[take], ds, stride, before, step_before, join_end, share * jerk[take], local, sideslip)
                 break
             except ControllerError:  # the clearance and this J cannot both hold here
                 continue
