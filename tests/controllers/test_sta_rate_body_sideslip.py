@@ -186,3 +186,22 @@ def test_the_gains_report_states_the_body_sideslip():
     assert not sta_rate_report(SuperTwistingRateParams(reference_sideslip=False))["reference"]["clearance"]["body_sideslip"]
     assert not sta_rate_report(SuperTwistingRateParams(reference_clearance=False))["reference"]["clearance"]["body_sideslip"]
     assert "Body sideslip in the clearance (on)" in format_sta_rate_report(sta_rate_report())
+
+
+@pytest.mark.parametrize("first_holding", [0, 1, 2, 3, 4, None])
+def test_a_share_tries_the_full_clearance_then_the_loosest_then_the_rest_and_takes_the_first_that_holds(first_holding):
+    """The ladder's bounds only loosen along it (feasibility is monotone): the first rows that hold are the sequential
+    first, found with the loosest tried second, so that a share that can keep none costs two QPs."""
+    calls: list[int] = []
+
+    def planned(rung):
+        calls.append(rung)
+        if first_holding is None or rung < first_holding:
+            raise ControllerError("infeasible")
+        return rung
+
+    assert rp._first_that_holds([0, 1, 2, 3, 4], planned) == first_holding
+    expected = {0: [0], 1: [0, 4, 1], 2: [0, 4, 1, 2], 3: [0, 4, 1, 2, 3], 4: [0, 4, 1, 2, 3], None: [0, 4]}[first_holding]
+    assert calls == expected
+    calls.clear()
+    assert rp._first_that_holds([0], planned) == (0 if first_holding == 0 else None) and calls == [0]

@@ -26,7 +26,8 @@ The body's sideslip (option ``reference_sideslip``, paper-notes 5.14): the body 
 its sideslip beta, so the rows read e_r + a*(e_r' - beta), with beta the rear axle's response to the
 reference's a_y (body_sideslip.py; reference_plan.plan_window builds it). A body that swings can ask more than
 the softest car can weave at J while keeping c; before J is raised the window then tries the :func:`ladder` of
-smaller clearances c/1.5^k (k = 1..3, J's escalation's ratio) and 0, the body's edge on the point.
+smaller clearances c/1.5^k (k = 1..3, J's escalation's ratio) and 0, the body's edge on the point, and keeps
+the first that holds (reference_plan tries 0 second: where it fails, so does every other).
 """
 
 from __future__ import annotations

@@ -243,17 +243,39 @@ def _plan_windows(k, v, ds: float, closed: bool, jerk, rows=None, shares=(1.0,),
             if inside.any():
                 ladder = [(rows[0][inside] - i0, rows[1][inside], lo[inside], up[inside]) for lo, up in ((rows[2], rows[3]), *relaxed)]
         out = None
-        for share, local in ((share, local) for share in (shares if ladder else ()) for local in ladder):
-            try:
-                out = plan_window(k[take], v[take], ds, stride, before, step_before, join_end, share * jerk[take], local, sideslip)
+        for share in (shares if ladder else ()):
+            out = _first_that_holds(ladder, lambda local: plan_window(k[take], v[take], ds, stride, before, step_before, join_end,
+                                                                     share * jerk[take], local, sideslip))
+            if out is not None:
                 break
-            except ControllerError:  # the clearance and this J cannot both hold here
-                continue
         if out is None:
             out = plan_window(k[take], v[take], ds, stride, before, step_before, join_end, jerk[take])
         end = i1 + 1 - pad
         dk[i0:end], er[i0:end], eq[i0:end] = (x[:end - i0] for x in out)
     return dk, er, eq
+
+
+def _first_that_holds(ladder: list, planned):
+    """``planned(rows)`` for the first rows of ``ladder`` whose plan holds (None: none). The ladder's bounds only
+    loosen along it, so where its last rows fail every one fails: after the first rows, the last are tried, and the
+    ones between only where the last hold (two QPs, not five, at a share that cannot keep any)."""
+    def attempt(rows):
+        try:
+            return planned(rows)
+        except ControllerError:  # the clearance and this J cannot both hold here
+            return None
+
+    out = attempt(ladder[0])
+    if out is not None or len(ladder) == 1:
+        return out
+    last = attempt(ladder[-1])
+    if last is None:
+        return None
+    for rows in ladder[1:-1]:
+        out = attempt(rows)
+        if out is not None:
+            return out
+    return last
 
 
 def _solve(p, q, lbx, ubx, a_eq, b_eq, a_in=None, l_in=None, u_in=None):
