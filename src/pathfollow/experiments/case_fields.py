@@ -155,7 +155,7 @@ FIELDS: tuple[CaseField, ...] = (
     F("sim.seed", "--seed", "sim.seed", "seed of every random stream", kind=INTEGER, default=0, check="seed"),
     F("sim.use_true_beta", "--true-beta", "sim.use_true_beta", "controllers get the true sideslip instead of the observer's estimate", kind=SWITCH,
       default=False, dest="true_beta", cli_read=bool),
-    F("observer", "--observer", "observer", "sideslip observer for controllers that need beta (default sto; none: no observer)", default="sto",
+    F("observer", "--observer", "observer", "sideslip observer for controllers that need beta (default sto; rear-axle: from the kinematics and the rear axle; none: no observer)", default="sto",
       cli_read=_no_word),
     F("faults", "--fault", "faults", "inject a fault (repeatable; see `pathfollow faults list`)", kind=SPECS, default=(), dest="fault",
       cli={"metavar": "NAME[:PARAM=VALUE,...]"}),

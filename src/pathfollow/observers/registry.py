@@ -7,6 +7,7 @@ from pathfollow.registry import Registry
 
 OBSERVERS: Registry[type[SideslipObserver]] = Registry("observer", {
     "sto": "pathfollow.observers.sideslip:SuperTwistingSideslipObserver",
+    "rear-axle": "pathfollow.observers.rear_axle:RearAxleSideslipObserver",
 })
 
 
