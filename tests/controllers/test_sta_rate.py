@@ -95,7 +95,8 @@ def test_law_against_hand_computed_command():
 
 
 def test_law_uses_design_model_drift_and_ay():
-    """phi = V*(a11*beta_dot + a12*r_dot + r_dot) + lambda*e_ddot + c*s_dot, eq. 1 by hand."""
+    """phi = V*(a11*beta_dot + a12*r_dot + r_dot) + lambda*e_ddot + c*s_dot, eq. 1 by hand (the drift weighted by the
+    law's fade and the low-speed factor V^4/(V^4 + (g*L)^2), paper-notes 5.16)."""
     ctl = make_controller("sta-rate", {"k1": 0.0, "k2": 0.0})
     ctl.reset(_ctx())
     p = ctl.params
@@ -114,7 +115,8 @@ def test_law_uses_design_model_drift_and_ay():
     g_nom = kf / m_
     fade = v * v / (v * v + g_nom * (lf + lr))  # kinematic blend below sqrt(g L)
     g = g_nom * fade
-    phi = fade * v * (a11 * bd + a12 * rd + rd) + p.lam * e_ddot + p.c * s_dot
+    low = v**4 / (v**4 + (g_nom * (lf + lr)) ** 2)  # low_speed_drift: the drift faded out of the command below sqrt(g L)
+    phi = fade * low * v * (a11 * bd + a12 * rd + rd) + p.lam * e_ddot + p.c * s_dot
     u = min(max(-phi / g, -RATE), RATE)
     assert cmd == pytest.approx(delta + DT * u, rel=1e-9)
 

@@ -187,7 +187,8 @@ P_LOW_SPEED = P_LATENCY + 12  # the low-speed horizon's switch
 P_PREVIEW = P_LOW_SPEED + 1  # the preview plan: switch, samples N, step r*T (sta_rate/preview.py)
 P_HORIZON_PATH = P_PREVIEW + 3  # sigma's curvature at the horizon point (sta_rate/horizon_path.py)
 P_REFERENCE = P_HORIZON_PATH + 1  # the law on the deviation from the feasible reference (sta_rate/reference_plan.py)
-N_PACKED = P_REFERENCE + 1  # then the gain ratio: fixed (0: estimated), largest |a_y| used, Km, KM, excitation; the horizon's growth; R*T
+P_DRIFT_FADE = P_REFERENCE + 1  # the design model's drift faded out of the command below V0
+N_PACKED = P_DRIFT_FADE + 1
 # state: the integral w, then the slots of the estimator, the measurement filter and the lag estimate
 # (named in their modules), then the held-sample pair
 S_W, S_EST = 0, 1
@@ -258,7 +259,10 @@ def sample_step(p, tab, tay, st, t, vx, steer, ay, yaw_rate, e_dot, e, curvature
         stretch = 0.5 * (v * v + p[P_MODEL + 7]) / (v * v)
         if stretch > 1.0:
             horizon = horizon * stretch
-    law = (p[0], p[1], p[2], p[3], horizon, p[5], p[6], p[7], p[8] + grow)
+    drift = p[6]
+    if p[P_DRIFT_FADE] > 0.5:  # phi/g is the command's drift, g faded by V^2/(V^2 + g*L): fade it out of the command below V0
+        drift = drift * (v * v * (v * v)) / (v * v * (v * v) + p[P_MODEL + 7] * p[P_MODEL + 7])
+    law = (p[0], p[1], p[2], p[3], horizon, p[5], drift, p[7], p[8] + grow)
     model = (p[9], p[10], p[11], p[12], p[13], p[14], p[15], p[16])
     limits = (p[17], p[18], p[19])
     ff = (p[20], p[21], p[22] > 0.5)
@@ -359,7 +363,7 @@ class SuperTwistingRateController(Controller):
         k_max = self._k_design * (p.understeer_ratio_max if p.understeer_estimation else 1.0)  # the largest K the feed-forward may use
         preview = preview_plan.preview_constants(p.rate_feasible_preview, self._ff_slope_ay, len(self._ff_slope), k_max, limits[0], limits[1] * dt)
         packed = (*law, *coef, g, g * wheelbase, *limits, *ff, self._k_design, 1.0 if p.understeer_estimation else 0.0, *estimator, *filters, *lag,
-                  *latency, *preview, 1.0 if p.horizon_curvature else 0.0, 1.0 if p.feasible_reference else 0.0)
+                  *latency, *preview, 1.0 if p.horizon_curvature else 0.0, 1.0 if p.feasible_reference else 0.0, 1.0 if p.low_speed_drift else 0.0)
         assert len(packed) == N_PACKED
         self._packed = np.array(packed, dtype=float)
         self._state = np.zeros(N_STATE)

@@ -160,6 +160,8 @@ static double pf_law_step(const double *r, const int *ints, const int *bools, do
         if (stretch > 1.0) horizon = horizon * stretch;
     }
     for (k = 0; k < 9; k++) law[k] = p[k];
+    if (p[SR_LAW_P_DRIFT_FADE] > 0.5) /* low_speed_drift: the drift faded out of the command below V0 */
+        law[6] = p[6] * (v * v * (v * v)) / (v * v * (v * v) + p[SR_LAW_P_MODEL + 7] * p[SR_LAW_P_MODEL + 7]);
     law[4] = horizon;
     law[8] = p[8] + grow;
     if (p[SR_LAW_P_PREVIEW] > 0.5 && isfinite(s_path)) {
