@@ -26,7 +26,7 @@ from pathfollow.params.vehicle import C_CLASS
 from pathfollow.testing.measurements import context
 
 COEF = dm.coefficients(C_CLASS)
-CONSTANTS = (COEF.mass, COEF.yaw_inertia, COEF.cg_to_front_axle, COEF.cg_to_rear_axle, COEF.axle_stiffness_rear)
+CONSTANTS = COEF  # the rear axle's response reads m, Iz, lf, lr and Cr of them
 FRONT = C_CLASS.cg_to_front_axle + C_CLASS.front_overhang
 SPLIT = ("split-mu:friction_left=1.0,friction_right=0.5",)
 
@@ -52,7 +52,7 @@ def test_the_rear_axles_response_to_eq1s_own_ay_is_eq1s_sideslip():
 def test_the_steady_state_is_the_closed_form_and_the_steps_converge_at_second_order():
     v, rho = 25.0, 1.0 / 120.0
     steady = bs.steady_state(rho, v, CONSTANTS)
-    m, iz, lf, lr, cr = CONSTANTS
+    m, lf, lr, cr = CONSTANTS.mass, CONSTANTS.cg_to_front_axle, CONSTANTS.cg_to_rear_axle, CONSTANTS.axle_stiffness_rear
     assert steady[0] == pytest.approx((lr - lf * m * v**2 / ((lf + lr) * cr)) * rho) and steady[1] == pytest.approx(v * rho)
     a, b = bs.rear_axle_matrices(v, CONSTANTS)
     assert np.allclose(a @ steady + b * v**2 * rho, 0.0, atol=1e-12)  # a fixed point of the dynamics

@@ -27,23 +27,25 @@ from __future__ import annotations
 
 import numpy as np
 
+from pathfollow.models import design_model
+from pathfollow.models.design_model import DesignCoefficients
 
-def rear_axle_matrices(speed: float, constants) -> tuple[np.ndarray, np.ndarray]:
-    """(A, B) of x = (beta, r) driven by a_y at speed V; ``constants`` = (m, Iz, lf, lr, Cr) of the design model."""
-    m, iz, lf, lr, cr = (float(c) for c in constants)
+
+def rear_axle_matrices(speed: float, c: DesignCoefficients) -> tuple[np.ndarray, np.ndarray]:
+    """(A, B) of x = (beta, r) driven by a_y at speed V, for the design model's coefficients ``c``."""
+    m, iz, lf, lr, cr = c.mass, c.yaw_inertia, c.cg_to_front_axle, c.cg_to_rear_axle, c.axle_stiffness_rear
     wheelbase = lf + lr
     a = np.array([[0.0, -1.0], [wheelbase * cr / iz, -wheelbase * cr * lr / (iz * speed)]])
     b = np.array([1.0 / speed, lf * m / iz])
     return a, b
 
 
-def steady_state(curvature: float, speed: float, constants) -> np.ndarray:
-    """(beta, r) on a circle of ``curvature`` at ``speed``: beta_ss = (lr - lf*m*V^2/(L*Cr))*rho, r = V*rho."""
-    m, _iz, lf, lr, cr = (float(c) for c in constants)
-    return np.array([(lr - lf * m * speed**2 / ((lf + lr) * cr)) * curvature, speed * curvature])
+def steady_state(curvature: float, speed: float, c: DesignCoefficients) -> np.ndarray:
+    """(beta, r) on a circle of ``curvature`` at ``speed``: eq. 7's beta_ss = (lr - lf*m*V^2/(L*Cr))*rho, r = V*rho."""
+    return np.array(design_model.steady_state(c, speed, curvature)[:2])
 
 
-def sideslip_response(speed: np.ndarray, h: float, ay: np.ndarray, x0: np.ndarray, constants) -> np.ndarray:
+def sideslip_response(speed: np.ndarray, h: float, ay: np.ndarray, x0: np.ndarray, c: DesignCoefficients) -> np.ndarray:
     """beta at the m points ``h`` apart (arc length) for the a_y columns ``ay`` (m x c: a_y at the points, linear in
     between); x0: (2,) or (2, c), the state at the first point. Trapezoidal steps with V of the step's first point."""
     ay = np.asarray(ay, dtype=float)
@@ -54,7 +56,7 @@ def sideslip_response(speed: np.ndarray, h: float, ay: np.ndarray, x0: np.ndarra
     eye = np.eye(2)
     for k in range(cols.shape[0] - 1):
         v = max(float(speed[k]), 1e-3)
-        a, b = rear_axle_matrices(v, constants)
+        a, b = rear_axle_matrices(v, c)
         tau = h / v
         left = np.linalg.inv(eye - 0.5 * tau * a)
         x = left @ ((eye + 0.5 * tau * a) @ x + (0.5 * tau) * b[:, None] * (cols[k] + cols[k + 1])[None, :])

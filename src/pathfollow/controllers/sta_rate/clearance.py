@@ -148,13 +148,11 @@ def _path_rows(path, width: float, length: float, front_from_cg: float, stride: 
 def reference_clearance(path, vehicle, top_share: float, sideslip: bool) -> tuple:
     """What sta-rate's reference plan takes for a path with obstacles (reference_plan.plan's rows, shares, sideslip,
     relaxed): the design car's rows on the QP's grid, J's escalation up to ``top_share`` (KM/Km) and, with
-    ``sideslip``, the design model's (m, Iz, lf, lr, Cr) with the ladder's bounds (body_sideslip.py)."""
+    ``sideslip``, the design model's coefficients with the ladder's bounds (body_sideslip.py)."""
     body = {"width": float(vehicle.width), "length": float(vehicle.length), "front_from_cg": float(vehicle.cg_to_front_axle + vehicle.front_overhang)}
     stride = reference_plan.plan_stride(path.ds)
     rows = path_clearance_rows(path, **body, stride=stride)[0]
     shares = reference_plan.escalation(top_share)
     if not sideslip:
         return rows, shares, None, ()
-    c = design_model.coefficients(vehicle)
-    constants = (c.mass, c.yaw_inertia, c.cg_to_front_axle, c.cg_to_rear_axle, c.axle_stiffness_rear)
-    return rows, shares, constants, path_relaxed_bounds(path, **body, stride=stride)
+    return rows, shares, design_model.coefficients(vehicle), path_relaxed_bounds(path, **body, stride=stride)

@@ -114,7 +114,9 @@ def plan_window(curvature: np.ndarray, speed: np.ndarray, ds: float, stride: int
     ``kappa_before``: the path's curvature at the sample before the window (rho_f,0 joins it within
     ``step_before``; at an open path's start, its own curvature with step 0); ``join_end``: the window ends on the path (e_r = e_r' = 0, rho_f = rho at its
     last sample). Condensed, every variable of order one: rho_f at the points = rho_f,0 + cumulative steps
-    step_j*u_j, |u_j| <= 1, step_j = J*h/V^3 at the point (h = stride*ds)."""
+    step_j*u_j, |u_j| <= 1, step_j = J*h/V^3 at the point (h = stride*ds). ``sideslip``: the design model's
+    coefficients (design_model.DesignCoefficients); the rows then turn the body by its sideslip along the reference
+    (body_sideslip.py), e_r + a*(e_r' - beta) instead of e_r + a*e_r'; None: by the course alone."""
     k = np.asarray(curvature, dtype=float)
     n = len(k)
     if (n - 1) % stride:
@@ -170,7 +172,7 @@ def plan(curvature, speed, ds: float, closed: bool, jerk, rows=None, shares=(1.0
     ``rows``: clearance rows (:func:`pathfollow.controllers.sta_rate.clearance.clearance_rows`: sample index,
     arm, lower, upper; lower <= e_r + arm*e_r' <= upper). A window is planned with its rows at the first of
     ``shares`` x J that keeps them all; where none does, without them at J (the reference of no clearance).
-    ``sideslip``: the design model's (m, Iz, lf, lr, Cr) to turn the body by its sideslip in the rows
+    ``sideslip``: the design model's coefficients to turn the body by its sideslip in the rows
     (:func:`plan_window`); ``relaxed``: further (lower, upper) bounds of the same rows, tried in order at each
     share before the next (clearance.py's ladder of smaller clearances)."""
     k = np.asarray(curvature, dtype=float)
